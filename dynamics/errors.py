@@ -1,0 +1,26 @@
+"""Exception classes of the dynamics package (python-control style: specific, catchable)."""
+
+from __future__ import annotations
+
+__all__ = ["ShimmyError", "ParameterError", "ModelNotFoundError", "CompileError"]
+
+
+class ShimmyError(Exception):
+    """Base class of all errors raised by the shimmy packages."""
+
+
+class ParameterError(ShimmyError, ValueError):
+    """A parameter value or name is invalid. ``field`` names the offending parameter."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field
+        self.reason = message
+
+
+class ModelNotFoundError(ShimmyError, KeyError):
+    """No model of that name in the registry."""
+
+
+class CompileError(ShimmyError, RuntimeError):
+    """The C code generated for a model failed to compile."""
