@@ -24,7 +24,7 @@ import numpy as np
 
 from .errors import CompileError
 
-__all__ = ["CLibrary", "load_library", "cache_dir"]
+__all__ = ["CLibrary", "load_library", "cache_dir", "compile_external"]
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -213,7 +213,7 @@ def _compile(source: str, tag: str) -> Path:
         src = Path(tmp) / f"{tag}.c"
         src.write_text(source)
         tmp_so = Path(tmp) / f"{tag}.so"
-        proc = subprocess.run([cc, *CFLAGS, "-o", str(tmp_so), str(src), "-lm"],
+        proc = subprocess.run([cc, *flags, "-o", str(tmp_so), str(src), "-lm"],
                               capture_output=True, text=True)  # fmt: skip
         if proc.returncode != 0:
             raise CompileError(f"compiling {tag} failed:\n{proc.stderr[-2000:]}")
@@ -232,3 +232,18 @@ def load_library(model) -> CLibrary:
         path = _compile(src, tag)
         _LIBS[model.name] = CLibrary(path, model.nx, model.np_full, model.ny)
     return _LIBS[model.name]
+
+
+def compile_external(functions: list[ca.Function], tag: str) -> dict[str, ca.Function]:
+    """Generate C for CasADi functions, compile once (disk cache) and load them back.
+
+    Returns {name: casadi.external Function}: same signature, evaluated as compiled code (fast
+    numeric evaluation for shooting, Newton loops and the optimizer). Names must be unique C
+    identifiers.
+    """
+    cg = ca.CodeGenerator(f"{tag}.c", {"with_header": False})
+    for fn in functions:
+        cg.add(fn)
+    flags = [f for f in CFLAGS if f != "-fopenmp"]
+    path = _compile(cg.dump(), tag, tuple(flags))
+    return {fn.name(): ca.external(fn.name(), str(path)) for fn in functions}
