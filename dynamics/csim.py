@@ -203,9 +203,9 @@ def _compiler() -> str:
 
 
 @cache
-def _compile(source: str, tag: str) -> Path:
+def _compile(source: str, tag: str, flags: tuple[str, ...] = tuple(CFLAGS)) -> Path:
     cc = _compiler()
-    key = hashlib.sha256((source + " ".join(CFLAGS) + cc + sys.platform).encode()).hexdigest()[:20]
+    key = hashlib.sha256((source + " ".join(flags) + cc + sys.platform).encode()).hexdigest()[:20]
     out = cache_dir() / f"{tag}-{key}.so"
     if out.exists():
         return out
