@@ -70,9 +70,10 @@ class ParamSpec:
         if not (self.lo <= value <= self.hi):
             lo, hi = self.to_edge(self.lo), self.to_edge(self.hi)
             unit = self.edge_unit or self.unit
+            u = "" if unit == "-" else f" {unit}"
             raise ParameterError(
                 self.edge_name if self.edge_unit else self.name,
-                f"{self.to_edge(value):g} {unit} outside valid range [{lo:g}, {hi:g}] {unit}",
+                f"{self.to_edge(value):g}{u} outside valid range [{lo:g}, {hi:g}]{u}",
             )
         return value
 

@@ -1,0 +1,162 @@
+"""Command-line interface ``shimmy`` (sweep; further subcommands arrive with their issues).
+
+Edge units: speeds in km/h, angles in degrees (``caster_deg``); values given with ``--set`` use
+the parameter's edge name and unit as listed by ``shimmy models``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+
+from dynamics import ParameterError, ShimmyError, get_model, list_models
+from dynamics.sweep import parse_range
+
+__all__ = ["main", "build_parser"]
+
+
+def _overrides(items: list[str] | None) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ParameterError(item, "use NAME=VALUE (e.g. caster_deg=2.0)")
+        name, value = item.split("=", 1)
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ParameterError(name.strip(), f"not a number: {value!r}") from None
+    return out
+
+
+def _mu(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        return [float(t) for t in text.split(",")]
+    except ValueError:
+        raise ParameterError("mu", f"not a number list: {text!r}") from None
+
+
+class _Progress:
+    """tqdm bar on stderr (auto-disabled when stderr is not a terminal)."""
+
+    def __init__(self, desc: str, enabled: bool | None = None) -> None:
+        from tqdm import tqdm
+
+        disable = None if enabled is None else not enabled
+        fmt = "{l_bar}{bar}| {n:.0f}% [{elapsed}<{remaining}]"
+        self._bar = tqdm(total=100, desc=desc, file=sys.stderr, disable=disable, bar_format=fmt)
+        self._last = 0.0
+
+    def __call__(self, fraction: float) -> None:
+        pct = max(0.0, min(100.0, 100.0 * fraction))
+        self._bar.update(pct - self._last)
+        self._last = pct
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+def cmd_models(args: argparse.Namespace) -> int:
+    for name in list_models():
+        m = get_model(name)
+        print(f"{name}: {m.title}")
+        if args.verbose:
+            for p in m.info()["parameters"]:
+                print(f"  {p['name']:<14} {p['default']:>12g} {p['unit']:<10} "
+                      f"[{p['min']:g}, {p['max']:g}]  {p['description']}")  # fmt: skip
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from dynamics.sweep import run_sweep
+
+    model = get_model(args.model)
+    ps = model.param_set(_overrides(args.set))
+    speeds = parse_range(args.speeds, "speeds")
+    excs = parse_range(args.excitations, "excitations")
+    bar = _Progress("sweep", None if args.progress is None else args.progress)
+    try:
+        rep = run_sweep(model, ps, speeds, excs, mu=_mu(args.mu), progress=bar)
+    finally:
+        bar.close()
+    if args.plot:
+        from dynamics.plots import plot_sweep
+
+        plot_sweep(rep, args.plot)
+    if args.json:
+        json.dump(rep.to_dict(), sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        _print_sweep(rep)
+    return 0
+
+
+def _print_sweep(rep) -> None:
+    wheels = list(rep.amplitude_deg)
+    head = "speed km/h " + " ".join(f"{w}@{a:g}°".rjust(12) for w in wheels
+                                    for a in rep.excitations_deg)  # fmt: skip
+    print(f"model {rep.model}, mu {rep.mu}, amplitude measure {rep.amplitude_measure} (deg)")
+    print(head)
+    for i, v in enumerate(rep.speeds_kmh):
+        cells = []
+        for w in wheels:
+            for e in range(len(rep.excitations_deg)):
+                a = rep.amplitude_deg[w][i][e]
+                flag = "" if rep.converged[i][e] else "*"
+                cells.append(("failed" if a is None else f"{a:.3f}{flag}").rjust(12))
+        print(f"{v:10.2f} " + " ".join(cells))
+    for axle, ivs in rep.protocol_coexistence_kmh.items():
+        txt = ", ".join(f"{lo:g}-{hi:g}" for lo, hi in ivs) or "none"
+        print(f"{axle}: protocol coexistence {txt} km/h; max swing {rep.max_swing_deg[axle]:.3f}°")
+    if any(not c for row in rep.converged for c in row):
+        print("* not converged within the time cap")
+    for f in rep.failures:
+        print(f"failed: {f.speed_kmh:g} km/h, {f.excitation_deg:g}°: {f.reason}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="shimmy", description="Shimmy design tool")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    m = sub.add_parser("models", help="list models and their parameters")
+    m.add_argument("-v", "--verbose", action="store_true", help="show every parameter")
+    m.set_defaults(func=cmd_models)
+
+    s = sub.add_parser("sweep", help="amplitude vs speed for a list of initial excitations")
+    _common(s)
+    s.add_argument("--speeds", default="5:100:0.5", help="km/h: lo:hi:step or a,b,c")
+    s.add_argument("--excitations", default="2,10", help="initial kingpin excitations (deg)")
+    s.add_argument("--plot", help="write the bifurcation diagram to FILE.png or FILE.svg")
+    s.set_defaults(func=cmd_sweep)
+    return ap
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", default="dual_axle_9dof", help="model name (see: shimmy models)")
+    p.add_argument("--mu", help="road adhesion: one value for all wheels or one per wheel")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override a parameter (edge name and unit, e.g. caster_deg=2)")  # fmt: skip
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--progress", dest="progress", action="store_true", default=None,
+                   help="always show the progress bar on stderr")  # fmt: skip
+    g.add_argument("--no-progress", dest="progress", action="store_false")
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ShimmyError as exc:
+        print(f"shimmy: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,245 @@
+"""The papers' speed-sweep protocol: steady amplitude vs speed for a list of initial excitations.
+
+``run_sweep`` builds one ensemble of cases (speeds × excitations × adhesion), runs it in chunks
+through the compiled simulator and derives the protocol metrics: protocol coexistence intervals
+per axle (speeds where the excitations end on different attractors) and the max swing per axle.
+:class:`SweepReport` is the one schema of a sweep result: the CLI prints it, the service returns
+it (its pydantic model is derived from this dataclass).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .errors import ParameterError
+from .model import KMH, Model
+from .params import ParamSet
+from .simulate import DT, steady_state
+
+__all__ = [
+    "SweepReport",
+    "CaseFailure",
+    "run_sweep",
+    "protocol_coexistence",
+    "intervals_from_mask",
+    "parse_range",
+    "edge_output",
+]
+
+#: Two excitations end on different attractors when amplitudes differ by more than
+#: max(COEX_ABS_DEG, COEX_REL * larger amplitude).
+COEX_ABS_DEG = 0.05
+COEX_REL = 0.05
+#: Work cap of one sweep call (cases), protects a worker from an absurd grid.
+MAX_CASES = 20000
+
+
+@dataclass
+class CaseFailure:
+    """A case that did not give an amplitude: where and why."""
+
+    speed_kmh: float
+    excitation_deg: float
+    reason: str
+
+
+@dataclass
+class SweepReport:
+    """Result of a speed sweep (edge units: km/h, degrees).
+
+    amplitude_deg[wheel][i][j]: steady amplitude of ``wheel`` at speeds_kmh[i] for
+    excitations_deg[j], in the measure ``amplitude_measure`` ("max_abs": max|θ| over the final
+    window; "half_p2p": half peak-to-peak); None where the case failed (see ``failures``).
+    converged[i][j]: the last two windows agreed. protocol_coexistence_kmh[axle]: list of
+    [lo, hi] speed intervals (km/h) where excitations end on different attractors.
+    max_swing_deg[axle]: largest amplitude of the axle's wheels over the sweep.
+    output_amplitudes[name]: other recorded signals (vehicle-level), with their unit.
+    simulated_s[i][j]: simulated time of the case (s), longer where convergence was slow.
+    """
+
+    model: str
+    mu: list[float]
+    speeds_kmh: list[float]
+    excitations_deg: list[float]
+    amplitude_measure: str
+    amplitude_deg: dict[str, list[list[float | None]]]
+    converged: list[list[bool]]
+    status: list[list[str]]
+    protocol_coexistence_kmh: dict[str, list[list[float]]]
+    max_swing_deg: dict[str, float]
+    output_amplitudes: dict[str, dict[str, object]] = field(default_factory=dict)
+    failures: list[CaseFailure] = field(default_factory=list)
+    parameters: dict[str, float] = field(default_factory=dict)
+    simulated_s: list[list[float]] = field(default_factory=list)
+    cases: int = 0
+    wall_seconds: float = 0.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def parse_range(text: str, name: str = "speeds") -> list[float]:
+    """Parse "lo:hi:step" (inclusive), "lo:hi" (step 1) or "a,b,c" into a list of floats."""
+    try:
+        if ":" in text:
+            parts = [float(t) for t in text.split(":")]
+            if len(parts) == 2:
+                parts.append(1.0)
+            lo, hi, step = parts
+            if step <= 0 or hi < lo:
+                raise ValueError
+            n = int(math.floor((hi - lo) / step + 1e-9)) + 1
+            vals = [round(lo + k * step, 10) for k in range(n)]
+        else:
+            vals = [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise ParameterError(name, f"cannot parse {text!r}: use lo:hi:step or a,b,c") from None
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise ParameterError(name, f"no finite values in {text!r}")
+    return vals
+
+
+def intervals_from_mask(speeds: Sequence[float], mask: Sequence[bool]) -> list[list[float]]:
+    """Contiguous runs of True over a speed grid → [[first, last], ...] (grid values)."""
+    out: list[list[float]] = []
+    start = None
+    for i, m in enumerate(mask):
+        if m and start is None:
+            start = i
+        if (not m or i == len(mask) - 1) and start is not None:
+            end = i if m else i - 1
+            out.append([float(speeds[start]), float(speeds[end])])
+            start = None
+    return out
+
+
+def protocol_coexistence(amp_deg: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Per speed: do the excitations end on different attractors?
+
+    amp_deg: (n_speeds, n_exc, n_wheels) amplitudes (deg) of one axle; valid: same shape[:2].
+    Returns (n_speeds,) bool: some pair of valid excitations differs in some wheel by more than
+    max(COEX_ABS_DEG, COEX_REL × larger).
+    """
+    ns, ne, _ = amp_deg.shape
+    flag = np.zeros(ns, dtype=bool)
+    for a in range(ne):
+        for b in range(a + 1, ne):
+            both = valid[:, a] & valid[:, b]
+            big = np.maximum(amp_deg[:, a], amp_deg[:, b])
+            diff = np.abs(amp_deg[:, a] - amp_deg[:, b])
+            flag |= both & np.any(diff > np.maximum(COEX_ABS_DEG, COEX_REL * big), axis=1)
+    return flag
+
+
+_EDGE = {"rad": ("deg", 180.0 / math.pi), "rad/s": ("deg/s", 180.0 / math.pi)}
+
+
+def edge_output(unit: str) -> tuple[str, float]:
+    """Edge unit and factor for an output's SI unit (rad → deg, rad/s → deg/s, else as is)."""
+    return _EDGE.get(unit, (unit, 1.0))
+
+
+def run_sweep(
+    model: Model,
+    ps: ParamSet,
+    speeds_kmh: Sequence[float],
+    excitations_deg: Sequence[float] = (2.0, 10.0),
+    mu: float | Sequence[float] | None = None,
+    dt: float = DT,
+    t_min: float = 30.0,
+    t_max: float = 120.0,
+    progress: Callable[[float], None] | None = None,
+    nthreads: int | None = None,
+    chunk_cases: int | None = None,
+) -> SweepReport:
+    """Run the sweep protocol; see :class:`SweepReport` for the result."""
+    t0 = time.perf_counter()
+    speeds = [float(v) for v in speeds_kmh]
+    excs = [float(a) for a in excitations_deg]
+    if not speeds:
+        raise ParameterError("speeds_kmh", "empty speed list")
+    if not excs:
+        raise ParameterError("excitations_deg", "empty excitation list")
+    for v in speeds:
+        if not (math.isfinite(v) and 0.0 <= v <= 400.0):
+            raise ParameterError("speeds_kmh", f"{v} km/h outside [0, 400] km/h")
+    for a in excs:
+        if not (math.isfinite(a) and 0.0 < abs(a) <= 45.0):
+            raise ParameterError("excitations_deg", f"{a} deg outside (0, 45] deg")
+    n = len(speeds) * len(excs)
+    if n > MAX_CASES:
+        raise ParameterError("speeds_kmh", f"{n} cases exceed the cap of {MAX_CASES}")
+    ps = model.with_adhesion(ps, mu)
+    x0 = np.array([model.excite(math.radians(a), ps) for _ in speeds for a in excs])
+    p = np.array([model.pvec(ps, v * KMH) for v in speeds for _ in excs])
+
+    chunk = chunk_cases or max(16, int(math.ceil(n / 20)))
+    parts = []
+    for k in range(0, n, chunk):
+        parts.append(steady_state(model, x0[k : k + chunk], p[k : k + chunk], dt=dt,
+                                  t_min=t_min, t_max=t_max, nthreads=nthreads))  # fmt: skip
+        if progress is not None:
+            progress(min(1.0, (k + chunk) / n))
+    amp = np.concatenate([s.amplitude if model.amplitude_measure == "max_abs" else s.half_p2p
+                          for s in parts])  # fmt: skip
+    conv = np.concatenate([s.converged for s in parts])
+    failed = np.concatenate([s.failed for s in parts])
+    msgs = [m for s in parts for m in s.message]
+    t_end = np.concatenate([s.t_end for s in parts])
+    shape = (len(speeds), len(excs))
+    amp = amp.reshape(shape + (model.ny,))
+    valid = ~failed.reshape(shape)
+
+    amp_deg: dict[str, list[list[float | None]]] = {}
+    nw = len(model.wheels)
+    for j, w in enumerate(model.wheels):
+        a = np.degrees(amp[:, :, j])
+        amp_deg[w] = [[float(a[i, e]) if valid[i, e] else None for e in range(shape[1])]
+                      for i in range(shape[0])]  # fmt: skip
+    outputs: dict[str, dict[str, object]] = {}
+    for j, name in enumerate(model.output_names[nw:], start=nw):
+        unit, fac = edge_output(model.output_units.get(name, "-"))
+        a = amp[:, :, j] * fac
+        outputs[name] = {
+            "unit": unit,
+            "values": [
+                [float(a[i, e]) if valid[i, e] else None for e in range(shape[1])]
+                for i in range(shape[0])
+            ],  # fmt: skip
+        }
+    coex: dict[str, list[list[float]]] = {}
+    swing: dict[str, float] = {}
+    for axle, wheels in model.axles.items():
+        idx = [model.wheels.index(w) for w in wheels]
+        a = np.degrees(amp[:, :, idx])
+        coex[axle] = intervals_from_mask(speeds, protocol_coexistence(a, valid))
+        swing[axle] = float(np.max(np.where(valid[:, :, None], a, 0.0)))
+    failures = [
+        CaseFailure(speeds[i], excs[e], msgs[i * shape[1] + e])
+        for i in range(shape[0])
+        for e in range(shape[1])
+        if not valid[i, e]
+    ]
+    return SweepReport(
+        model=model.name,
+        mu=[ps.values[k] for k in model.adhesion_params],
+        speeds_kmh=speeds,
+        excitations_deg=excs,
+        amplitude_measure=model.amplitude_measure,
+        amplitude_deg=amp_deg,
+        converged=conv.reshape(shape).tolist(),
+        status=[[msgs[i * shape[1] + e] for e in range(shape[1])] for i in range(shape[0])],
+        protocol_coexistence_kmh=coex,
+        max_swing_deg=swing,
+        output_amplitudes=outputs,
+        failures=failures,
+        parameters=ps.edge_dict(),
+        simulated_s=t_end.reshape(shape).tolist(),
+        cases=n,
+        wall_seconds=time.perf_counter() - t0,
+    )
