@@ -1,4 +1,4 @@
-"""Command-line interface ``shimmy`` (sweep; further subcommands arrive with their issues).
+"""Command-line interface ``shimmy``: models, sweep, and the subcommands of app.commands.*.
 
 Edge units: speeds in km/h, angles in degrees (``caster_deg``); values given with ``--set`` use
 the parameter's edge name and unit as listed by ``shimmy models``.
@@ -7,9 +7,9 @@ the parameter's edge name and unit as listed by ``shimmy models``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
-from collections.abc import Callable
 
 from dynamics import ParameterError, ShimmyError, get_model, list_models
 from dynamics.sweep import parse_range
@@ -131,6 +131,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--excitations", default="2,10", help="initial kingpin excitations (deg)")
     s.add_argument("--plot", help="write the bifurcation diagram to FILE.png or FILE.svg")
     s.set_defaults(func=cmd_sweep)
+    for name in PLUGINS:
+        try:
+            mod = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        mod.register(sub, _common)
     return ap
 
 
@@ -146,7 +154,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     g.add_argument("--no-progress", dest="progress", action="store_false")
 
 
-COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {}
+#: Modules that add subcommands: each defines register(subparsers, add_common_options).
+PLUGINS = ("app.commands.analyze", "app.commands.recommend", "app.commands.serve",
+           "app.commands.map")  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -24,6 +24,7 @@ from .simulate import DT, steady_state
 __all__ = [
     "SweepReport",
     "CaseFailure",
+    "OutputAmplitude",
     "run_sweep",
     "protocol_coexistence",
     "intervals_from_mask",
@@ -46,6 +47,14 @@ class CaseFailure:
     speed_kmh: float
     excitation_deg: float
     reason: str
+
+
+@dataclass
+class OutputAmplitude:
+    """Amplitudes of a non-wheel recorded signal: values[i][j] per speed and excitation."""
+
+    unit: str
+    values: list[list[float | None]]
 
 
 @dataclass
@@ -72,7 +81,7 @@ class SweepReport:
     status: list[list[str]]
     protocol_coexistence_kmh: dict[str, list[list[float]]]
     max_swing_deg: dict[str, float]
-    output_amplitudes: dict[str, dict[str, object]] = field(default_factory=dict)
+    output_amplitudes: dict[str, OutputAmplitude] = field(default_factory=dict)
     failures: list[CaseFailure] = field(default_factory=list)
     parameters: dict[str, float] = field(default_factory=dict)
     simulated_s: list[list[float]] = field(default_factory=list)
@@ -201,7 +210,7 @@ def run_sweep(
         a = np.degrees(amp[:, :, j])
         amp_deg[w] = [[float(a[i, e]) if valid[i, e] else None for e in range(shape[1])]
                       for i in range(shape[0])]  # fmt: skip
-    outputs: dict[str, dict[str, object]] = {}
+    outputs: dict[str, OutputAmplitude] = {}
     for j, name in enumerate(model.output_names[nw:], start=nw):
         unit, fac = edge_output(model.output_units.get(name, "-"))
         a = amp[:, :, j] * fac
