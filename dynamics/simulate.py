@@ -158,13 +158,13 @@ def steady_state(
                        max_seconds=max_seconds)  # fmt: skip
         t_end[active] += res.window_max.shape[1] * res.window
         xf[active] = res.xf
-        a = _window_amp(res.window_max, res.window_min)
-        last, prev = a[:, -1, :], a[:, -2, :] if a.shape[1] > 1 else a[:, -1, :]
         ok = res.ok
-        amp[active] = np.where(ok[:, None], last, 0.0)
-        hp2p[active] = np.where(
-            ok[:, None], 0.5 * (res.window_max[:, -1, :] - res.window_min[:, -1, :]), 0.0
-        )
+        wmax = np.where(ok[:, None, None], res.window_max, 0.0)  # failed cases carry +-inf
+        wmin = np.where(ok[:, None, None], res.window_min, 0.0)
+        a = _window_amp(wmax, wmin)
+        last, prev = a[:, -1, :], a[:, -2, :] if a.shape[1] > 1 else a[:, -1, :]
+        amp[active] = last
+        hp2p[active] = 0.5 * (wmax[:, -1, :] - wmin[:, -1, :])
         w_last, w_prev = last[:, :nw], prev[:, :nw]
         agree = np.all(np.abs(w_last - w_prev) <= atol + rtol * w_last, axis=1)
         decayed = np.all((w_last < floor) & (w_prev < floor), axis=1)
