@@ -17,7 +17,16 @@ import numpy as np
 from .csim import STATUS_BOUND, STATUS_NONFINITE, STATUS_OK, STATUS_TIMEOUT, load_library
 from .model import Model
 
-__all__ = ["EnsembleResult", "SteadyState", "simulate", "steady_state", "trajectory", "DT"]
+__all__ = [
+    "DT",
+    "CaseGrid",
+    "EnsembleResult",
+    "SteadyState",
+    "case_grid",
+    "simulate",
+    "steady_state",
+    "trajectory",
+]
 
 #: Default RK4 step (s): adequate per the spec (errors ~1e-5 deg; RK4 diverges at 4 ms).
 DT = 1e-3
@@ -34,6 +43,41 @@ def _threads(nthreads: int | None) -> int:
         return nthreads
     env = os.environ.get("SHIMMY_THREADS")
     return int(env) if env else (os.cpu_count() or 1)
+
+
+@dataclass
+class CaseGrid:
+    """Cases of an ensemble: the product variants × adhesion sets × speeds × excitations.
+
+    x0 (n, nx), p (n, np_full); index (n, 4) gives for each case the position in
+    (variants, mu_sets, speeds, excitations); shape is the length of each axis.
+    """
+
+    x0: np.ndarray
+    p: np.ndarray
+    index: np.ndarray
+    shape: tuple[int, int, int, int]
+
+    def reshape(self, values: np.ndarray) -> np.ndarray:
+        """(n, ...) per-case values → (variants, mu_sets, speeds, excitations, ...)."""
+        return values.reshape(self.shape + values.shape[1:])
+
+
+def case_grid(model: Model, variants, speeds_ms, excitations_rad, mu_sets=(None,)) -> CaseGrid:
+    """Build the ensemble of every combination (variants: ParamSets; mu_sets: one μ for all
+    wheels, a per-wheel sequence, or None to keep each variant's adhesion)."""
+    x0, p, idx = [], [], []
+    for a, ps in enumerate(variants):
+        for b, mu in enumerate(mu_sets):
+            psm = model.with_adhesion(ps, mu)
+            for c, v in enumerate(speeds_ms):
+                pv = model.pvec(psm, float(v))
+                for d, amp in enumerate(excitations_rad):
+                    x0.append(model.excite(float(amp), psm))
+                    p.append(pv)
+                    idx.append((a, b, c, d))
+    shape = (len(variants), len(mu_sets), len(speeds_ms), len(excitations_rad))
+    return CaseGrid(np.array(x0), np.array(p), np.array(idx, dtype=int), shape)
 
 
 @dataclass

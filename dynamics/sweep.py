@@ -19,7 +19,7 @@ import numpy as np
 from .errors import ParameterError
 from .model import KMH, Model
 from .params import ParamSet
-from .simulate import DT, steady_state
+from .simulate import DT, case_grid, steady_state
 
 __all__ = [
     "SweepReport",
@@ -184,8 +184,8 @@ def run_sweep(
     if n > MAX_CASES:
         raise ParameterError("speeds_kmh", f"{n} cases exceed the cap of {MAX_CASES}")
     ps = model.with_adhesion(ps, mu)
-    x0 = np.array([model.excite(math.radians(a), ps) for _ in speeds for a in excs])
-    p = np.array([model.pvec(ps, v * KMH) for v in speeds for _ in excs])
+    grid = case_grid(model, [ps], [v * KMH for v in speeds], [math.radians(a) for a in excs])
+    x0, p = grid.x0, grid.p
 
     chunk = chunk_cases or max(16, int(math.ceil(n / 20)))
     parts = []
