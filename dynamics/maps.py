@@ -112,6 +112,7 @@ def run_map(
     executor: Executor | None = None,
     progress=None,
     cancel=None,
+    chunk_cases: int | None = None,
     **options,
 ) -> MapReport:
     """Compute a map over x × y (see module doc). ``speeds_kmh`` is required unless an axis is
@@ -145,7 +146,8 @@ def run_map(
     x0a, pa = np.array(x0), np.array(p)
     executor = executor or InlineExecutor()
     workers = getattr(executor, "workers", 2)
-    chunks = make_chunks(model.name, x0a, pa, chunk_size(n, workers), **options)
+    size = chunk_cases or chunk_size(n, workers)
+    chunks = make_chunks(model.name, x0a, pa, size, **options)
     res = merge(executor.map(run_chunk, chunks, progress=progress, cancel=cancel))
     amp_all = res.amplitude if model.amplitude_measure == "max_abs" else res.half_p2p
     shape = (len(y.values), len(x.values), n_speed, len(excs))
