@@ -347,69 +347,90 @@ def find_hopf_points(
         raise ParameterError("n_grid", f"must be >= 2, got {n_grid}")
     speeds = np.linspace(v_min_ms, v_max_ms, int(n_grid))
     h = speeds[1] - speeds[0]
-    sym = _sym(model)
     pm = _pfull(model, ps, v_min_ms, friction)[:-1]
-    x0 = np.zeros(model.nx)
     points: list[HopfPoint] = []
     for k, la, lb in _scan(model, ps, speeds, friction):
         s = la.real / (la.real - lb.real)
-        v_est = float(speeds[k] + s * h)
-        om_est = float(la.imag + s * (lb.imag - la.imag))
-        lost = lb.real > la.real
-        base = dict(friction=friction, state_names=model.state_names)
-        lam, vec = np.linalg.eig(_jac(model, np.append(pm, v_est)))
-        j = int(np.argmin(np.abs(lam - 1j * om_est)))
-        z, it, err = _newton(sym, pm, v_est, lam[j].imag, vec[:, j], tol, max_iter)
-        v, om = float(z[0]), float(z[1])
-        if not err and not (speeds[k] - 0.5 * h <= v <= speeds[k + 1] + 0.5 * h):
-            err = f"Newton left the grid bracket (v = {v:.6g} m/s)"
-        if not err and om <= 0:
-            err = f"Newton converged to a non-positive frequency ({om:.3g} rad/s)"
-        if err:
-            points.append(HopfPoint(
-                v_est, v_est / KMH, om_est, om_est / (2 * math.pi),
-                direction="stability_lost" if lost else "stability_regained",
-                first_lyapunov=None, kind=None, converged=False, iterations=it,
-                message=f"Newton failed: {err}; speed and omega are grid estimates", **base,
-            ))  # fmt: skip
-            continue
-        pv = np.append(pm, v)
-        a = _jac(model, pv)
-        q, padj = _normalise(z[2 : 2 + model.nx] + 1j * z[2 + model.nx :], _eigvecs(a, om)[1])
-        dre = float(np.vdot(padj, np.asarray(sym.jac0_v(pv)) @ q).real)
-        lam = np.linalg.eigvals(a)
-        pair = np.argsort(np.abs(np.abs(lam.imag) - om) + np.abs(lam.real))[:2]
-        rest = np.delete(lam, pair)
-        n_unst = int(np.sum(rest.real > 1e-9 * (1.0 + np.abs(rest))))
-        msg = f"converged in {it} Newton iterations"
-        try:
-            l1, scale = _lyapunov(sym.forms, x0, pv, a, om, q, padj)
-        except np.linalg.LinAlgError:
-            l1, scale = None, 0.0
-            msg += "; l1 not computed: Jacobian singular (another eigenvalue at 0)"
-        kind = None
-        if l1 is not None:
-            degenerate = abs(l1) <= degenerate_rtol * scale
-            kind = "degenerate" if degenerate else ("supercritical" if l1 < 0 else "subcritical")
-        if friction == "included" and any(pv[model.index(n)] for n in model.friction_params):
-            msg += "; friction included: l1 ignores the |θ̇| kink of the friction law at x = 0"
-        points.append(HopfPoint(
-            v, v / KMH, om, om / (2 * math.pi),
-            direction="stability_lost" if (dre > 0 if dre != 0 else lost) else "stability_regained",
-            first_lyapunov=l1, kind=kind, converged=True, message=msg, dre_dv=dre,
-            other_unstable=n_unst, iterations=it, eigenvector=q, adjoint=padj, **base,
-        ))  # fmt: skip
+        guess = (float(speeds[k] + s * h), float(la.imag + s * (lb.imag - la.imag)))
+        bracket = (speeds[k] - 0.5 * h, speeds[k + 1] + 0.5 * h)
+        hp = _refine(model, pm, friction, guess, lb.real > la.real, bracket, tol, max_iter)
+        if hp.converged:
+            _classify(model, hp, pm, friction, degenerate_rtol)
+        points.append(hp)
     points.sort(key=lambda hp: hp.speed)
     unique: list[HopfPoint] = []
-    for hp in points:  # a Hopf point on a grid node can be bracketed twice
-        if unique and hp.converged and unique[-1].converged:
-            prev = unique[-1]
-            if abs(hp.speed - prev.speed) <= 1e-8 * (1 + hp.speed) and abs(
-                hp.omega - prev.omega
-            ) <= 1e-8 * (1 + hp.omega):
-                continue
+    for hp in points:  # Newton may reach one point from two neighbouring brackets
+        prev = unique[-1] if unique else None
+        if (
+            prev
+            and hp.converged
+            and prev.converged
+            and math.isclose(hp.speed, prev.speed, rel_tol=1e-8)
+            and math.isclose(hp.omega, prev.omega, rel_tol=1e-8)
+        ):
+            continue
         unique.append(hp)
     return unique
+
+
+def _refine(model, pm, friction, guess, lost, bracket, tol, max_iter) -> HopfPoint:
+    """Newton refinement of a grid estimate (v, ω); a failure is returned, not raised."""
+    v_est, om_est = guess
+    lam, vec = np.linalg.eig(_jac(model, np.append(pm, v_est)))
+    j = int(np.argmin(np.abs(lam - 1j * om_est)))
+    z, it, err = _newton(_sym(model), pm, v_est, lam[j].imag, vec[:, j], tol, max_iter)
+    v, om = float(z[0]), float(z[1])
+    if not err and not bracket[0] <= v <= bracket[1]:
+        err = f"Newton left the grid bracket (v = {v:.6g} m/s)"
+    if not err and om <= 0:
+        err = f"Newton converged to a non-positive frequency ({om:.3g} rad/s)"
+    if err:
+        v, om = v_est, om_est
+    w = z[2 : 2 + model.nx] + 1j * z[2 + model.nx :]
+    return HopfPoint(
+        speed=v,
+        speed_kmh=v / KMH,
+        omega=om,
+        frequency_hz=om / (2 * math.pi),
+        friction=friction,
+        direction="stability_lost" if lost else "stability_regained",
+        first_lyapunov=None,
+        kind=None,
+        converged=not err,
+        message=f"Newton failed: {err}; speed and omega are grid estimates"
+        if err
+        else f"converged in {it} Newton iterations",
+        iterations=it,
+        eigenvector=None if err else w / np.linalg.norm(w),
+        state_names=model.state_names,
+    )
+
+
+def _classify(model: Model, hp: HopfPoint, pm, friction: str, degenerate_rtol: float) -> None:
+    """Fill adjoint, dre_dv, direction, other_unstable, first_lyapunov and kind of hp."""
+    sym = _sym(model)
+    pv = np.append(pm, hp.speed)
+    a = _jac(model, pv)
+    q, padj = _normalise(hp.eigenvector, _eigvecs(a, hp.omega)[1])
+    hp.eigenvector, hp.adjoint = q, padj
+    hp.dre_dv = float(np.vdot(padj, np.asarray(sym.jac0_v(pv)) @ q).real)
+    if hp.dre_dv != 0:
+        hp.direction = "stability_lost" if hp.dre_dv > 0 else "stability_regained"
+    lam = np.linalg.eigvals(a)
+    rest = np.delete(lam, np.argsort(np.abs(lam - 1j * hp.omega) * np.abs(lam + 1j * hp.omega))[:2])
+    hp.other_unstable = int(np.sum(rest.real > 1e-9 * (1.0 + np.abs(rest))))
+    try:
+        l1, scale = _lyapunov(sym.forms, np.zeros(model.nx), pv, a, hp.omega, q, padj)
+    except np.linalg.LinAlgError:
+        hp.message += "; l1 not computed: Jacobian singular (another eigenvalue at 0)"
+        return
+    hp.first_lyapunov = l1
+    if abs(l1) <= degenerate_rtol * scale:
+        hp.kind = "degenerate"
+    else:
+        hp.kind = "supercritical" if l1 < 0 else "subcritical"
+    if friction == "included" and any(pv[model.index(n)] for n in model.friction_params):
+        hp.message += "; friction included: l1 ignores the |θ̇| kink of the friction law at x = 0"
 
 
 def small_cycle_amplitude(hopf: HopfPoint, speed_ms: float) -> np.ndarray | None:
