@@ -59,21 +59,22 @@ class ParamSpec:
     def from_edge(self, value_edge: float) -> float:
         return value_edge * self.edge_factor
 
-    def check(self, value: float) -> float:
-        """Return ``value`` (SI) as float or raise :class:`ParameterError` naming the parameter."""
+    def check(self, value: float, field: str | None = None) -> float:
+        """Return ``value`` (SI) as float or raise :class:`ParameterError` naming ``field``
+        (default: the edge name)."""
+        field = field or self.edge_name
         try:
             value = float(value)
         except (TypeError, ValueError):
-            raise ParameterError(self.name, f"not a number: {value!r}") from None
+            raise ParameterError(field, f"not a number: {value!r}") from None
         if not math.isfinite(value):
-            raise ParameterError(self.name, f"must be finite, got {value}")
+            raise ParameterError(field, f"must be finite, got {value}")
         if not (self.lo <= value <= self.hi):
             lo, hi = self.to_edge(self.lo), self.to_edge(self.hi)
             unit = self.edge_unit or self.unit
             u = "" if unit == "-" else f" {unit}"
             raise ParameterError(
-                self.edge_name if self.edge_unit else self.name,
-                f"{self.to_edge(value):g}{u} outside valid range [{lo:g}, {hi:g}]{u}",
+                field, f"{self.to_edge(value):g}{u} outside valid range [{lo:g}, {hi:g}]{u}"
             )
         return value
 
@@ -116,7 +117,7 @@ class ParamSet:
                 v = float(value)
             except (TypeError, ValueError):
                 raise ParameterError(name, f"not a number: {value!r}") from None
-            self.values[spec.name] = spec.check(v * factor)
+            self.values[spec.name] = spec.check(v * factor, field=name)
         return self
 
     def copy(self, **overrides: float) -> ParamSet:
