@@ -21,7 +21,7 @@ Interpretation decisions (where the spec leaves room):
 2. Load transfer is switched off by its physical parameters ``K_phif = C_phif = h_rf = 0``
    (then DeltaF_z = 0); no separate switch parameter exists.
 3. Lift-off guard: F_y = 0 when F_z < 10 N; the magic formula is evaluated at max(F_z, 10 N) so
-   neither branch produces a NaN (if_else of CasADi is not short-circuit in derivatives). The
+   no inf/NaN is formed even in the discarded branch or its derivatives. The
    kingpin moment of the vertical load M_z uses F_z unclipped, as written in section 6.
 4. ``friction_law``: values < 0.5 select the smoothed Stribeck law (default 0), values >= 0.5
    the hysteretic law of 7.5 (use 1); one compiled function serves both via ``if_else``.
@@ -38,6 +38,15 @@ Interpretation decisions (where the spec leaves room):
 9. :func:`energy` returns T2 + U: the spec's T without the gyroscopic term, which is linear in
    the rates, does no work and drops out of the energy (Jacobi) integral; at v = 0 it is zero,
    so there E = T + U exactly. The lateral velocity is Y' = v_y + v psi.
+10. Linearisation uses the exact CasADi Jacobian instead of central differences. At x = 0 the
+    16x16 Jacobian is block-triangular in the memory states (eigenvalue -1/tau_f, double), so
+    its other eigenvalues are those of the spec's 14x14 block.
+11. "max Re(lambda) = -1.14 1/s" with friction included (10.2) is read as the maximum over a
+    scan from 2 km/h: it is attained at the lowest speed by a slow real body mode whose decay
+    rate grows with v; at 30-200 km/h the margin is about -2.4 to -4.7 1/s.
+12. State bounds (divergence detection of the simulator) are this module's choice: kingpin and
+    slip angles pi/2, linkage angles 3 rad, roll 1 rad, rates 1e3 rad/s, v_y 50 m/s,
+    r 20 rad/s, memory states 1e7 rad/s^2.
 """
 
 from __future__ import annotations
@@ -93,15 +102,28 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("K_phif", "N·m/rad", 6.6e4, 0.0, 1e7, "front share of roll stiffness", "stiffness", "K_φf"),
     _p("k_tr", "N/m", 1.0e6, 1e3, 1e9, "tie rod stiffness (each)", "stiffness"),
     _p("k_m", "N/m", 2.0e6, 1e3, 1e9, "relay rod stiffness", "stiffness"),
-    _p("k_s", "N·m/rad", 13000.0, 500.0, 5e5,
-       "gear/torsion bar/column stiffness at the sector shaft (design variable)",
-       "stiffness"),  # fmt: skip
+    _p(
+        "k_s",
+        "N·m/rad",
+        13000.0,
+        500.0,
+        5e5,
+        "gear/torsion bar/column stiffness at the sector shaft (design variable)",
+        "stiffness",
+    ),
     _p("k_r", "N·m/rad", 500.0, 0.0, 1e6, "idler-arm bush torsional stiffness", "stiffness"),
     # --- damping
     _p("C_phi", "N·m·s/rad", 5000.0, 0.0, 1e6, "total roll damping", "damping", "C_φ"),
     _p("C_phif", "N·m·s/rad", 3000.0, 0.0, 1e6, "front share of roll damping", "damping", "C_φf"),
-    _p("c_k", "N·m·s/rad", 27.0, 0.0, 1e4,
-       "equivalent viscous kingpin damping (design variable)", "damping"),  # fmt: skip
+    _p(
+        "c_k",
+        "N·m·s/rad",
+        27.0,
+        0.0,
+        1e4,
+        "equivalent viscous kingpin damping (design variable)",
+        "damping",
+    ),
     _p("c_tr", "N·s/m", 100.0, 0.0, 1e6, "tie rod damping (each)", "damping"),
     _p("c_m", "N·s/m", 100.0, 0.0, 1e6, "relay rod damping", "damping"),
     _p("c_s", "N·m·s/rad", 15.0, 0.0, 1e5, "steering assembly damping", "damping"),
@@ -113,10 +135,28 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("B_f", "m", 1.55, 0.5, 4.0, "front track", "geometry"),
     _p("h_rf", "m", 0.08, -0.3, 1.0, "front roll centre height", "geometry"),
     _p("R", "m", 0.34, 0.1, 2.0, "loaded tyre radius", "geometry"),
-    _p("caster", "rad", 5.0 * DEG, 0.0, 15.0 * DEG,
-       "kingpin caster angle γ (design variable)", "geometry", "γ", "deg"),  # fmt: skip
-    _p("beta", "rad", 12.0 * DEG, 0.0, 25.0 * DEG,
-       "kingpin inclination angle β", "geometry", "β", "deg"),  # fmt: skip
+    _p(
+        "caster",
+        "rad",
+        5.0 * DEG,
+        0.0,
+        15.0 * DEG,
+        "kingpin caster angle γ (design variable)",
+        "geometry",
+        "γ",
+        "deg",
+    ),
+    _p(
+        "beta",
+        "rad",
+        12.0 * DEG,
+        0.0,
+        25.0 * DEG,
+        "kingpin inclination angle β",
+        "geometry",
+        "β",
+        "deg",
+    ),
     _p("l_s", "m", 0.02, -0.15, 0.15, "scrub radius at the ground", "geometry"),
     _p("a_k", "m", 0.15, 0.02, 1.0, "steering (knuckle) arm length", "geometry"),
     _p("r_s", "m", 0.18, 0.02, 1.0, "pitman arm length", "geometry"),
@@ -145,8 +185,15 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("mu_r", "-", 1.0, 0.1, 1.2, "road adhesion, rear axle", "adhesion", "μ_r"),
     # --- friction
     _p("M", "N·m", 1.5, 0.0, 1e4, "kingpin friction torque amplitude (tuned)", "friction"),
-    _p("friction_law", "-", 0.0, 0.0, 1.0,
-       "kingpin friction law: 0 smoothed Stribeck, 1 hysteretic", "friction"),  # fmt: skip
+    _p(
+        "friction_law",
+        "-",
+        0.0,
+        0.0,
+        1.0,
+        "kingpin friction law: 0 smoothed Stribeck, 1 hysteretic",
+        "friction",
+    ),
     _p("mu_k", "-", 0.3, 0.01, 2.0, "kinetic friction coefficient", "friction", "μ_k"),
     _p("mu_s", "-", 0.5, 0.01, 2.0, "static friction coefficient (Stribeck)", "friction", "μ_s"),
     _p("kappa", "s/rad", 4.6, 0.0, 1e3, "Stribeck decay rate", "friction", "κ"),
@@ -155,10 +202,26 @@ PARAMS: tuple[ParamSpec, ...] = (
     _p("mu_sd", "-", 0.38, 0.01, 2.0, "hysteretic: decelerating-branch peak", "friction", "μ_sd"),
     _p("v_a", "rad/s", 0.217, 1e-3, 100.0, "hysteretic: accelerating decay rate", "friction"),
     _p("v_d", "rad/s", 0.08, 1e-3, 100.0, "hysteretic: decelerating decay rate", "friction"),
-    _p("eps_h", "rad²/s³", 0.05, 1e-6, 1e3, "hysteretic: branch-switch smoothing", "friction",
-       "ε_h"),  # fmt: skip
-    _p("tau_f", "s", 2e-3, 5e-4, 1.0, "hysteretic: acceleration filter time constant",
-       "friction", "τ_f"),  # fmt: skip
+    _p(
+        "eps_h",
+        "rad²/s³",
+        0.05,
+        1e-6,
+        1e3,
+        "hysteretic: branch-switch smoothing",
+        "friction",
+        "ε_h",
+    ),
+    _p(
+        "tau_f",
+        "s",
+        2e-3,
+        5e-4,
+        1.0,
+        "hysteretic: acceleration filter time constant",
+        "friction",
+        "τ_f",
+    ),
 )
 
 STATES: tuple[str, ...] = (
@@ -326,9 +389,22 @@ MODEL = register(
         design_variables=("caster", "k_s", "c_k"),
         presets={"reference_light_truck": {}},
         state_bounds=(
-            math.pi / 2, math.pi / 2, 3.0, 3.0, 1.0,
-            1e3, 1e3, 1e3, 1e3, 1e3,
-            50.0, 20.0, math.pi / 2, math.pi / 2, 1e7, 1e7,
+            math.pi / 2,
+            math.pi / 2,
+            3.0,
+            3.0,
+            1.0,
+            1e3,
+            1e3,
+            1e3,
+            1e3,
+            1e3,
+            50.0,
+            20.0,
+            math.pi / 2,
+            math.pi / 2,
+            1e7,
+            1e7,
         ),  # fmt: skip
         output_units=OUTPUT_UNITS,
         amplitude_measure="half_p2p",
@@ -353,7 +429,6 @@ def energy(x: np.ndarray, ps: ParamSet, v: float = 0.0, psi: np.ndarray | float 
     work; zero at v = 0). Y' = v_y + v psi, psi (rad) being the yaw angle. Returns (k,).
     """
     p = _np_params(ps)
-    d = derived(p, sin=np.sin)
     thL, thR, ds, dr, phi, wL, wR, wds, wdr, wphi, vy, r = _cols(x)[:12]
     yd = vy + v * np.asarray(psi)
     T = (
@@ -365,7 +440,11 @@ def energy(x: np.ndarray, ps: ParamSet, v: float = 0.0, psi: np.ndarray | float 
         + 0.5 * p["I_x"] * wphi**2
         + 0.5 * p["I_z"] * r**2
     )
-    c1, c2, fz0 = d["c_1"], d["c_2"], d["F_z0"]
+    # section 5 levers and static load, written out here (not shared with the equations)
+    t_m = p["R"] * math.sin(p["caster"])
+    c1 = p["caster"] * p["l_s"] + p["beta"] * t_m
+    c2 = p["beta"] * p["l_s"] - p["caster"] * t_m
+    fz0 = p["m"] * p["g"] * p["b"] / (2.0 * (p["a"] + p["b"]))
     zL = c1 * np.sin(thL) + c2 * (1.0 - np.cos(thL))
     zR = -c1 * np.sin(thR) + c2 * (1.0 - np.cos(thR))
     U = (
@@ -408,15 +487,14 @@ def dissipation_power(x: np.ndarray, ps: ParamSet) -> tuple[np.ndarray, np.ndarr
     afL, afR = c[14], c[15]
     two_d = (
         p["c_k"] * (wL**2 + wR**2)
-        + p["c_tr"] * ((p["a_k"] * wL - p["r_s"] * wds) ** 2 + (p["a_k"] * wR - p["r_r"] * wdr) ** 2)
+        + p["c_tr"]
+        * ((p["a_k"] * wL - p["r_s"] * wds) ** 2 + (p["a_k"] * wR - p["r_r"] * wdr) ** 2)
         + p["c_m"] * (p["r_s"] * wds - p["r_r"] * wdr) ** 2
         + p["c_s"] * wds**2
         + p["c_r"] * wdr**2
         + p["C_phi"] * wphi**2
     )
-    pf = p["M"] * (
-        _friction_coefficient(wL, afL, p) * wL + _friction_coefficient(wR, afR, p) * wR
-    )
+    pf = p["M"] * (_friction_coefficient(wL, afL, p) * wL + _friction_coefficient(wR, afR, p) * wR)
     return two_d, pf
 
 
