@@ -155,8 +155,13 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 #: Modules that add subcommands: each defines register(subparsers, add_common_options).
-PLUGINS = ("app.commands.analyze", "app.commands.recommend", "app.commands.serve",
-           "app.commands.map")  # fmt: skip
+PLUGINS = (
+    "app.commands.analyze",
+    "app.commands.recommend",
+    "app.commands.serve",
+    "app.commands.trajectory",
+    "app.commands.map",
+)
 
 
 def main(argv: list[str] | None = None) -> int:

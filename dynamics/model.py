@@ -55,6 +55,10 @@ class Model:
     state_bounds: tuple[float, ...] | None = None
     output_units: dict[str, str] = field(default_factory=dict)
     amplitude_measure: str = "max_abs"
+    #: Optional vehicle-path reconstruction: (model, ps, speed_ms, excitation_rad, t_end) ->
+    #: object with t, X, Y, psi arrays (SI), and its plot function (result, path).
+    vehicle_path: Callable | None = None
+    plot_vehicle_path: Callable | None = None
 
     # ----------------------------------------------------------------- sizes and vectors
     @property

@@ -563,3 +563,7 @@ def plot_serpentine(result: SerpentinePath, path: str | Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+MODEL.vehicle_path = serpentine_path
+MODEL.plot_vehicle_path = plot_serpentine
