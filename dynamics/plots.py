@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .sweep import SweepReport  # noqa: E402
 
-__all__ = ["plot_sweep"]
+__all__ = ["plot_sweep", "plot_analysis"]
 
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 
@@ -63,3 +63,70 @@ def _wheels_by_axle(report: SweepReport) -> dict[str, list[str]]:
     from .model import get_model
 
     return {k: list(v) for k, v in get_model(report.model).axles.items()}
+
+
+def plot_analysis(report, path: str | Path) -> Path:
+    """Bifurcation diagram from continuation: cycle amplitude vs speed per axle.
+
+    Stable cycles solid, unstable (the trigger threshold) dashed; folds ×; friction-excluded Hopf
+    points ▲ on the axis; straight-running stability (friction included) as a band along the
+    axis (green stable, red unstable); coexistence intervals shaded.
+    """
+    from .model import get_model
+
+    model = get_model(report.model)
+    axles = list(model.axles)
+    fig, axes = plt.subplots(len(axles), 1, figsize=(8, 3.4 * len(axles)), sharex=True,
+                             squeeze=False)  # fmt: skip
+    for ax, axle in zip(axes[:, 0], axles):
+        wheels = model.axles[axle]
+        for lo, hi in report.coexistence_kmh:
+            ax.axvspan(lo, hi, color="tab:red", alpha=0.10, lw=0)
+        top = 0.0
+        for br in report.cycle_branches:
+            xs = [p.speed_kmh for p in br.points]
+            for wi, w in enumerate(wheels):
+                ys = [p.amplitude_deg[w] for p in br.points]
+                top = max(top, max(ys, default=0.0))
+                ax.plot(xs, ys, color=f"C{wi}", lw=1.6 if br.stable else 1.2,
+                        ls="-" if br.stable else "--")  # fmt: skip
+        for wi, w in enumerate(wheels):
+            ax.plot([], [], color=f"C{wi}", label=f"{w} stable cycle")
+            ax.plot([], [], color=f"C{wi}", ls="--", label=f"{w} unstable cycle (threshold)")
+        for s in report.special_points:
+            if s.kind != "LPC":
+                continue
+            for br in report.cycle_branches:
+                for p in br.points:
+                    if abs(p.speed_kmh - s.speed_kmh) < 1e-6:
+                        for w in wheels:
+                            ax.plot(p.speed_kmh, p.amplitude_deg[w], "kx", ms=7)
+        ax.plot([], [], "kx", label="fold of cycles")
+        eq = next((e for e in report.equilibrium if e.friction == "included"), None)
+        band = -0.04 * max(top, 1.0)
+        if eq is not None:
+            ax.axhline(band, color="tab:red", lw=4, alpha=0.6)
+            for lo, hi in eq.stable_kmh:
+                ax.plot([lo, hi], [band, band], color="tab:green", lw=4)
+            ax.plot([], [], color="tab:green", lw=4, label="straight running stable")
+        hx = [
+            h.speed_kmh
+            for h in report.hopf_points
+            if h.friction == "excluded" and not h.other_unstable
+        ]
+        ax.plot(hx, [band] * len(hx), "^", color="k", mfc="w", ms=7,
+                label="Hopf, friction excluded")  # fmt: skip
+        ax.set_ylabel("max |θ| on the cycle (deg)")
+        co = ", ".join(f"{a:.1f}–{b:.1f}" for a, b in report.coexistence_kmh) or "none"
+        ax.set_title(f"{axle}: coexistence {co} km/h", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right", ncol=2)
+    axes[-1, 0].set_xlabel("speed (km/h)")
+    axes[-1, 0].set_xlim(*report.speed_range_kmh)
+    mu = ", ".join(f"{m:g}" for m in sorted(set(report.mu)))
+    fig.suptitle(f"{report.model}: limit cycles by continuation (μ = {mu})", fontsize=11)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

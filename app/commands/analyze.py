@@ -1,0 +1,67 @@
+"""``shimmy analyze``: the stability report (Hopf points, cycle branches, folds, coexistence,
+trigger threshold) from continuation."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from dynamics import get_model
+from dynamics.sweep import parse_range
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from app.cli import _mu, _overrides, _Progress
+    from dynamics.analysis import run_analysis
+
+    model = get_model(args.model)
+    ps = model.param_set(_overrides(args.set))
+    speeds = parse_range(args.speeds, "speeds")
+    folds = [s.strip() for s in args.fold_curves.split(",")] if args.fold_curves else []
+    bar = _Progress("analyze", args.progress)
+    try:
+        rep = run_analysis(model, ps, speeds, mu=_mu(args.mu), fold_params=folds, progress=bar)
+    finally:
+        bar.close()
+    if args.plot:
+        from dynamics.plots import plot_analysis
+
+        plot_analysis(rep, args.plot)
+    if args.json:
+        json.dump(rep.to_dict(), sys.stdout)
+        sys.stdout.write("\n")
+        return 0
+    print(f"model {rep.model}, mu {rep.mu}, {rep.speed_range_kmh[0]:g}-"
+          f"{rep.speed_range_kmh[1]:g} km/h ({rep.wall_seconds:.1f} s): {rep.message}")  # fmt: skip
+    for h in rep.hopf_points:
+        l1 = "n/a" if h.first_lyapunov is None else f"{h.first_lyapunov:.3g}"
+        extra = "" if not h.other_unstable else f" ({h.other_unstable} other unstable)"
+        print(f"  Hopf ({h.friction} friction) {h.speed_kmh:8.3f} km/h {h.frequency_hz:6.3f} Hz "
+              f"{h.direction}, l1 = {l1} -> {h.kind}{extra}")  # fmt: skip
+    if not any(h.friction == "included" for h in rep.hopf_points):
+        print("  no Hopf point with friction included: straight running linearly stable")
+    print("  folds of cycles: " + (", ".join(f"{v:.2f}" for v in rep.folds_kmh) or "none")
+          + " km/h")  # fmt: skip
+    co = ", ".join(f"{a:.2f}-{b:.2f}" for a, b in rep.coexistence_kmh) or "none"
+    print(f"  coexisting attractors: {co} km/h")
+    thr = rep.trigger_threshold_deg
+    if thr:
+        w = [k for k in thr[0] if k != "speed_kmh"]
+        for row in thr[:: max(1, len(thr) // 8)]:
+            cells = ", ".join(f"{k.removesuffix('_deg')} {row[k]:.2f}°" for k in w)
+            print(f"  trigger threshold at {row['speed_kmh']:6.2f} km/h: {cells}")
+    for fc in rep.fold_curves:
+        lo, hi = min(fc.value), max(fc.value)
+        print(f"  fold curve in (speed, {fc.param}): {fc.param} {lo:.3g}-{hi:.3g} {fc.unit}")
+    return 0
+
+
+def register(sub, add_common) -> None:
+    p = sub.add_parser("analyze", help="stability report by continuation")
+    add_common(p)
+    p.add_argument("--speeds", default="1:120:1", help="speed range km/h (lo:hi:step)")
+    p.add_argument("--fold-curves", help="comma list of parameters (edge names) or mu whose "
+                   "(speed, parameter) fold curves to add, e.g. caster_deg,mu")  # fmt: skip
+    p.add_argument("--plot", help="write the bifurcation diagram to FILE.png or .svg")
+    p.set_defaults(func=cmd_analyze)
