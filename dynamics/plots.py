@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .sweep import SweepReport  # noqa: E402
 
-__all__ = ["plot_sweep", "plot_analysis"]
+__all__ = ["plot_sweep", "plot_analysis", "plot_fold_curves"]
 
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 
@@ -125,6 +125,36 @@ def plot_analysis(report, path: str | Path) -> Path:
     axes[-1, 0].set_xlim(*report.speed_range_kmh)
     mu = ", ".join(f"{m:g}" for m in sorted(set(report.mu)))
     fig.suptitle(f"{report.model}: limit cycles by continuation (μ = {mu})", fontsize=11)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_fold_curves(report, path: str | Path) -> Path | None:
+    """Boundary of the multiple-limit-cycle region in design planes (speed, parameter): one
+    panel per parameter with fold curves; the region inside the curve has coexisting cycles."""
+    params = sorted({fc.param for fc in report.fold_curves})
+    if not params:
+        return None
+    fig, axes = plt.subplots(1, len(params), figsize=(5.5 * len(params), 4.2), squeeze=False)
+    for ax, name in zip(axes[0], params):
+        for fc in report.fold_curves:
+            if fc.param == name:
+                ax.plot(fc.speed_kmh, fc.value, "-", color="tab:red", lw=1.6)
+        nominal = report.parameters.get(name)
+        if nominal is None and name == "mu":
+            nominal = max(report.mu)
+        if nominal is not None:
+            ax.axhline(nominal, color="k", ls=":", lw=1, label=f"this vehicle: {nominal:g}")
+            ax.legend(fontsize=8)
+        unit = next(fc.unit for fc in report.fold_curves if fc.param == name)
+        ax.set_xlabel("speed (km/h)")
+        ax.set_ylabel(f"{name} ({unit})")
+        ax.set_title("fold of cycles: boundary of coexistence", fontsize=10)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{report.model}: two-parameter fold curves", fontsize=11)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)

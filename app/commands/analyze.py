@@ -25,9 +25,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     if args.plot:
-        from dynamics.plots import plot_analysis
+        from pathlib import Path
+
+        from dynamics.plots import plot_analysis, plot_fold_curves
 
         plot_analysis(rep, args.plot)
+        if rep.fold_curves:  # the design-plane boundary goes beside it: NAME-folds.png
+            p = Path(args.plot)
+            plot_fold_curves(rep, p.with_name(f"{p.stem}-folds{p.suffix}"))
     if args.json:
         json.dump(rep.to_dict(), sys.stdout)
         sys.stdout.write("\n")
@@ -63,5 +68,6 @@ def register(sub, add_common) -> None:
     p.add_argument("--speeds", default="1:120:1", help="speed range km/h (lo:hi:step)")
     p.add_argument("--fold-curves", help="comma list of parameters (edge names) or mu whose "
                    "(speed, parameter) fold curves to add, e.g. caster_deg,mu")  # fmt: skip
-    p.add_argument("--plot", help="write the bifurcation diagram to FILE.png or .svg")
+    p.add_argument("--plot", help="write the bifurcation diagram to FILE.png or .svg (and the "
+                   "fold curves to FILE-folds.png)")  # fmt: skip
     p.set_defaults(func=cmd_analyze)
