@@ -38,6 +38,9 @@ COEX_ABS_DEG = 0.05
 COEX_REL = 0.05
 #: Work cap of one sweep call (cases), protects a worker from an absurd grid.
 MAX_CASES = 20000
+#: Valid speeds (km/h) and initial excitations (deg) of a sweep.
+SPEED_MAX_KMH = 400.0
+EXCITATION_MAX_DEG = 45.0
 
 
 @dataclass
@@ -175,11 +178,13 @@ def run_sweep(
     if not excs:
         raise ParameterError("excitations_deg", "empty excitation list")
     for v in speeds:
-        if not (math.isfinite(v) and 0.0 <= v <= 400.0):
-            raise ParameterError("speeds_kmh", f"{v} km/h outside [0, 400] km/h")
+        if not (math.isfinite(v) and 0.0 <= v <= SPEED_MAX_KMH):
+            raise ParameterError("speeds_kmh", f"{v} km/h outside [0, {SPEED_MAX_KMH:g}] km/h")
     for a in excs:
-        if not (math.isfinite(a) and 0.0 < abs(a) <= 45.0):
-            raise ParameterError("excitations_deg", f"{a} deg outside (0, 45] deg")
+        if not (math.isfinite(a) and 0.0 < abs(a) <= EXCITATION_MAX_DEG):
+            raise ParameterError(
+                "excitations_deg", f"{a} deg outside (0, {EXCITATION_MAX_DEG:g}] deg"
+            )
     n = len(speeds) * len(excs)
     if n > MAX_CASES:
         raise ParameterError("speeds_kmh", f"{n} cases exceed the cap of {MAX_CASES}")

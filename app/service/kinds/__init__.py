@@ -1,0 +1,28 @@
+"""Built-in job kinds. Each module registers its kind in :data:`app.service.jobs.REGISTRY`
+when the numerics it wraps exist (guarded import of the exact module, like app/cli.py):
+
+* :mod:`.sweep` — ``dynamics.sweep.run_sweep`` (always present),
+* :mod:`.analysis` — ``dynamics.analysis.run_analysis`` (registers once that module exists),
+* :mod:`.recommendation` — ``optimizer.recommend`` (registers once it exists).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from ..jobs import REGISTRY, KindRegistry
+
+__all__ = ["BUILTIN", "load"]
+
+BUILTIN = (
+    "app.service.kinds.sweep",
+    "app.service.kinds.analysis",
+    "app.service.kinds.recommendation",
+)
+
+
+def load() -> KindRegistry:
+    """Import the built-in kind modules (each registers itself if it can); the registry."""
+    for name in BUILTIN:
+        importlib.import_module(name)
+    return REGISTRY

@@ -1,0 +1,313 @@
+"""Job kind "recommendation": design recommendations from the optimizer (always a job).
+
+Registers itself once ``optimizer.recommend`` exists (guarded import of that exact module).
+Wraps ``recommend(model, ps, mu_cases, bounds=None, speeds_kmh=(lo, hi), options=None,
+progress=None, seed=0) -> list[Recommendation]``; only the keyword arguments its signature
+accepts are passed. The result is ``{"recommendations": [Recommendation.to_dict(), ...]}``; its
+schema is derived from the function's return annotation (``list[Recommendation]``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import inspect
+import typing
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, Field, TypeAdapter, create_model, model_validator
+
+from dynamics import get_model
+from dynamics.errors import ParameterError
+
+from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
+from ..schemas import OUT, SPEED_MAX_KMH, STRICT, camel, request_union, resolve
+
+__all__ = ["RecommendationRequest", "run", "check", "make_kind", "find_recommend"]
+
+MAX_MU_CASES = 16
+MAX_SAMPLES = 512
+
+try:
+    _module: Any = importlib.import_module("optimizer.recommend")
+except ModuleNotFoundError as exc:
+    if exc.name != "optimizer.recommend":
+        raise
+    _module = None
+
+
+def find_recommend() -> Any:
+    """``optimizer.recommend.recommend``, or None while the optimizer does not exist."""
+    fn = getattr(_module, "recommend", None) if _module is not None else None
+    return fn if callable(fn) else None
+
+
+class OperatingRange(BaseModel):
+    """Operating speed range [lo, hi] (km/h) the design must be free of shimmy in."""
+
+    model_config = STRICT
+    lo: float = Field(gt=0.0, le=SPEED_MAX_KMH, description=(
+        f"Lowest operating speed. Unit: km/h, in (0, {SPEED_MAX_KMH:g}]. Example: 5."),
+        examples=[5.0])  # fmt: skip
+    hi: float = Field(gt=0.0, le=SPEED_MAX_KMH, description=(
+        f"Highest operating speed (> lo). Unit: km/h, in (0, {SPEED_MAX_KMH:g}]. Example: 100."),
+        examples=[100.0])  # fmt: skip
+
+    @model_validator(mode="after")
+    def _order(self) -> OperatingRange:
+        if not self.lo < self.hi:
+            raise ValueError(f"lo ({self.lo:g} km/h) must be below hi ({self.hi:g} km/h)")
+        return self
+
+
+class OptimizerGoals(BaseModel):
+    """Goals of the recommendation (the optimizer's defaults apply to omitted fields)."""
+
+    model_config = STRICT
+    amplitude_limit_deg: float = Field(
+        1.0,
+        gt=0.0,
+        le=45.0,
+        description=("Largest steady kingpin amplitude allowed. Unit: deg. Example: 1.0."),
+        examples=[1.0],
+    )
+    min_caster_deg: float = Field(0.75, ge=0.0, le=10.0, description=(
+        "Smallest caster an engineer accepts (hard bound). Unit: deg. Example: 0.75."),
+        examples=[0.75])  # fmt: skip
+    margin_required: float = Field(0.05, ge=0.0, le=100.0, description=(
+        "Required stability margin ε: every friction-excluded shimmy mode has Re λ <= −ε. "
+        "Unit: 1/s. Example: 0.05."), examples=[0.05])  # fmt: skip
+    margin_extend_kmh: float = Field(5.0, ge=0.0, le=100.0, description=(
+        "Operating range extension on both sides for the margin. Unit: km/h. Example: 5."),
+        examples=[5.0])  # fmt: skip
+    priorities: list[Literal["shimmy", "margin", "closeness"]] = Field(
+        default=["shimmy", "margin", "closeness"], min_length=3, max_length=3,
+        json_schema_extra={"uniqueItems": True}, description=(
+            "Order of the goals; goals before 'closeness' are hard where the box allows. "
+            "Example: ['shimmy', 'margin', 'closeness']."),
+        examples=[["shimmy", "margin", "closeness"]])  # fmt: skip
+    n_samples: int = Field(32, ge=4, le=MAX_SAMPLES, description=(
+        f"Sobol designs sampled per case (count, 4 to {MAX_SAMPLES}). Example: 32."),
+        examples=[32])  # fmt: skip
+
+
+def _bounds_model(model) -> type[BaseModel]:
+    fields: dict[str, Any] = {}
+    skip = set(model.adhesion_params)
+    for s in model.params:
+        if s.name in skip:
+            continue
+        unit = s.edge_unit or s.unit
+        lo, hi = s.to_edge(s.lo), s.to_edge(s.hi)
+        u = "" if unit in ("-", "") else f" {unit}"
+        fields[s.edge_name] = (
+            Annotated[
+                list[
+                    Annotated[float, Field(ge=lo, le=hi, strict=True, allow_inf_nan=False)]
+                ],  # fmt: skip
+                Field(min_length=2, max_length=2),
+            ]
+            | None,
+            Field(
+                default=None,
+                description=(
+                    f"Search interval [lo, hi] of {s.edge_name} ({s.description}). Unit: "
+                    f"{unit if u else 'dimensionless'}, within [{lo:g}, {hi:g}]{u}. Example: "
+                    f"[{s.to_edge(s.default) * 0.5:g}, {s.to_edge(s.default) * 1.5:g}]."
+                ),
+                examples=[None],
+            ),  # fmt: skip
+        )
+    return create_model(
+        f"{camel(model.name)}DesignBounds",
+        __config__=STRICT,
+        __doc__=(
+            "Design box by edge name and unit; default: the model's design variables with the "
+            "optimizer's default box. A parameter that is not a design variable adds it."
+        ),
+        **fields,
+    )
+
+
+def _fields(model) -> dict[str, Any]:
+    n, axles = len(model.adhesion_params), len(model.axles)
+    specs = {s.name: s for s in model.params}
+    lo = max(specs[a].lo for a in model.adhesion_params)
+    hi = min(specs[a].hi for a in model.adhesion_params)
+    Mu = Annotated[float, Field(ge=lo, le=hi, strict=True, allow_inf_nan=False)]
+    Case = Mu | Annotated[list[Mu], Field(min_length=1, max_length=n)]
+    per_axle = f", {axles} (per axle)" if n == len(model.wheels) and axles != n else ""
+    return {
+        "mu_cases": (
+            Annotated[list[Case], Field(min_length=1, max_length=MAX_MU_CASES)],
+            Field(
+                description=(
+                    f"Road adhesion cases, one recommendation each (1 to {MAX_MU_CASES}). "
+                    f"A case is one μ for every wheel, or a list of 1{per_axle} or {n} values "
+                    f"in the order {', '.join(model.adhesion_params)} "
+                    f"(dimensionless, [{lo:g}, {hi:g}]). "
+                    "Example: [0.3, 0.8]."
+                ),
+                examples=[[0.3, 0.8]],
+            ),  # fmt: skip
+        ),
+        "bounds": (
+            _bounds_model(model) | None,
+            Field(
+                default=None,
+                description=(
+                    "Design box by edge name, each [lo, hi] in the parameter's edge unit; "
+                    "null for the default box. Example: {'caster_deg': [0.5, 4.0]}."
+                ),
+                examples=[{"caster_deg": [0.5, 4.0]}],
+            ),
+        ),  # fmt: skip
+        "speeds_kmh": (
+            OperatingRange,
+            Field(
+                description=("Operating speed range. Unit: km/h. Example: {'lo': 5, 'hi': 100}."),
+                examples=[{"lo": 5.0, "hi": 100.0}],
+            ),
+        ),  # fmt: skip
+        "options": (
+            OptimizerGoals | None,
+            Field(
+                default=None,
+                description=(
+                    "Goals (amplitude limit in deg, minimum caster in deg, margin in 1/s, "
+                    "priorities, samples); null for the optimizer's defaults. "
+                    "Example: {'amplitude_limit_deg': 1}."
+                ),
+                examples=[{"amplitude_limit_deg": 1.0}],
+            ),
+        ),  # fmt: skip
+        "seed": (
+            int,
+            Field(
+                default=0,
+                ge=0,
+                le=2**31 - 1,
+                strict=True,
+                description=(
+                    "Sampling seed (integer); the result is deterministic for a given seed. "
+                    "Example: 0."
+                ),
+                examples=[0],
+            ),
+        ),  # fmt: skip
+    }
+
+
+RecommendationRequest: Any = request_union(
+    "recommendation",
+    _fields,
+    "Design recommendation: caster and rod stiffnesses that avoid shimmy, per road adhesion",
+    with_mu=False,
+)
+_ADAPTER: TypeAdapter = TypeAdapter(RecommendationRequest)
+
+
+def _args(req: Any) -> tuple[Any, Any, dict]:
+    model, ps, _ = resolve(req)
+    bounds = None
+    if req.bounds is not None:
+        bounds = {k: tuple(v) for k, v in req.bounds.model_dump(exclude_none=True).items()}
+    options = req.options.model_dump(exclude_unset=True) if req.options is not None else None
+    if options and "priorities" in options:
+        options["priorities"] = tuple(options["priorities"])
+    kw = {"mu_cases": list(req.mu_cases), "bounds": bounds or None,
+          "speeds_kmh": (req.speeds_kmh.lo, req.speeds_kmh.hi), "options": options,
+          "seed": req.seed}  # fmt: skip
+    return model, ps, kw
+
+
+def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) -> dict:
+    """Job function: validated request dict -> {"recommendations": [...]}."""
+    recommend = find_recommend()
+    if recommend is None:
+        raise RuntimeError("optimizer.recommend is not available")
+    req = _ADAPTER.validate_python(request)
+    model, ps, kw = _args(req)
+    kw["progress"] = cancellable(progress, cancel_check)
+    accepted = inspect.signature(recommend).parameters
+    recs = recommend(model, ps, **{k: v for k, v in kw.items() if k in accepted})
+    return {
+        "recommendations": [
+            r.to_dict() if hasattr(r, "to_dict") else dataclasses.asdict(r) for r in recs
+        ]
+    }
+
+
+def check(req: Any) -> None:
+    """Validate what the schema cannot (mu case lengths, design box) before queueing."""
+    model, ps, kw = _args(req)
+    try:
+        from optimizer.options import make_options
+        from optimizer.space import build_space, mu_case
+    except ModuleNotFoundError:
+        return
+    for i, case in enumerate(req.mu_cases):
+        try:
+            mu_case(get_model(req.model), case)
+        except ParameterError as exc:
+            raise ParameterError(f"mu_cases.{i}", exc.reason) from None
+    try:
+        opts = make_options(kw["options"])
+    except ParameterError as exc:
+        raise ParameterError(f"options.{exc.field}", exc.reason) from None
+    try:
+        build_space(model, ps, kw["bounds"], opts.weights, opts.min_caster_deg)
+    except ParameterError as exc:
+        raise ParameterError(f"bounds.{exc.field}", exc.reason) from None
+
+
+def result_model(item: Any) -> Any:
+    """``{recommendations: list[item]}`` as a pydantic model (the result schema)."""
+    return create_model(
+        "RecommendationResult",
+        __config__=OUT,
+        __doc__="Recommendations, one per adhesion case.",
+        recommendations=(
+            list[item],
+            Field(
+                description=(
+                    "One recommendation per requested adhesion case, in the order of mu_cases. "
+                    "Example: [{status: 'ok', recommended: {caster_deg: 1.9, ...}, ...}]."
+                )
+            ),
+        ),  # fmt: skip
+    )
+
+
+def _item_type(fn: Any) -> Any:
+    ret = typing.get_type_hints(fn).get("return")
+    args = typing.get_args(ret)
+    if ret is None or typing.get_origin(ret) is not list or not args:
+        raise TypeError("optimizer.recommend must be annotated '-> list[<dataclass>]' so the "
+                        "service can derive its response schema")  # fmt: skip
+    return args[0]
+
+
+def make_kind(run=run, item_schema: Any = None) -> JobKind:
+    """The recommendation kind (tests pass a fake run function and item type)."""
+    return JobKind(
+        name="recommendation",
+        request_model=RecommendationRequest,
+        run=run,
+        result_schema=result_model(item_schema),
+        path="/v1/recommendations",
+        operation_id="create_recommendation",
+        tag="recommendations",
+        summary="Design recommendation per road adhesion μ (always a job)",
+        description=(
+            "Runs the optimizer: for each adhesion case in mu_cases, design values (caster in "
+            "deg, transition-rod stiffnesses in N/m) that keep the vehicle free of shimmy over "
+            "the operating speed range (km/h), proven by a fresh full-model check."
+        ),
+        cost=None,
+        check=check,
+    )
+
+
+_recommend = find_recommend()
+KIND = register_kind(make_kind(run, _item_type(_recommend))) if _recommend else None

@@ -1,0 +1,79 @@
+"""Job kind "sweep": the papers' speed-sweep protocol (dynamics.sweep.run_sweep).
+
+Result schema: :class:`dynamics.sweep.SweepReport` itself (the CLI prints the same
+``report.to_dict()``). Cost: cases = speeds × excitations; up to ``SYNC_MAX_CASES`` cases are
+answered synchronously.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import TypeAdapter
+
+from dynamics.sweep import MAX_CASES, SweepReport, run_sweep
+
+from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
+from ..schemas import (
+    cases_cap,
+    count_speeds,
+    excitations_field,
+    request_union,
+    resolve,
+    speeds_field,
+    speeds_of,
+)
+
+__all__ = ["SweepRequest", "run", "cost", "check", "KIND", "SYNC_MAX_CASES"]
+
+#: Default sync/async line: sweeps of at most this many cases answer 200 with the report
+#: (about 0.05–0.3 s per case on one core); larger ones are queued as jobs (202).
+SYNC_MAX_CASES = 32
+
+SweepRequest: Any = request_union(
+    "sweep",
+    lambda m: {"excitations_deg": excitations_field(), "speeds_kmh": speeds_field()},
+    "Speed sweep: steady kingpin amplitude per speed and initial excitation",
+    validators={"cases_cap": cases_cap},
+)
+_ADAPTER: TypeAdapter = TypeAdapter(SweepRequest)
+
+
+def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) -> dict:
+    """Job function: validated request dict -> ``SweepReport.to_dict()``."""
+    req = _ADAPTER.validate_python(request)
+    model, ps, mu = resolve(req)
+    rep = run_sweep(model, ps, speeds_of(req.speeds_kmh), req.excitations_deg, mu=mu,
+                    progress=cancellable(progress, cancel_check))  # fmt: skip
+    return rep.to_dict()
+
+
+def cost(req: Any) -> int:
+    """Cases of a sweep request (speeds × excitations)."""
+    return count_speeds(req.speeds_kmh) * len(req.excitations_deg)
+
+
+def check(req: Any) -> None:
+    resolve(req)
+
+
+KIND = register_kind(JobKind(
+    name="sweep",
+    request_model=SweepRequest,
+    run=run,
+    result_schema=SweepReport,
+    path="/v1/sweeps",
+    operation_id="create_sweep",
+    tag="sweeps",
+    summary="Run a speed sweep (amplitude vs speed per initial excitation)",
+    description=(
+        "The papers' speed-sweep protocol: for every speed (km/h) and initial kingpin "
+        "excitation (deg) the model runs to its steady state; the report gives the steady "
+        "amplitude per wheel (deg), protocol coexistence intervals per axle (km/h) and the "
+        f"max swing. Work cap: {MAX_CASES} cases (speeds × excitations) per request."
+    ),
+    cost=cost,
+    sync_max_cost=SYNC_MAX_CASES,
+    cost_unit="cases",
+    check=check,
+))  # fmt: skip

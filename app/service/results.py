@@ -1,0 +1,119 @@
+"""Field documentation of the result dataclasses, applied to the OpenAPI schema.
+
+The result types come from the numerics (stdlib dataclasses, no pydantic there). Their field
+*descriptions* for the API (units, examples) are taken, in order, from
+``dataclasses.field(metadata={"description": ...})`` on the dataclass, or from :data:`FIELD_DOCS`
+here (``document(cls, {...})``). A test checks that every field of every documented dataclass is
+described and that no described name is stale.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from dynamics.sweep import CaseFailure, OutputAmplitude, SweepReport
+
+__all__ = ["FIELD_DOCS", "document", "field_docs", "apply_field_docs"]
+
+FIELD_DOCS: dict[type, dict[str, str]] = {}
+
+
+def document(cls: type, docs: dict[str, str]) -> None:
+    """Register API descriptions for the fields of dataclass ``cls``."""
+    FIELD_DOCS.setdefault(cls, {}).update(docs)
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    out = dict(FIELD_DOCS.get(cls, {}))
+    for f in dataclasses.fields(cls):
+        d = f.metadata.get("description") if f.metadata else None
+        if d:
+            out[f.name] = d
+    return out
+
+
+document(SweepReport, {
+    "model": "Model that was run. Example: 'dual_axle_9dof'.",
+    "mu": "Road adhesion used, one value per adhesion parameter of the model (dimensionless). "
+          "Example: [0.8, 0.8, 0.8, 0.8].",
+    "speeds_kmh": "The speed grid. Unit: km/h. Example: [20.0, 40.0, 60.0].",
+    "excitations_deg": "The initial kingpin excitations. Unit: deg. Example: [2.0, 10.0].",
+    "amplitude_measure": "How amplitudes are measured: 'max_abs' (max |θ| over the final 3 s "
+                         "window) or 'half_p2p' (half peak-to-peak). Example: 'max_abs'.",
+    "amplitude_deg": "Wheel -> [speed index][excitation index] steady kingpin amplitude. Unit: "
+                     "deg; null where the case failed (see failures). Example: "
+                     "{'theta1': [[0.0, 0.0], [1.9, 4.2]]}.",
+    "converged": "[speed index][excitation index]: the last two windows agreed (bool). "
+                 "Example: [[true, true], [true, false]].",
+    "status": "[speed index][excitation index] case status: 'converged', 'not converged after "
+              "T s' or 'diverged: ...'. Example: [['converged', 'converged']].",
+    "protocol_coexistence_kmh": "Axle -> speed intervals [lo, hi] (km/h) where the excitations "
+                                "end on different attractors (coexisting limit cycles). "
+                                "Example: {'axle1': [[45.0, 62.5]]}.",
+    "max_swing_deg": "Axle -> largest amplitude of its wheels over the sweep. Unit: deg. "
+                     "Example: {'axle1': 4.2, 'axle2': 3.9}.",
+    "output_amplitudes": "Other recorded signal -> its edge unit and amplitudes per [speed "
+                         "index][excitation index] (deg, deg/s, m/s², ...). Example: "
+                         "{'a_y': {'unit': 'm/s^2', 'values': [[0.1, 0.4]]}}.",
+    "failures": "Cases without an amplitude, with speed (km/h), excitation (deg) and reason. "
+                "Example: [] or [{'speed_kmh': 95.0, 'excitation_deg': 10.0, 'reason': "
+                "'diverged: non-finite state at t = 12.00 s'}].",
+    "parameters": "All parameter values used, by edge name in edge units (caster_deg in deg, "
+                  "SI otherwise). Example: {'caster_deg': 2.5, 'k_t1': 560000.0}.",
+    "simulated_s": "[speed index][excitation index] simulated time. Unit: s; longer where "
+                   "convergence was slow. Example: [[30.0, 45.0]].",
+    "cases": "Number of cases simulated (speeds × excitations, count). Example: 6.",
+    "wall_seconds": "Wall-clock time of the sweep. Unit: s. Example: 0.42.",
+})  # fmt: skip
+document(CaseFailure, {
+    "speed_kmh": "Speed of the failed case. Unit: km/h. Example: 95.0.",
+    "excitation_deg": "Initial excitation of the failed case. Unit: deg. Example: 10.0.",
+    "reason": "Why it failed. Example: 'diverged: non-finite state at t = 12.00 s'.",
+})  # fmt: skip
+document(OutputAmplitude, {
+    "unit": "Edge unit of the signal (deg, deg/s, m/s, m/s^2, ...). Example: 'deg/s'.",
+    "values": "[speed index][excitation index] amplitude in that unit, null where the case "
+              "failed. Example: [[0.1, 0.4]].",
+})  # fmt: skip
+
+
+def _walk_dataclasses(tp: Any, seen: set[type]) -> None:
+    import typing
+
+    if dataclasses.is_dataclass(tp) and isinstance(tp, type):
+        if tp in seen:
+            return
+        seen.add(tp)
+        for hint in typing.get_type_hints(tp).values():
+            _walk_dataclasses(hint, seen)
+        return
+    for arg in typing.get_args(tp):
+        _walk_dataclasses(arg, seen)
+    if hasattr(tp, "model_fields"):  # pydantic model wrapping dataclasses
+        for f in tp.model_fields.values():
+            _walk_dataclasses(f.annotation, seen)
+
+
+def dataclasses_of(types: list[Any]) -> set[type]:
+    """All dataclasses reachable from the given result types."""
+    seen: set[type] = set()
+    for t in types:
+        _walk_dataclasses(t, seen)
+    return seen
+
+
+def apply_field_docs(openapi: dict, types: list[Any]) -> None:
+    """Set property descriptions of the dataclass components of ``openapi`` (in place)."""
+    comps = openapi.get("components", {}).get("schemas", {})
+    for cls in dataclasses_of(types):
+        docs = field_docs(cls)
+        cls_doc = (cls.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
+        for name, schema in comps.items():
+            if name != cls.__name__ and not name.endswith("__" + cls.__name__):
+                continue
+            if cls_doc and not cls_doc.startswith(cls.__name__ + "("):
+                schema["description"] = cls_doc
+            for prop, ps in schema.get("properties", {}).items():
+                if prop in docs and not ps.get("description"):
+                    ps["description"] = docs[prop]

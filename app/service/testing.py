@@ -1,0 +1,164 @@
+"""Test helpers: a live ``shimmy serve`` subprocess and job functions with known behaviour.
+
+The job functions are module-level so that worker processes can import them (tests register
+them as fake kinds; they are not part of the service).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import httpx
+
+from dynamics.errors import ShimmyError
+
+from .jobs import cancellable
+
+__all__ = [
+    "LiveServer", "free_port", "slow_job", "stubborn_job", "failing_job", "crashing_job",
+    "FakeResult", "FakeRecommendation", "fake_recommend_job",
+]  # fmt: skip
+
+
+def free_port() -> int:
+    """A free TCP port on 127.0.0.1."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class LiveServer:
+    """``shimmy serve`` on 127.0.0.1:<free port> with its own data dir; start/stop/kill -9."""
+
+    data_dir: Path
+    env: dict[str, str] = field(default_factory=dict)
+    port: int = 0
+    proc: subprocess.Popen | None = None
+    log_path: Path | None = None
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def start(self, timeout: float = 60.0) -> LiveServer:
+        self.port = free_port()
+        env = {**os.environ, "SHIMMY_DATA_DIR": str(self.data_dir), "SHIMMY_THREADS": "1",
+               **self.env}  # fmt: skip
+        exe = Path(sys.executable).with_name("shimmy")
+        cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "app.cli"]
+        self.log_path = Path(self.data_dir) / f"server-{self.port}.log"
+        Path(self.data_dir).mkdir(parents=True, exist_ok=True)
+        log = open(self.log_path, "w")  # noqa: SIM115  (closed with the process)
+        self.proc = subprocess.Popen(
+            [*cmd, "serve", "--host", "127.0.0.1", "--port", str(self.port),
+             "--log-level", "warning"], env=env, stdout=log, stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"server exited ({self.proc.returncode}): {self.log()}")
+            try:
+                if httpx.get(self.url + "/healthz", timeout=1.0).status_code == 200:
+                    return self
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.2)
+        self.kill()
+        raise RuntimeError(f"server did not come up in {timeout} s: {self.log()}")
+
+    def log(self) -> str:
+        return self.log_path.read_text()[-4000:] if self.log_path and self.log_path.exists() \
+            else ""  # fmt: skip
+
+    def stop(self, timeout: float = 20.0) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self.proc = None
+
+    def kill(self) -> None:
+        """SIGKILL: the server dies without any clean-up."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(10)
+        self.proc = None
+
+    def __enter__(self) -> LiveServer:
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+@dataclass
+class FakeResult:
+    """Result of the fake job functions."""
+
+    steps: int
+    echo: dict
+
+
+def slow_job(request: dict, progress, cancel_check) -> dict:
+    """``request["steps"]`` (default 20) steps of ``request["dt"]`` s each, with progress."""
+    steps = int(request.get("steps", 20))
+    dt = float(request.get("dt", 0.05))
+    cb = cancellable(progress, cancel_check)
+    for k in range(steps):
+        time.sleep(dt)
+        cb((k + 1) / steps)
+    return {"steps": steps, "echo": request}
+
+
+def stubborn_job(request: dict, progress, cancel_check) -> dict:
+    """Ignores cancellation (sleeps ``request["seconds"]``): the executor has to stop it."""
+    t_end = time.monotonic() + float(request.get("seconds", 60))
+    while time.monotonic() < t_end:
+        progress(0.5)
+        time.sleep(0.05)
+    return {"steps": 0, "echo": request}
+
+
+def failing_job(request: dict, progress, cancel_check) -> dict:
+    """A numerical failure: raises a ShimmyError with a reason."""
+    progress(0.5)
+    raise ShimmyError(request.get("reason", "Newton iteration did not converge"))
+
+
+def crashing_job(request: dict, progress, cancel_check) -> dict:
+    """The worker process dies (as a segfault in native code would)."""
+    progress(0.1)
+    os._exit(3)
+
+
+@dataclass
+class FakeRecommendation:
+    """Stand-in for optimizer.result.Recommendation in tests of the recommendation route."""
+
+    mu: list[float]
+    status: str
+    recommended: dict[str, float]
+
+
+def fake_recommend_job(request: dict, progress, cancel_check) -> dict:
+    """One FakeRecommendation per mu case, with progress; honours cancellation."""
+    cases = request["mu_cases"]
+    cb = cancellable(progress, cancel_check)
+    out = []
+    for k, case in enumerate(cases):
+        time.sleep(float(request.get("seed", 0)) / 1000.0)
+        cb((k + 1) / len(cases))
+        mu = [float(case)] if isinstance(case, (int, float)) else [float(c) for c in case]
+        out.append({"mu": mu, "status": "ok", "recommended": {"caster_deg": 1.5}})
+    return {"recommendations": out}
