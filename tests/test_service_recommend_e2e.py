@@ -1,0 +1,64 @@
+"""End to end: POST a recommendation for the sample truck to a live `shimmy serve`, follow its
+progress over server-sent events, fetch the result and compare it with `shimmy recommend`."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import httpx
+import pytest
+
+from app.service.testing import LiveServer
+
+from .test_service_e2e import read_sse
+
+pytestmark = pytest.mark.slow
+
+
+def _strip(rec: dict) -> dict:
+    """Fields that must agree between service and CLI (timings excluded)."""
+    return {
+        "mu": rec["mu"],
+        "recommended": rec["recommended"],
+        "status": rec["status"],
+        "hopf_margin": rec["hopf_margin"],
+        "after_swing": rec["after"]["max_swing_deg"],
+        "before_swing": rec["before"]["max_swing_deg"],
+        "evaluations": rec["model_evaluations"],
+    }
+
+
+def test_recommendation_job_over_http_matches_the_cli(tmp_path):
+    with LiveServer(tmp_path / "srv") as srv, httpx.Client(base_url=srv.url, timeout=30) as c:
+        r = c.post("/v1/recommendations", json={"model": "dual_axle_9dof", "mu_cases": [0.4],
+                                                "speeds_kmh": {"lo": 5, "hi": 100}, "seed": 0})  # fmt: skip
+        assert r.status_code == 202, r.text
+        job_id = r.json()["id"]
+        assert r.headers["location"] == f"/v1/jobs/{job_id}"
+        events = read_sse(c, f"/v1/jobs/{job_id}/events")
+        states = [e["state"] for e in events if e["type"] == "state"]
+        assert states[-1] == "done", events[-3:]
+        progress = [e["progress"] for e in events if e["type"] == "progress"]
+        assert progress and progress == sorted(progress) and progress[-1] == 1.0
+        served = c.get(f"/v1/jobs/{job_id}/result").json()["result"]["recommendations"]
+    assert len(served) == 1
+
+    exe = Path(sys.executable).with_name("shimmy")
+    out = subprocess.run(
+        [str(exe), "recommend", "--mu", "0.4", "--speeds", "5:100", "--seed", "0", "--json",
+         "--no-progress"], capture_output=True, text=True, timeout=600,
+        env={**os.environ, "SHIMMY_THREADS": "1"},
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    cli = json.loads(out.stdout)
+    assert _strip(served[0]) == _strip(cli[0])
+    # the evidence is there: re-verified metrics after the change, margin with its verdict
+    assert (
+        served[0]["after"]["max_swing_deg"]["axle2"]
+        <= served[0]["before"]["max_swing_deg"]["axle2"]
+    )
+    assert served[0]["hopf_margin"]["met"] in (True, False)
