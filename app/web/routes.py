@@ -1,0 +1,96 @@
+"""Routes of the web form: ``GET /`` (the page) and ``GET /static/{path}`` (local assets).
+
+The page is rendered from the body of the service's own ``GET /v1/models`` (requested
+in-process through the ASGI app, so the form shows exactly what the API publishes) and from the
+request schemas of ``app.openapi()``. Everything the page loads is served here: no CDN.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import httpx
+from fastapi import APIRouter, Query, Request
+from fastapi.responses import FileResponse, HTMLResponse
+from fastapi.templating import Jinja2Templates
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from .forms import build_page
+
+__all__ = ["router", "STATIC_DIR", "TEMPLATE_DIR", "CSP"]
+
+APP_DIR = Path(__file__).resolve().parent.parent
+STATIC_DIR = APP_DIR / "static"
+TEMPLATE_DIR = APP_DIR / "templates"
+
+#: Only this origin: scripts, styles, data. Plotly sets inline styles on its SVG.
+CSP = (
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data: blob:; font-src 'self'; connect-src 'self'; object-src 'none'; "
+    "base-uri 'self'; form-action 'self'; frame-ancestors 'self'"
+)
+
+templates = Jinja2Templates(directory=str(TEMPLATE_DIR))
+templates.env.filters["tojson_attr"] = lambda v: json.dumps(v, ensure_ascii=False)
+
+router = APIRouter()
+
+
+async def catalogue(request: Request) -> dict[str, Any]:
+    """The body of ``GET /v1/models`` of this app (cached per app: models are fixed)."""
+    app = request.app
+    cached = getattr(app.state, "web_catalogue", None)
+    if cached is not None:
+        return cached
+    transport = httpx.ASGITransport(app=app)
+    async with httpx.AsyncClient(transport=transport, base_url="http://shimmy.local") as c:
+        r = await c.get("/v1/models", headers={"accept": "application/json"})
+    r.raise_for_status()
+    body = r.json()
+    app.state.web_catalogue = body
+    return body
+
+
+@router.get("/", response_class=HTMLResponse, name="web_form")
+async def index(
+    request: Request,
+    model: Annotated[str | None, Query(max_length=100)] = None,
+    job: Annotated[str | None, Query(max_length=64)] = None,
+) -> HTMLResponse:
+    """The engineers' form. ``?job=ID`` loads that job (its result once finished)."""
+    page = build_page(await catalogue(request), request.app.openapi(), model)
+    page["job"] = job if job and job.isalnum() else None
+    page["script_models"] = {m.name: m.script_data() for m in page["models"]}
+    resp = templates.TemplateResponse(request, "index.html", page)
+    resp.headers["Content-Security-Policy"] = CSP
+    resp.headers["X-Content-Type-Options"] = "nosniff"
+    resp.headers["Referrer-Policy"] = "same-origin"
+    resp.headers["Cache-Control"] = "no-cache"
+    return resp
+
+
+_TYPES = {
+    ".js": "text/javascript; charset=utf-8",
+    ".css": "text/css; charset=utf-8",
+    ".txt": "text/plain; charset=utf-8",
+    ".svg": "image/svg+xml",
+    ".png": "image/png",
+    ".ico": "image/x-icon",
+}
+
+
+@router.get("/static/{path:path}", name="web_static")
+def static(path: str) -> FileResponse:
+    """A file under app/static (no directory listing, no path outside it)."""
+    target = (STATIC_DIR / path).resolve()
+    if not target.is_relative_to(STATIC_DIR) or not target.is_file() or path.startswith("."):
+        raise StarletteHTTPException(status_code=404, detail=f"no static file {path!r}")
+    media = _TYPES.get(target.suffix.lower(), "application/octet-stream")
+    cache = "public, max-age=31536000, immutable" if "vendor" in target.parts else "no-cache"
+    return FileResponse(
+        target,
+        media_type=media,
+        headers={"Cache-Control": cache, "X-Content-Type-Options": "nosniff"},
+    )
