@@ -168,8 +168,10 @@ def run_sweep(
     progress: Callable[[float], None] | None = None,
     nthreads: int | None = None,
     chunk_cases: int | None = None,
+    max_seconds: float = 0.0,
 ) -> SweepReport:
-    """Run the sweep protocol; see :class:`SweepReport` for the result."""
+    """Run the sweep protocol; see :class:`SweepReport` for the result. max_seconds: wall-time
+    cap per case and simulated stage (0: none); a case over it fails with its reason."""
     t0 = time.perf_counter()
     speeds = [float(v) for v in speeds_kmh]
     excs = [float(a) for a in excitations_deg]
@@ -196,7 +198,8 @@ def run_sweep(
     parts = []
     for k in range(0, n, chunk):
         parts.append(steady_state(model, x0[k : k + chunk], p[k : k + chunk], dt=dt,
-                                  t_min=t_min, t_max=t_max, nthreads=nthreads))  # fmt: skip
+                                  t_min=t_min, t_max=t_max, nthreads=nthreads,
+                                  max_seconds=max_seconds))  # fmt: skip
         if progress is not None:
             progress(min(1.0, (k + chunk) / n))
     amp = np.concatenate([s.amplitude if model.amplitude_measure == "max_abs" else s.half_p2p

@@ -3,11 +3,16 @@
 Bounded and reproducible: fixed Hypothesis seed, a few dozen examples per operation. Jobs go to
 an executor that fails them at once (the numerics are not what is tested here; no CPU is spent
 on random grids); sweeps of at most 2 cases run synchronously for real.
+
+Every operation of the schema, every built-in check but positive_data_acceptance. The number of
+cases run is counted per operation, recorded as the test property ``schemathesis_cases`` (in
+JUnit XML) and printed at the end of the module as one line: ``schemathesis: N cases ...``.
 """
 
 from __future__ import annotations
 
 import tempfile
+from collections import Counter
 
 import pytest
 
@@ -43,16 +48,48 @@ app = create_app(
     executor=FailFastExecutor(),
 )
 schema = schemathesis.openapi.from_asgi("/openapi.json", app)
+SEED = 20241214
+CASES: Counter[str] = Counter()
+CHECKS = [c for c in schemathesis.checks.CHECKS.get_all()
+          if not isinstance(c, type) and c is not schemathesis.checks.positive_data_acceptance]  # fmt: skip
+
+
+@pytest.fixture(scope="module", autouse=True)
+def report_cases(request):
+    """Print the number of cases run (one line, also without -s) at the end of the module."""
+    yield
+    total = sum(CASES.values())
+    per_op = ", ".join(f"{op}={n}" for op, n in sorted(CASES.items()))
+    line = (f"schemathesis: {total} cases over {len(CASES)} operations, seed {SEED}, "
+            f"{len(CHECKS)} checks: {per_op}")  # fmt: skip
+    tr = request.config.pluginmanager.get_plugin("terminalreporter")
+    capman = request.config.pluginmanager.get_plugin("capturemanager")
+    if tr is not None and capman is not None:
+        with capman.global_and_fixture_disabled():
+            tr.write_line("")
+            tr.write_line(line)
+    else:  # pragma: no cover
+        print(line)
+
+
+def test_schema_covers_every_route():
+    """The fuzzed schema has every API operation of the app (nothing hidden from fuzzing)."""
+    ops = {o.ok().label for o in schema.get_all_operations()}
+    routes = {f"{m} {r.path}" for r in app.routes if getattr(r, "include_in_schema", False)
+              for m in r.methods if m != "HEAD"}  # fmt: skip
+    assert routes and routes <= ops, routes - ops
 
 
 @schema.parametrize()
-@seed(20241214)
+@seed(SEED)
 @settings(max_examples=15, deadline=None, derandomize=False,
           suppress_health_check=list(HealthCheck))  # fmt: skip
-def test_api_conforms_to_its_schema(case):
+def test_api_conforms_to_its_schema(case, record_property):
     # positive_data_acceptance is left out: cross-field rules that JSON Schema cannot state
     # (speed grid hi >= lo, speeds × excitations <= cap, mu case lengths) rightly answer 422
     # for some schema-valid bodies. Every other default check applies (no 5xx, documented
     # status codes, headers and content types, response bodies valid against their schemas,
     # schema-invalid data rejected).
-    case.call_and_validate(excluded_checks=[schemathesis.checks.positive_data_acceptance])
+    CASES[case.operation.label] += 1
+    record_property("schemathesis_cases", CASES[case.operation.label])
+    case.call_and_validate(checks=CHECKS)

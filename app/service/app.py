@@ -21,18 +21,27 @@ GET       /healthz                          get_health            health
 
 The POST routes are generated from the job kind registry: a kind appears when it is
 registered (analysis and recommendation once their numerics exist).
+
+Limits (settings in app/service/settings.py): request bodies over ``max_body_bytes`` answer
+413; a synchronous request answers within ``sync_timeout_s`` (else 504, the computation is
+stopped) and is refused with 503 + Retry-After when ``sync_slots`` computations run and
+``sync_queue`` wait; job submissions beyond ``max_pending_jobs`` queued or running answer 503
++ Retry-After; a job running longer than ``job_timeout_s`` is stopped and fails (JobTimeout);
+each simulated case has a wall-time cap of ``case_max_seconds``; a job store error answers 503
+with its reason (never a bare 500). Start-up problems of the job store (read-only or full data
+directory, damaged SQLite file) stop ``create_app`` with a :class:`ConfigError`.
 """
 
 import asyncio
 import importlib
 import logging
-import threading
 from collections.abc import AsyncIterable
 from contextlib import asynccontextmanager
 from importlib import metadata
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
+import sqlalchemy as sa
 from fastapi import APIRouter, Body, Depends, FastAPI, Header, Path, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
@@ -47,7 +56,9 @@ from dynamics import ParameterError, ShimmyError, get_model, list_models
 from . import kinds as builtin_kinds
 from .executors import Executor, LocalProcessExecutor
 from .jobs import JOB_STATES, TERMINAL_STATES, JobKind, KindRegistry
+from .limits import BodyLimit, SyncBusy, SyncRunner, SyncTimeout, bind_options
 from .manager import Busy, Conflict, JobManager, NotFound
+from .preflight import check_store
 from .results import apply_field_docs
 from .schemas import (
     MAX_CASES,
@@ -68,7 +79,7 @@ from .schemas import (
     dump_request,
 )
 from .settings import Settings
-from .store import JobRecord, JobStore
+from .store import JobRecord, JobStore, NonFiniteResult, encode_json
 
 __all__ = ["create_app", "FieldProblem"]
 
@@ -84,11 +95,25 @@ E404 = {"model": ErrorResponse, "description": "No such job or model."}
 E409 = {"model": ErrorResponse, "description": "The job is not in a state that allows this."}
 E422 = {"model": ValidationErrorResponse,
         "description": "Invalid request; each entry names its field."}  # fmt: skip
-E503 = {"model": ErrorResponse, "description": "Too many jobs queued or running; retry later.",
-        "headers": {"Retry-After": {"description": "Seconds to wait (integer). Example: 30.",
-                                    "schema": {"type": "integer"}}}}  # fmt: skip
+RETRY_AFTER = {"Retry-After": {"description": "Seconds to wait (integer). Example: 30.",
+                               "schema": {"type": "integer"}}}  # fmt: skip
+E503 = {
+    "model": ErrorResponse,
+    "headers": RETRY_AFTER,
+    "description": (
+        "Busy: too many jobs queued or running (max_pending_jobs), every synchronous slot busy "
+        "with its waiting line full, or the job store unavailable; retry after Retry-After s."
+    ),
+}
+E503_JOBS = {"model": ErrorResponse, "headers": RETRY_AFTER, "description": (
+    "Too many jobs queued or running (max_pending_jobs), or the job store unavailable; retry "
+    "after Retry-After s.")}  # fmt: skip
+E504 = {"model": ErrorResponse, "description": (
+    "The synchronous computation did not finish within sync_timeout_s and was stopped; send "
+    "'Prefer: respond-async' to run it as a job.")}  # fmt: skip
 E400 = {"model": ErrorResponse, "description": "The body could not be read (not UTF-8 JSON)."}
-E413 = {"model": ErrorResponse, "description": "The body exceeds the size limit (4 MiB)."}
+E413 = {"model": ErrorResponse, "description": "The body exceeds the size limit "
+        "(max_body_bytes, default 4 MiB)."}  # fmt: skip
 LOCATION = {"Location": {"description": "URL of the job status: /v1/jobs/{id}.",
                          "schema": {"type": "string"}}}  # fmt: skip
 
@@ -222,9 +247,13 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     settings = settings or Settings.from_env()
     kinds = (kinds if kinds is not None else builtin_kinds.load()).copy()
     store = JobStore(settings.effective_database_url)
-    executor = executor or LocalProcessExecutor(settings.workers, settings.cancel_grace_s)
-    manager = JobManager(store, executor, kinds, settings.max_pending_jobs)
-    sync_slots = threading.BoundedSemaphore(max(1, settings.sync_slots))
+    check_store(settings, store)  # ConfigError (a clear message) before anything starts
+    executor = executor or LocalProcessExecutor(settings.workers, settings.cancel_grace_s,
+                                                job_timeout_s=settings.job_timeout_s)  # fmt: skip
+    run_options = {"case_max_seconds": settings.case_max_seconds}
+    manager = JobManager(store, executor, kinds, settings.max_pending_jobs,
+                         run_options=run_options)  # fmt: skip
+    sync = SyncRunner(settings.sync_slots, settings.sync_queue, settings.sync_timeout_s)
     model_names = set(list_models())
     sync_limits = {k.name: settings.sync_limit(k.name, k.sync_max_cost) for k in kinds
                    if not k.always_job}  # fmt: skip
@@ -236,6 +265,7 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
         try:
             yield
         finally:
+            sync.shutdown()
             await run_in_threadpool(manager.stop)
             manager.notifier.bind(None)
             store.dispose()
@@ -264,7 +294,6 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
         lifespan=lifespan,
         generate_unique_id_function=lambda route: route.name,
         separate_input_output_schemas=False,
-        max_body_size=settings.max_body_bytes,
         openapi_tags=[
             {"name": "models", "description": "Models, their parameters (units, ranges) and "
              "presets."},
@@ -278,6 +307,8 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     app.state.shimmy = manager
     app.state.settings = settings
     app.state.kinds = kinds
+    app.state.sync = sync
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
 
     # ------------------------------------------------------------------ errors
     @app.exception_handler(RequestValidationError)
@@ -316,6 +347,26 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
             status_code=503, content={"detail": str(exc)}, headers={"Retry-After": "30"}
         )
 
+    @app.exception_handler(SyncBusy)
+    async def _sync_busy(request: Request, exc: SyncBusy) -> JSONResponse:
+        return JSONResponse(
+            status_code=503, content={"detail": str(exc)}, headers={"Retry-After": "2"}
+        )
+
+    @app.exception_handler(SyncTimeout)
+    async def _sync_timeout(request: Request, exc: SyncTimeout) -> JSONResponse:
+        return JSONResponse(status_code=504, content={"detail": str(exc)})
+
+    @app.exception_handler(sa.exc.SQLAlchemyError)
+    async def _store_error(request: Request, exc: sa.exc.SQLAlchemyError) -> JSONResponse:
+        reason = str(getattr(exc, "orig", None) or exc).splitlines()[0][:300]
+        log.error("job store error on %s %s: %s", request.method, request.url.path, reason)
+        return JSONResponse(
+            status_code=503,
+            headers={"Retry-After": "10"},
+            content={"detail": f"the job store is unavailable: {reason}"},
+        )
+
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         headers = dict(getattr(exc, "headers", None) or {})
@@ -330,9 +381,15 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     # ------------------------------------------------------------------ models
     v1 = APIRouter(prefix="/v1")
 
+    case_cap = settings.case_max_seconds
+
     def _limits() -> Limits:
         return Limits(max_cases=MAX_CASES, max_excitations=MAX_EXCITATIONS,
-                      sync_max_cost=sync_limits)  # fmt: skip
+                      sync_max_cost=sync_limits, max_body_bytes=settings.max_body_bytes,
+                      max_pending_jobs=settings.max_pending_jobs,
+                      sync_timeout_s=settings.sync_timeout_s,
+                      job_timeout_s=settings.job_timeout_s,
+                      case_max_seconds=case_cap)  # fmt: skip
 
     @v1.get("/models", tags=["models"], name="list_models", response_model=ModelList,
             summary="List the models with their parameter schema and presets")  # fmt: skip
@@ -356,7 +413,7 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     # ------------------------------------------------------------------ kinds
     kind_router = APIRouter()
     for kind in kinds:
-        _add_kind_route(kind_router, kind, manager, sync_limits, sync_slots, model_names)
+        _add_kind_route(kind_router, kind, manager, sync_limits, sync, run_options)
 
     # ------------------------------------------------------------------ jobs
     def existing_job(job_id: JobIdPath) -> JobRecord:
@@ -499,7 +556,7 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
 
     @v1.post("/jobs/{job_id}/resubmit", tags=["jobs"], name="resubmit_job", status_code=202,
              response_model=JobStatus, responses={202: {"headers": LOCATION}, 404: E404,
-                                                  409: E409, 422: E422, 503: E503},
+                                                  409: E409, 422: E422, 503: E503_JOBS},
              summary="Run an interrupted (or failed/cancelled) job again")  # fmt: skip
     def resubmit_job(job: Annotated[JobRecord, Depends(existing_job)]) -> JSONResponse:
         """Queues a new job with the same kind and request and links the two
@@ -523,7 +580,7 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
         except Exception as exc:
             db = f"error: {type(exc).__name__}: {exc}"[:500]
         body = Health(status="ok" if db == "ok" else "degraded", database=db,
-                      executor=manager.executor_info(), kinds=kinds.names(),
+                      executor=manager.executor_info(), sync=sync.info(), kinds=kinds.names(),
                       version=_version())  # fmt: skip
         if db != "ok":
             return JSONResponse(status_code=503, content=body.model_dump(mode="json"))
@@ -548,8 +605,8 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
 
 
 def _add_kind_route(router: APIRouter, kind: JobKind, manager: JobManager,
-                    sync_limits: dict[str, int], slots: threading.BoundedSemaphore,
-                    model_names: set[str]) -> None:  # fmt: skip
+                    sync_limits: dict[str, int], sync: SyncRunner,
+                    run_options: dict[str, Any]) -> None:  # fmt: skip
     RequestT = kind.request_model
     body_desc = f"The {kind.name} request; see the schema for units and ranges."
 
@@ -573,13 +630,29 @@ def _add_kind_route(router: APIRouter, kind: JobKind, manager: JobManager,
             kind.path, submit_job, methods=["POST"], name=kind.operation_id, tags=[kind.tag],
             summary=kind.summary, status_code=202, response_model=JobStatus,
             responses={202: {"headers": LOCATION, "description": "Job queued."}, 400: E400,
-                       413: E413, 422: E422, 503: E503},
+                       413: E413, 422: E422, 503: E503_JOBS},
         )  # fmt: skip
         return
 
     limit = sync_limits[kind.name]
+    run = bind_options(kind.run, run_options)
 
-    def submit(
+    def compute(request: dict, fields: set[str], cancel_check: Any) -> Any:
+        """The synchronous computation (in a SyncRunner thread)."""
+        try:
+            result = run(request, lambda f: None, cancel_check)
+            encode_json(result)  # NaN/inf never reach a response
+            return result
+        except ParameterError as exc:
+            raise _param_problem(exc, fields) from None
+        except NonFiniteResult as exc:
+            raise FieldProblem(["body"], f"computation failed: {exc}",
+                               "computation_failed") from None  # fmt: skip
+        except (ShimmyError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            raise FieldProblem(["body"], f"computation failed: {exc}",
+                               "computation_failed") from None  # fmt: skip
+
+    async def submit(
         body: Annotated[RequestT, Body(description=body_desc)],
         prefer: Annotated[
             str | None,
@@ -594,21 +667,18 @@ def _add_kind_route(router: APIRouter, kind: JobKind, manager: JobManager,
         request = checked(body)
         wants_async = prefer is not None and "respond-async" in prefer.lower()
         if kind.cost is not None and kind.cost(body) <= limit and not wants_async:
-            with slots:
-                try:
-                    return kind.run(request, lambda f: None, lambda: False)
-                except ParameterError as exc:
-                    raise _param_problem(exc, set(type(body).model_fields)) from None
-                except (ShimmyError, ArithmeticError, np.linalg.LinAlgError) as exc:
-                    raise FieldProblem(["body"], f"computation failed: {exc}",
-                                       "computation_failed") from None  # fmt: skip
-        return _accepted(manager.submit(kind.name, request))
+            fields = set(type(body).model_fields)
+            return await sync.run(lambda cancel_check: compute(request, fields, cancel_check))
+        return _accepted(await run_in_threadpool(manager.submit, kind.name, request))
 
     submit.__doc__ = kind.description + (
         f"\n\n**Synchronous or job:** requests of at most {limit} {kind.cost_unit} are answered "
         "synchronously: 200 with the result. Larger ones, or any request with "
         "`Prefer: respond-async`, are queued as a job: 202 Accepted, `Location: /v1/jobs/{id}`, "
-        "body: the job status; the result is then at `GET /v1/jobs/{id}/result`."
+        "body: the job status; the result is then at `GET /v1/jobs/{id}/result`. A synchronous "
+        "answer takes at most the server's sync_timeout_s (see `GET /v1/models`, limits): past "
+        "it, 504; when every synchronous slot is busy and the waiting line is full, 503 with "
+        "Retry-After."
     )  # fmt: skip
     router.add_api_route(
         kind.path, submit, methods=["POST"], name=kind.operation_id, tags=[kind.tag],
@@ -617,6 +687,6 @@ def _add_kind_route(router: APIRouter, kind: JobKind, manager: JobManager,
             200: {"description": f"The {kind.name} result (small requests)."},
             202: {"model": JobStatus, "headers": LOCATION,
                   "description": "Queued as a job (large requests or Prefer: respond-async)."},
-            400: E400, 413: E413, 422: E422, 503: E503,
+            400: E400, 413: E413, 422: E422, 503: E503, 504: E504,
         },
     )  # fmt: skip

@@ -10,6 +10,9 @@ objects and learns what happens through the :class:`JobSink` it was started with
 * ``cancel(id)`` must reach the running function: its ``cancel_check()`` turns True, and an
   executor may stop a function that ignores it (the local pool kills the worker process after a
   grace period). A task still queued is dropped and reported cancelled.
+* a job time limit (``job_timeout_s`` > 0): a task running longer is stopped and reported
+  ``job_failed(id, reason, "JobTimeout")`` (the local pool kills its worker process; threads
+  are stopped cooperatively through ``cancel_check()``).
 * ``shutdown()`` stops everything and returns the ids of the tasks that were running; the
   service marks them ``interrupted`` (tasks never started stay ``queued`` in the store and are
   queued again at the next start-up).
@@ -40,6 +43,9 @@ from .worker import run_task, worker_main
 __all__ = ["Task", "JobSink", "Executor", "LocalProcessExecutor", "ThreadExecutor"]
 
 log = logging.getLogger("shimmy.executor")
+
+#: Time a job may wait in a (re)starting worker process before its time limit starts (s).
+BOOT_ALLOWANCE_S = 120.0
 
 
 @dataclass(frozen=True)
@@ -91,6 +97,11 @@ class Executor(ABC):
         return {"name": self.name}
 
 
+def timeout_reason(limit_s: float) -> str:
+    return (f"the job ran longer than its time limit of {limit_s:g} s (SHIMMY_JOB_TIMEOUT_S) "
+            "and was stopped")  # fmt: skip
+
+
 def _report(sink: JobSink, job_id: str, outcome: tuple) -> None:
     kind = outcome[0]
     if kind == "done":
@@ -107,8 +118,9 @@ class ThreadExecutor(Executor):
 
     name = "threads"
 
-    def __init__(self, workers: int = 1) -> None:
+    def __init__(self, workers: int = 1, job_timeout_s: float = 0.0) -> None:
         self.workers = workers
+        self.job_timeout_s = float(job_timeout_s)
         self._sink: JobSink | None = None
         self._pool: ThreadPoolExecutor | None = None
         self._flags: dict[str, threading.Event] = {}
@@ -143,7 +155,18 @@ class ThreadExecutor(Executor):
             def progress(f: float) -> None:
                 sink.job_progress(task.job_id, f)
 
-            outcome = run_task(task.fn, task.request, progress, flag.is_set)
+            limit = self.job_timeout_s
+            deadline = time.monotonic() + limit if limit > 0 else None
+
+            def late() -> bool:
+                return deadline is not None and time.monotonic() > deadline
+
+            def cancel_check() -> bool:
+                return flag.is_set() or late()
+
+            outcome = run_task(task.fn, task.request, progress, cancel_check)
+            if outcome[0] == "cancelled" and not flag.is_set() and late():
+                outcome = ("failed", timeout_reason(limit), "JobTimeout")
             if not self._stopping:
                 _report(sink, task.job_id, outcome)
         except Exception:  # a sink failure must not kill the pool thread silently
@@ -193,6 +216,7 @@ class _Worker:
     conn: Connection
     task: Task | None = None
     cancel_deadline: float | None = None
+    run_deadline: float | None = None
 
 
 class LocalProcessExecutor(Executor):
@@ -200,8 +224,10 @@ class LocalProcessExecutor(Executor):
 
     Each worker has its own pipe: the dispatcher thread sends ``run``/``cancel``/``stop`` and
     receives ``started``/``progress``/``done``/``failed``/``cancelled``. A worker that does not
-    stop within ``cancel_grace_s`` of a cancel is killed and replaced; a worker that dies (crash
-    in native code, out of memory) fails its job with the reason and is replaced. Workers exit
+    stop within ``cancel_grace_s`` of a cancel is killed and replaced; a job running longer than
+    ``job_timeout_s`` (0: no limit) has its worker killed and fails with type ``JobTimeout``; a
+    worker that dies (crash in native code, out of memory, kill -9) fails its job with the
+    reason (type ``WorkerDied``) and is replaced. Workers exit
     by themselves when the server process dies (parent-death signal on Linux, and a parent-pid
     check between work units).
     """
@@ -209,10 +235,11 @@ class LocalProcessExecutor(Executor):
     name = "local-processes"
 
     def __init__(self, workers: int = 1, cancel_grace_s: float = 10.0,
-                 start_method: str = "spawn",
-                 progress_interval_s: float = 0.1) -> None:  # fmt: skip
+                 start_method: str = "spawn", progress_interval_s: float = 0.1,
+                 job_timeout_s: float = 0.0) -> None:  # fmt: skip
         self.workers = max(1, int(workers))
         self.cancel_grace_s = cancel_grace_s
+        self.job_timeout_s = float(job_timeout_s)
         self.progress_interval_s = progress_interval_s
         self._ctx = mp.get_context(start_method)
         self._sink: JobSink | None = None
@@ -289,6 +316,11 @@ class LocalProcessExecutor(Executor):
             return {"name": self.name, "workers": len(self._pool), "running": busy,
                     "pending": len(self._pending)}  # fmt: skip
 
+    def worker_pids(self) -> list[int]:
+        """Pids of the worker processes (fault-injection tests)."""
+        with self._lock:
+            return [w.proc.pid for w in self._pool if w.proc.pid is not None]
+
     def wait_ready(self, timeout: float = 60.0) -> bool:
         """Block until the worker processes are spawned (tests, benchmarks)."""
         return self._ready.wait(timeout)
@@ -328,6 +360,8 @@ class LocalProcessExecutor(Executor):
                     failed.append((task.job_id, f"could not start the job: {exc}"))
                     continue
                 w.task, w.cancel_deadline = task, None
+                limit = self.job_timeout_s  # from "started"; a fresh worker may still boot
+                w.run_deadline = time.monotonic() + limit + BOOT_ALLOWANCE_S if limit else None
         for job_id, reason in failed:
             assert self._sink is not None
             self._sink.job_failed(job_id, reason, "ExecutorError")
@@ -352,7 +386,7 @@ class LocalProcessExecutor(Executor):
                 del self._pool[idx]
                 self._broken = f"cannot start worker processes: {type(exc).__name__}: {exc}"
 
-    def _lost(self, w: _Worker, reason: str) -> None:
+    def _lost(self, w: _Worker, reason: str, error_type: str = "WorkerDied") -> None:
         """Worker w is gone (died or killed): settle its job and replace it."""
         if w.cancel_deadline is None:
             try:  # messages it sent before dying still count (a "done" wins)
@@ -369,9 +403,11 @@ class LocalProcessExecutor(Executor):
             assert self._sink is not None
             if w.cancel_deadline is not None:
                 self._sink.job_cancelled(task.job_id)
+            elif error_type == "JobTimeout":
+                self._sink.job_failed(task.job_id, reason, error_type)
             else:
                 code = w.proc.exitcode
-                self._sink.job_failed(task.job_id, f"{reason} (exit code {code})", "WorkerDied")
+                self._sink.job_failed(task.job_id, f"{reason} (exit code {code})", error_type)
         self._replace(w)
 
     def _handle(self, w: _Worker, msg: tuple) -> None:
@@ -381,11 +417,13 @@ class LocalProcessExecutor(Executor):
         if w.task is None or w.task.job_id != job_id:
             return  # stale message of a job this worker no longer runs
         if op == "started":
+            if self.job_timeout_s > 0:
+                w.run_deadline = time.monotonic() + self.job_timeout_s
             sink.job_started(job_id)
         elif op == "progress":
             sink.job_progress(job_id, msg[2])
         else:
-            w.task, w.cancel_deadline = None, None
+            w.task, w.cancel_deadline, w.run_deadline = None, None, None
             _report(sink, job_id, (op, *msg[2:]))
 
     def _loop(self) -> None:
@@ -429,6 +467,11 @@ class LocalProcessExecutor(Executor):
                         log.warning("job %s ignored cancel for %.0f s: killing its worker",
                                     w.task.job_id, self.cancel_grace_s)  # fmt: skip
                         self._lost(w, "cancelled: worker killed")
+                    elif w.task is not None and w.run_deadline is not None \
+                            and now > w.run_deadline:  # fmt: skip
+                        log.warning("job %s exceeded the job time limit of %g s: killing its "
+                                    "worker", w.task.job_id, self.job_timeout_s)  # fmt: skip
+                        self._lost(w, timeout_reason(self.job_timeout_s), "JobTimeout")
                     elif not w.proc.is_alive() and not self._stopping.is_set():
                         self._lost(w, "worker process exited unexpectedly")
             except Exception:

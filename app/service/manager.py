@@ -10,6 +10,7 @@ from typing import Any
 
 from .executors import Executor, Task
 from .jobs import TERMINAL_STATES, KindRegistry
+from .limits import bind_options
 from .store import AlreadyResubmitted, JobRecord, JobStore, NonFiniteResult
 
 __all__ = ["JobManager", "Notifier", "Busy", "Conflict", "NotFound"]
@@ -66,11 +67,17 @@ class Notifier:
 
 
 class JobManager:
-    """Submits, cancels and resubmits jobs; records what executors report."""
+    """Submits, cancels and resubmits jobs; records what executors report.
+
+    run_options: keyword-only options bound to each kind's job function where its signature
+    accepts them (``case_max_seconds``: the per-case wall-time cap of the simulator).
+    """
 
     def __init__(self, store: JobStore, executor: Executor, kinds: KindRegistry,
-                 max_pending: int = 200, notifier: Notifier | None = None) -> None:  # fmt: skip
+                 max_pending: int = 200, notifier: Notifier | None = None,
+                 run_options: dict[str, Any] | None = None) -> None:  # fmt: skip
         self.store = store
+        self.run_options = dict(run_options or {})
         self.executor = executor
         self.kinds = kinds
         self.max_pending = max_pending
@@ -109,7 +116,8 @@ class JobManager:
             self.job_failed(rec.id, f"job kind {rec.kind!r} is not available in this server",
                             "UnknownKind")  # fmt: skip
             return
-        self.executor.submit(Task(rec.id, rec.kind, kind.run, rec.request))
+        fn = bind_options(kind.run, self.run_options)
+        self.executor.submit(Task(rec.id, rec.kind, fn, rec.request))
 
     def submit(self, kind_name: str, request: dict, resubmitted_from: str | None = None
                ) -> JobRecord:  # fmt: skip

@@ -72,6 +72,7 @@ __all__ = [
     "ModelList",
     "Limits",
     "ExecutorInfo",
+    "SyncInfo",
     "Health",
     "camel",
 ]
@@ -670,6 +671,22 @@ class Limits(BaseModel):
         "Per job kind, the largest cost answered synchronously (200); larger requests become "
         "jobs (202). Units: sweep in cases, analysis in speed points. Example: {sweep: 32}."),
         examples=[{"sweep": 32}])  # fmt: skip
+    max_body_bytes: int | None = Field(default=None, description=(
+        "Largest request body (bytes); larger bodies answer 413. Example: 4194304."),
+        examples=[4194304])  # fmt: skip
+    max_pending_jobs: int | None = Field(default=None, description=(
+        "Jobs queued or running (count) beyond which submissions answer 503 with Retry-After. "
+        "Example: 200."), examples=[200])  # fmt: skip
+    sync_timeout_s: float | None = Field(default=None, description=(
+        "Longest synchronous answer (s, waiting for a slot included); past it 504 and the "
+        "computation is stopped; 0: no limit. Example: 30."), examples=[30.0])  # fmt: skip
+    job_timeout_s: float | None = Field(default=None, description=(
+        "Longest run of one job (s); a job past it is stopped and fails with error type "
+        "JobTimeout; 0: no limit. Example: 14400."), examples=[14400.0])  # fmt: skip
+    case_max_seconds: float | None = Field(default=None, description=(
+        "Wall-time cap of one simulated case per stage (s); a case past it is a failed case "
+        "('stopped: per-case wall-time cap reached'); 0: none. Example: 20."),
+        examples=[20.0])  # fmt: skip
 
 
 class ModelList(BaseModel):
@@ -698,6 +715,22 @@ class ExecutorInfo(BaseModel):
     )
 
 
+class SyncInfo(BaseModel):
+    """Synchronous computations of this instance (bounded: slots + waiting line)."""
+
+    model_config = OUT
+    slots: int = Field(description="Threads for synchronous computations (count). Example: 2.",
+                       examples=[2])  # fmt: skip
+    running: int = Field(description="Synchronous computations running (count). Example: 1.",
+                         examples=[1])  # fmt: skip
+    waiting: int = Field(description="Synchronous requests waiting for a slot (count). "
+                         "Example: 0.", examples=[0])  # fmt: skip
+    rejected: int = Field(description="Requests refused with 503 since start (count). "
+                          "Example: 0.", examples=[0])  # fmt: skip
+    timed_out: int = Field(description="Requests answered 504 since start (count). Example: 0.",
+                           examples=[0])  # fmt: skip
+
+
 class Health(BaseModel):
     """Liveness and readiness."""
 
@@ -707,6 +740,7 @@ class Health(BaseModel):
                                               examples=["ok"])  # fmt: skip
     database: str = Field(description="ok or the database error. Example: ok.", examples=["ok"])
     executor: ExecutorInfo = Field(description="Executor state.")
+    sync: SyncInfo | None = Field(default=None, description="Synchronous computations.")
     kinds: list[str] = Field(
         description="Job kinds offered. Example: [sweep].", examples=[["sweep"]]
     )

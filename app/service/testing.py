@@ -23,7 +23,8 @@ from .jobs import cancellable
 
 __all__ = [
     "LiveServer", "free_port", "slow_job", "stubborn_job", "failing_job", "crashing_job",
-    "FakeResult", "FakeRecommendation", "fake_recommend_job",
+    "FakeResult", "FakeRecommendation", "fake_recommend_job", "options_job", "child_pids",
+    "worker_pids",
 ]  # fmt: skip
 
 
@@ -32,6 +33,35 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def child_pids(pid: int) -> list[int]:
+    """Pids of the direct children of process ``pid`` (Linux /proc)."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[-1].split()
+        if len(fields) > 1 and int(fields[1]) == pid:
+            out.append(int(d.name))
+    return sorted(out)
+
+
+def worker_pids(server_pid: int) -> list[int]:
+    """Pids of the job worker processes of a ``shimmy serve`` process (spawned children)."""
+    found = []
+    for c in child_pids(server_pid):
+        try:
+            cmd = Path(f"/proc/{c}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"spawn_main" in cmd and b"resource_tracker" not in cmd:
+            found.append(c)
+    return found
 
 
 @dataclass
@@ -134,6 +164,12 @@ def failing_job(request: dict, progress, cancel_check) -> dict:
     """A numerical failure: raises a ShimmyError with a reason."""
     progress(0.5)
     raise ShimmyError(request.get("reason", "Newton iteration did not converge"))
+
+
+def options_job(request: dict, progress, cancel_check, *, case_max_seconds: float = 0.0) -> dict:
+    """Echoes the run options the service bound (the per-case wall-time cap)."""
+    progress(1.0)
+    return {"steps": 0, "echo": {"case_max_seconds": case_max_seconds}}
 
 
 def crashing_job(request: dict, progress, cancel_check) -> dict:

@@ -3,6 +3,10 @@
 Result schema: :class:`dynamics.sweep.SweepReport` itself (the CLI prints the same
 ``report.to_dict()``). Cost: cases = speeds × excitations; up to ``SYNC_MAX_CASES`` cases are
 answered synchronously.
+
+Per-case wall-time cap: the service binds ``case_max_seconds`` (SHIMMY_CASE_MAX_SECONDS) and
+:func:`run` hands it to ``run_sweep(max_seconds=...)`` when ``run_sweep`` accepts that keyword
+(``steady_state`` does); a case past the cap is a failed case with its reason.
 """
 
 from __future__ import annotations
@@ -39,12 +43,16 @@ SweepRequest: Any = request_union(
 _ADAPTER: TypeAdapter = TypeAdapter(SweepRequest)
 
 
-def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) -> dict:
+def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck, *,
+        case_max_seconds: float = 0.0) -> dict:  # fmt: skip
     """Job function: validated request dict -> ``SweepReport.to_dict()``."""
     req = _ADAPTER.validate_python(request)
     model, ps, mu = resolve(req)
+    kw: dict[str, Any] = {}
+    if case_max_seconds > 0:
+        kw["max_seconds"] = float(case_max_seconds)
     rep = run_sweep(model, ps, speeds_of(req.speeds_kmh), req.excitations_deg, mu=mu,
-                    progress=cancellable(progress, cancel_check))  # fmt: skip
+                    progress=cancellable(progress, cancel_check), **kw)  # fmt: skip
     return rep.to_dict()
 
 
