@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from .errors import ParameterError
 
-__all__ = ["ParamSpec", "ParamSet", "EDGE_UNITS"]
+__all__ = ["ParamSpec", "ParamSet", "EDGE_UNITS", "param"]
 
 #: Edge units and their factor to SI: value_SI = value_edge * factor.
 EDGE_UNITS: dict[str, tuple[str, float]] = {
@@ -77,6 +77,11 @@ class ParamSpec:
                 field, f"{self.to_edge(value):g}{u} outside valid range [{lo:g}, {hi:g}]{u}"
             )
         return value
+
+
+def param(name, unit, default, lo, hi, desc, group, symbol="", edge_unit=None) -> ParamSpec:
+    """Compact ParamSpec constructor for model parameter tables (symbol defaults to name)."""
+    return ParamSpec(name, unit, default, lo, hi, desc, group, symbol or name, edge_unit)
 
 
 @dataclass

@@ -13,14 +13,11 @@ import numpy as np
 from ..laws import magic_formula, stribeck_smoothed
 from ..model import Model, register
 from ..params import ParamSet, ParamSpec
+from ..params import param as _p
 
 __all__ = ["MODEL", "PARAMS"]
 
 DEG = math.pi / 180.0
-
-
-def _p(name, unit, default, lo, hi, desc, group, symbol="", edge_unit=None):
-    return ParamSpec(name, unit, default, lo, hi, desc, group, symbol or name, edge_unit)
 
 
 _INERTIA = (1e-3, 1e4)

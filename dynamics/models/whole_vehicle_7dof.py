@@ -61,6 +61,7 @@ import numpy as np
 from ..laws import hysteretic, magic_formula, stribeck_smoothed
 from ..model import Model, register
 from ..params import ParamSet, ParamSpec
+from ..params import param as _p
 
 __all__ = [
     "MODEL",
@@ -80,10 +81,6 @@ DEG = math.pi / 180.0
 FZ_MIN = 10.0
 #: Speed (m/s) below which the lateral tyre forces are switched off.
 V_TYRE = 0.5
-
-
-def _p(name, unit, default, lo, hi, desc, group, symbol="", edge_unit=None) -> ParamSpec:
-    return ParamSpec(name, unit, default, lo, hi, desc, group, symbol or name, edge_unit)
 
 
 PARAMS: tuple[ParamSpec, ...] = (
