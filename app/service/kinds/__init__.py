@@ -3,7 +3,8 @@ when the numerics it wraps exist (guarded import of the exact module, like app/c
 
 * :mod:`.sweep` — ``dynamics.sweep.run_sweep`` (always present),
 * :mod:`.analysis` — ``dynamics.analysis.run_analysis`` (registers once that module exists),
-* :mod:`.recommendation` — ``optimizer.recommend`` (registers once it exists).
+* :mod:`.recommendation` — ``optimizer.recommend`` (registers once it exists),
+* :mod:`.map` — ``dynamics.maps.run_map`` (design-space maps, always a job).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ BUILTIN = (
     "app.service.kinds.sweep",
     "app.service.kinds.analysis",
     "app.service.kinds.recommendation",
+    "app.service.kinds.map",
 )
 
 
