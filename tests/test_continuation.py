@@ -18,6 +18,8 @@ from dynamics.continuation import (
 from dynamics.orbits import find_orbit, shoot
 from dynamics.simulate import steady_state
 
+from .toy_models import planar_model
+
 DEG = math.pi / 180.0
 
 
@@ -36,22 +38,9 @@ def _fold_model() -> Model:
         om = p["om"]
         return [g * x[0] - om * x[1], om * x[0] + g * x[1]]
 
-    return Model(
-        name="test_fold_cycles",
-        title="fold of cycles",
-        description="analytic test system",
-        params=(ParamSpec("om", "rad/s", 2 * math.pi, 0.1, 100.0, "frequency"),),
-        state_names=("x", "y"),
-        equations=eq,
-        output_names=("x", "y"),
-        outputs=lambda x, p, v, xd: [x[0], x[1]],
-        wheels=("x", "y"),
-        axles={},
-        adhesion_params=(),
-        excitation=lambda a, ps: np.array([a, 0.0]),
-        friction_params=(),
-        state_bounds=(100.0, 100.0),
-    )
+    params = (ParamSpec("om", "rad/s", 2 * math.pi, 0.1, 100.0, "frequency"),)
+    return planar_model("test_fold_cycles", "fold of cycles", params, eq,
+                        state_bounds=(100.0, 100.0))  # fmt: skip
 
 
 @pytest.fixture(scope="module")

@@ -34,27 +34,16 @@ from dynamics.model import Model
 from dynamics.params import ParamSpec
 from dynamics.simulate import steady_state
 
+from .toy_models import planar_model
+
 
 # --------------------------------------------------------------------------- helpers
 def toy_model(rhs, params: dict[str, float], friction: tuple[str, ...] = ()) -> Model:
     """Unregistered 2-state Model; rhs(x, p, v) -> [x1', x2']."""
     specs = tuple(ParamSpec(k, "-", v, -1e3, 1e3, k) for k, v in params.items())
     names = ("x1", "x2")
-    return Model(
-        name="toy",
-        title="toy",
-        description="toy",
-        params=specs,
-        state_names=names,
-        equations=rhs,
-        output_names=names,
-        outputs=lambda x, p, v, xd: [x[0], x[1]],
-        wheels=names,
-        axles={},
-        adhesion_params=(),
-        excitation=lambda a, ps: np.full(2, a),
-        friction_params=friction,
-    )
+    return planar_model("toy", "toy", specs, rhs, states=names,
+                        excitation=lambda a, ps: np.full(2, a), friction_params=friction)  # fmt: skip
 
 
 def planar(fexpr, gexpr, omega):

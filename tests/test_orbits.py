@@ -19,6 +19,8 @@ from dynamics.orbits import (
 )
 from dynamics.simulate import simulate, steady_state, trajectory
 
+from .toy_models import planar_model
+
 DEG = math.pi / 180.0
 V65 = 65 * KMH
 
@@ -154,25 +156,12 @@ def _hopf_normal_form() -> Model:
         lam, om = p["lam"], p["om"]
         return [lam * x[0] - om * x[1] - r2 * x[0], om * x[0] + lam * x[1] - r2 * x[1]]
 
-    return Model(
-        name="test_hopf_nf",
-        title="Hopf normal form",
-        description="analytic test system",
-        params=(
-            ParamSpec("lam", "1/s", 0.5, -5.0, 5.0, "growth rate"),
-            ParamSpec("om", "rad/s", 2 * math.pi, 0.1, 100.0, "frequency"),
-        ),
-        state_names=("x", "y"),
-        equations=eq,
-        output_names=("x", "y"),
-        outputs=lambda x, p, v, xd: [x[0], x[1]],
-        wheels=("x", "y"),
-        axles={},
-        adhesion_params=(),
-        excitation=lambda a, ps: np.array([a, 0.0]),
-        friction_params=(),
-        state_bounds=(100.0, 100.0),
+    params = (
+        ParamSpec("lam", "1/s", 0.5, -5.0, 5.0, "growth rate"),
+        ParamSpec("om", "rad/s", 2 * math.pi, 0.1, 100.0, "frequency"),
     )
+    return planar_model("test_hopf_nf", "Hopf normal form", params, eq,
+                        state_bounds=(100.0, 100.0))  # fmt: skip
 
 
 def test_shooting_finds_analytic_cycle_exactly():

@@ -1,0 +1,29 @@
+"""Unregistered analytic test systems built on the Model class (planar, no vehicle metadata)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynamics import Model, ParamSpec
+
+
+def planar_model(name: str, title: str, params: tuple[ParamSpec, ...], equations,
+                 states: tuple[str, str] = ("x", "y"), **extra) -> Model:  # fmt: skip
+    """A 2-state Model: outputs and "wheels" are the two states, excitation (a, 0)."""
+    fields = dict(
+        name=name,
+        title=title,
+        description="analytic test system",
+        params=params,
+        state_names=states,
+        equations=equations,
+        output_names=states,
+        outputs=lambda x, p, v, xd: [x[0], x[1]],
+        wheels=states,
+        axles={},
+        adhesion_params=(),
+        excitation=lambda a, ps: np.array([a, 0.0]),
+        friction_params=(),
+    )
+    fields.update(extra)
+    return Model(**fields)
