@@ -192,3 +192,38 @@ KIND = register_kind(JobKind(
     cost_unit="cases",
     check=check,
 ))  # fmt: skip
+
+
+def _document() -> None:
+    from ..results import document
+
+    document(MapAxisOut, {
+        "name": "Axis name: parameter edge name, 'mu' or 'speed_kmh'. Example: 'caster_deg'.",
+        "values": "Grid values in the axis' edge unit. Example: [0.5, 1.0, 1.5].",
+    })  # fmt: skip
+    document(MapSummary, {
+        "model": "Model mapped. Example: 'dual_axle_9dof'.",
+        "x": "x axis with its values. Example: {'name': 'caster_deg', 'values': [0.5, 1.0]}.",
+        "y": "y axis with its values. Example: {'name': 'mu', 'values': [0.4, 0.8]}.",
+        "axles": "Axles of the arrays' first dimension. Example: ['axle1', 'axle2'].",
+        "speeds_kmh": "Fixed speed(s) of every point (empty when an axis is the speed). "
+                      "Unit: km/h. Example: [65.0].",
+        "excitations_deg": "Initial excitations of every point. Unit: deg. Example: [2.0, 10.0].",
+        "max_amplitude_deg": "Axle -> largest amplitude over the map. Unit: deg. "
+                             "Example: {'axle2': 8.7}.",
+        "coexistence_fraction": "Axle -> fraction of grid points with coexisting attractors "
+                                "(0-1). Example: {'axle2': 0.05}.",
+        "failed_cases": "Cases that failed numerically (count). Example: 0.",
+        "unconverged_cases": "Cases not converged within the time cap (count). Example: 1.",
+        "cases": "Cases simulated (count). Example: 80.",
+        "wall_seconds": "Wall-clock time. Unit: s. Example: 2.8.",
+    })  # fmt: skip
+    document(MapResult, {
+        "summary": "Small summary of the map. Example: {'cases': 80, ...}.",
+        "npz_base64": "Compressed .npz archive (max_amplitude_deg, amplitude_difference_deg, "
+                      "coexistence; shape (axles, len(y), len(x)); x, y), base64. "
+                      "Example: 'UEsDBBQAAAAIA...'.",
+    })  # fmt: skip
+
+
+_document()
