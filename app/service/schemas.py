@@ -41,6 +41,8 @@ from dynamics.sweep import (  # bounds of run_sweep
     parse_range,
 )
 
+from .jobs import JOB_STATES
+
 __all__ = [
     "MAX_CASES",
     "SPEED_MAX_KMH",
@@ -439,7 +441,7 @@ class ValidationErrorResponse(BaseModel):
 
 
 # --------------------------------------------------------------------------- jobs
-JobStateLit = Literal["queued", "running", "done", "failed", "cancelled", "interrupted"]
+JobStateLit = Literal[JOB_STATES]  # type: ignore[valid-type]  # the one list, in jobs.py
 
 
 class JobError(BaseModel):
