@@ -65,8 +65,10 @@ def cmd_models(args: argparse.Namespace) -> int:
         print(f"{name}: {m.title}")
         if args.verbose:
             for p in m.info()["parameters"]:
-                print(f"  {p['name']:<14} {p['default']:>12g} {p['unit']:<10} "
-                      f"[{p['min']:g}, {p['max']:g}]  {p['description']}")  # fmt: skip
+                print(
+                    f"  {p['name']:<14} {p['default']:>12g} {p['unit']:<10} "
+                    f"[{p['min']:g}, {p['max']:g}]  {p['description']}"
+                )
     return 0
 
 
@@ -96,8 +98,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def _print_sweep(rep) -> None:
     wheels = list(rep.amplitude_deg)
-    head = "speed km/h " + " ".join(f"{w}@{a:g}°".rjust(12) for w in wheels
-                                    for a in rep.excitations_deg)  # fmt: skip
+    head = "speed km/h " + " ".join(
+        f"{w}@{a:g}°".rjust(12) for w in wheels for a in rep.excitations_deg
+    )
     print(f"model {rep.model}, mu {rep.mu}, amplitude measure {rep.amplitude_measure} (deg)")
     print(head)
     for i, v in enumerate(rep.speeds_kmh):
@@ -145,12 +148,21 @@ def build_parser() -> argparse.ArgumentParser:
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default="dual_axle_9dof", help="model name (see: shimmy models)")
     p.add_argument("--mu", help="road adhesion: one value for all wheels or one per wheel")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="override a parameter (edge name and unit, e.g. caster_deg=2)")  # fmt: skip
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="override a parameter (edge name and unit, e.g. caster_deg=2)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--progress", dest="progress", action="store_true", default=None,
-                   help="always show the progress bar on stderr")  # fmt: skip
+    g.add_argument(
+        "--progress",
+        dest="progress",
+        action="store_true",
+        default=None,
+        help="always show the progress bar on stderr",
+    )
     g.add_argument("--no-progress", dest="progress", action="store_false")
 
 

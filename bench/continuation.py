@@ -33,19 +33,27 @@ def main() -> None:
     t0 = time.perf_counter()
     sw = run_sweep(model, ps, sweep_speeds, (2.0, 10.0), mu=0.8)
     sweep_seconds = time.perf_counter() - t0
-    print(f"report: {seconds:.2f} s; folds {[round(v, 2) for v in rep.folds_kmh]} km/h, "
-          f"coexistence {rep.coexistence_kmh}")  # fmt: skip
-    print(f"sweep:  {sweep_seconds:.2f} s ({sw.cases} cases); protocol coexistence "
-          f"{sw.protocol_coexistence_kmh}")  # fmt: skip
-    print(json.dumps({
-        "seconds": seconds,
-        "sweep_seconds": sweep_seconds,
-        "ratio": sweep_seconds / seconds,
-        "folds_kmh": rep.folds_kmh,
-        "coexistence_kmh": rep.coexistence_kmh,
-        "protocol_coexistence_kmh": sw.protocol_coexistence_kmh,
-        "sweep_cases": sw.cases,
-    }))  # fmt: skip
+    print(
+        f"report: {seconds:.2f} s; folds {[round(v, 2) for v in rep.folds_kmh]} km/h, "
+        f"coexistence {rep.coexistence_kmh}"
+    )
+    print(
+        f"sweep:  {sweep_seconds:.2f} s ({sw.cases} cases); protocol coexistence "
+        f"{sw.protocol_coexistence_kmh}"
+    )
+    print(
+        json.dumps(
+            {
+                "seconds": seconds,
+                "sweep_seconds": sweep_seconds,
+                "ratio": sweep_seconds / seconds,
+                "folds_kmh": rep.folds_kmh,
+                "coexistence_kmh": rep.coexistence_kmh,
+                "protocol_coexistence_kmh": sw.protocol_coexistence_kmh,
+                "sweep_cases": sw.cases,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

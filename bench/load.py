@@ -77,14 +77,19 @@ def _sweep_body(rng: random.Random, n_speeds: int, n_exc: int) -> dict:
     lo = rng.uniform(10.0, 90.0)
     speeds = [round(lo + 5.0 * k, 3) for k in range(n_speeds)]
     excs = [round(rng.uniform(1.0, 10.0), 3) for _ in range(n_exc)]
-    return {"model": rng.choice(MODELS), "speeds_kmh": speeds, "excitations_deg": excs,
-            "parameters": {"caster_deg": round(rng.uniform(1.0, 4.0), 3)},
-            "mu": round(rng.uniform(0.3, 1.0), 3)}  # fmt: skip
+    return {
+        "model": rng.choice(MODELS),
+        "speeds_kmh": speeds,
+        "excitations_deg": excs,
+        "parameters": {"caster_deg": round(rng.uniform(1.0, 4.0), 3)},
+        "mu": round(rng.uniform(0.3, 1.0), 3),
+    }
 
 
 class Client(threading.Thread):
-    def __init__(self, idx: int, url: str, deadline: float, stats: Stats, seed: int,
-                 jobs_per_client: int) -> None:  # fmt: skip
+    def __init__(
+        self, idx: int, url: str, deadline: float, stats: Stats, seed: int, jobs_per_client: int
+    ) -> None:
         super().__init__(name=f"load-client-{idx}", daemon=True)
         self.rng = random.Random(seed * 1000 + idx)
         self.url, self.deadline, self.stats = url, deadline, stats
@@ -120,8 +125,9 @@ class Client(threading.Thread):
                 return self.stats.error(op, f"bad report: {r.text[:200]}")
         elif op == "submit":
             body = _sweep_body(self.rng, self.rng.choice((4, 6, 8)), 1)
-            r = self.timed("submit", c, "POST", "/v1/sweeps", json=body,
-                           headers={"Prefer": "respond-async"})  # fmt: skip
+            r = self.timed(
+                "submit", c, "POST", "/v1/sweeps", json=body, headers={"Prefer": "respond-async"}
+            )
             if r.status_code != 202 or not r.headers.get("location", "").startswith("/v1/jobs/"):
                 return self.stats.error(op, f"{r.status_code} {r.text[:200]}")
             job_id = r.json()["id"]
@@ -210,14 +216,25 @@ def _drain(url: str, stats: Stats, drain_s: float) -> dict:
             else:  # interrupted, cancelled, worker died, store error: the work was lost
                 lost.append(job_id)
         total = c.get("/v1/jobs", params={"limit": 1}).json()["total"]
-    return {"jobs_completed": done, "jobs_failed_numerically": len(failed),
-            "jobs_lost": len(lost), "jobs_unfinished": len(unfinished),
-            "jobs_on_server": total, "lost_ids": lost[:10]}  # fmt: skip
+    return {
+        "jobs_completed": done,
+        "jobs_failed_numerically": len(failed),
+        "jobs_lost": len(lost),
+        "jobs_unfinished": len(unfinished),
+        "jobs_on_server": total,
+        "lost_ids": lost[:10],
+    }
 
 
-def run_load(duration: float = 60.0, clients: int = 20, workers: int = 1, seed: int = 0,
-             drain: float = 120.0, jobs_per_client: int = 2,
-             env: dict[str, str] | None = None) -> dict:  # fmt: skip
+def run_load(
+    duration: float = 60.0,
+    clients: int = 20,
+    workers: int = 1,
+    seed: int = 0,
+    drain: float = 120.0,
+    jobs_per_client: int = 2,
+    env: dict[str, str] | None = None,
+) -> dict:
     """Start a server, run the load, stop the server; the summary dict."""
     stats = Stats()
     with tempfile.TemporaryDirectory(prefix="shimmy-load-") as tmp:
@@ -231,8 +248,9 @@ def run_load(duration: float = 60.0, clients: int = 20, workers: int = 1, seed: 
                     c.post("/v1/sweeps", json=warm).raise_for_status()
             t0 = time.monotonic()
             deadline = t0 + duration
-            threads = [Client(i, srv.url, deadline, stats, seed, jobs_per_client)
-                       for i in range(clients)]  # fmt: skip
+            threads = [
+                Client(i, srv.url, deadline, stats, seed, jobs_per_client) for i in range(clients)
+            ]
             for t in threads:
                 t.start()
             for t in threads:
@@ -244,25 +262,41 @@ def run_load(duration: float = 60.0, clients: int = 20, workers: int = 1, seed: 
         finally:
             srv.stop()
             log = srv.log()
-    lat = {op: {"n": len(xs), "p50_ms": 1e3 * _pct(xs, 0.5), "p95_ms": 1e3 * _pct(xs, 0.95),
-                "max_ms": 1e3 * max(xs)} for op, xs in sorted(stats.latency.items())}  # fmt: skip
+    lat = {
+        op: {
+            "n": len(xs),
+            "p50_ms": 1e3 * _pct(xs, 0.5),
+            "p95_ms": 1e3 * _pct(xs, 0.95),
+            "max_ms": 1e3 * max(xs),
+        }
+        for op, xs in sorted(stats.latency.items())
+    }
     n_req = sum(stats.requests.values())
     errors = sum(stats.errors.values()) + hung
     sync = stats.latency.get("sync", [])
     return {
-        "duration_s": round(elapsed, 2), "clients": clients, "workers": workers, "seed": seed,
-        "requests": n_req, "requests_per_s": round(n_req / elapsed, 1), "errors": errors,
-        "errors_by_op": dict(stats.errors), "hung_clients": hung,
+        "duration_s": round(elapsed, 2),
+        "clients": clients,
+        "workers": workers,
+        "seed": seed,
+        "requests": n_req,
+        "requests_per_s": round(n_req / elapsed, 1),
+        "errors": errors,
+        "errors_by_op": dict(stats.errors),
+        "hung_clients": hung,
         "sync_p50_ms": round(1e3 * _pct(sync, 0.5), 1) if sync else None,
         "sync_p95_ms": round(1e3 * _pct(sync, 0.95), 1) if sync else None,
         "sync_mean_ms": round(1e3 * statistics.fmean(sync), 1) if sync else None,
-        "latency": {op: {k: round(v, 1) if isinstance(v, float) else v for k, v in d.items()}
-                    for op, d in lat.items()},
-        "jobs_submitted": len(stats.submitted), **jobs,
+        "latency": {
+            op: {k: round(v, 1) if isinstance(v, float) else v for k, v in d.items()}
+            for op, d in lat.items()
+        },
+        "jobs_submitted": len(stats.submitted),
+        **jobs,
         "server_healthy_after": health.get("status") == "ok",
         "error_samples": stats.error_samples,
         "server_log_tail": log[-600:] if errors else "",
-    }  # fmt: skip
+    }
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -271,24 +305,37 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--clients", type=int, default=20, help="concurrent clients (default 20)")
     ap.add_argument("--workers", type=int, default=1, help="server job workers (default 1)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the request mix (default 0)")
-    ap.add_argument("--drain", type=float, default=120.0,
-                    help="seconds to wait for open jobs afterwards (default 120)")  # fmt: skip
-    ap.add_argument("--jobs-per-client", type=int, default=2,
-                    help="unfinished jobs a client may have at once (default 2)")  # fmt: skip
+    ap.add_argument(
+        "--drain",
+        type=float,
+        default=120.0,
+        help="seconds to wait for open jobs afterwards (default 120)",
+    )
+    ap.add_argument(
+        "--jobs-per-client",
+        type=int,
+        default=2,
+        help="unfinished jobs a client may have at once (default 2)",
+    )
     args = ap.parse_args(argv)
     if not (0 < args.duration <= 3600 and 0 < args.clients <= 200):
         ap.error("duration must be in (0, 3600] s and clients in 1..200")
     os.environ.setdefault("SHIMMY_THREADS", "1")
-    out = run_load(args.duration, args.clients, args.workers, args.seed, args.drain,
-                   args.jobs_per_client)  # fmt: skip
-    print(f"load: {out['clients']} clients for {out['duration_s']} s: {out['requests']} "
-          f"requests ({out['requests_per_s']}/s), {out['errors']} errors; sync sweep p50 "
-          f"{out['sync_p50_ms']} ms, p95 {out['sync_p95_ms']} ms; jobs submitted "
-          f"{out['jobs_submitted']}, completed {out['jobs_completed']}, lost {out['jobs_lost']}, "
-          f"unfinished {out['jobs_unfinished']}")  # fmt: skip
+    out = run_load(
+        args.duration, args.clients, args.workers, args.seed, args.drain, args.jobs_per_client
+    )
+    print(
+        f"load: {out['clients']} clients for {out['duration_s']} s: {out['requests']} "
+        f"requests ({out['requests_per_s']}/s), {out['errors']} errors; sync sweep p50 "
+        f"{out['sync_p50_ms']} ms, p95 {out['sync_p95_ms']} ms; jobs submitted "
+        f"{out['jobs_submitted']}, completed {out['jobs_completed']}, lost {out['jobs_lost']}, "
+        f"unfinished {out['jobs_unfinished']}"
+    )
     for op, d in out["latency"].items():
-        print(f"  {op:<7} n={d['n']:<6} p50 {d['p50_ms']:8.1f} ms  p95 {d['p95_ms']:8.1f} ms  "
-              f"max {d['max_ms']:8.1f} ms")  # fmt: skip
+        print(
+            f"  {op:<7} n={d['n']:<6} p50 {d['p50_ms']:8.1f} ms  p95 {d['p95_ms']:8.1f} ms  "
+            f"max {d['max_ms']:8.1f} ms"
+        )
     for e in out["error_samples"]:
         print("  error:", e)
     print(json.dumps(out))

@@ -41,8 +41,10 @@ def main() -> None:
         evals.append(rec.model_evaluations)
         status.append(rec.status)
         stages = {k: round(v, 1) for k, v in rec.evaluation_counts["stage_seconds"].items()}
-        print(f"mu={mu:.2f}: {dt:6.1f} s, {rec.model_evaluations} cases, {rec.status}, "
-              f"recommended {rec.recommended}, stages {stages}")  # fmt: skip
+        print(
+            f"mu={mu:.2f}: {dt:6.1f} s, {rec.model_evaluations} cases, {rec.status}, "
+            f"recommended {rec.recommended}, stages {stages}"
+        )
     out = {
         "seconds_per_mu": sum(per_mu) / len(per_mu),
         "max_seconds_per_mu": max(per_mu),

@@ -42,8 +42,12 @@ def main() -> None:
         print(f"local pool, {workers} worker(s): {rep.cases} cases in {el:.2f} s")
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as lc, Client(lc) as client:  # fmt: skip
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as lc,
+        Client(lc) as client,
+    ):
         client.run(os.environ.__setitem__, "SHIMMY_THREADS", "1")
         ex = DaskExecutor(client=client)
         run_map(model, ps, x, MapAxis("mu", [0.8]), executor=ex, **args)  # warm-up: load kernel
@@ -54,8 +58,10 @@ def main() -> None:
         out["dask_equals_local"] = bool(np.array_equal(rep.max_amplitude_deg, ref))
         print(f"dask LocalCluster, 2 workers: {rep.cases} cases in {el:.2f} s")
         n = 200
-        items = [Chunk(model.name, np.zeros((0, model.nx)), np.zeros((0, model.np_full)), {}, k)
-                 for k in range(n)]  # fmt: skip
+        items = [
+            Chunk(model.name, np.zeros((0, model.nx)), np.zeros((0, model.np_full)), {}, k)
+            for k in range(n)
+        ]
         t0 = time.perf_counter()
         ex.map(_noop, items)
         out["dask_overhead_ms_per_chunk"] = 1e3 * (time.perf_counter() - t0) / n

@@ -37,8 +37,9 @@ def baseline_case(model, x0, p, t_end, window=3.0, dt=1e-3):
 
     t_eval = np.arange(round((t_end - window) / dt) + 1, round(t_end / dt) + 1) * dt
     t0 = time.perf_counter()
-    sol = solve_ivp(rhs, (0.0, t_end), x0, method="LSODA", rtol=1e-6, atol=1e-9,
-                    jac=jacobian, t_eval=t_eval)  # fmt: skip
+    sol = solve_ivp(
+        rhs, (0.0, t_end), x0, method="LSODA", rtol=1e-6, atol=1e-9, jac=jacobian, t_eval=t_eval
+    )
     el = time.perf_counter() - t0
     y = np.array([np.asarray(model.h(sol.y[:, k], p)).ravel() for k in range(sol.y.shape[1])])
     amp = np.degrees(np.max(np.abs(y[:, : len(model.wheels)]), axis=0))
@@ -69,8 +70,10 @@ def main() -> None:
             sim_s += t_end
             ours = np.array([rep.amplitude_deg[w][i][e] for w in model.wheels], dtype=float)
             errs.append(float(np.max(np.abs(ours - amp))))
-            print(f"  v={speeds[i]:6.1f} km/h A={a:4.1f} deg T={t_end:5.1f} s "
-                  f"LSODA {el:6.2f} s  max|dA|={errs[-1]:.2e} deg")  # fmt: skip
+            print(
+                f"  v={speeds[i]:6.1f} km/h A={a:4.1f} deg T={t_end:5.1f} s "
+                f"LSODA {el:6.2f} s  max|dA|={errs[-1]:.2e} deg"
+            )
     total_sim = float(np.sum(rep.simulated_s))
     baseline_seconds = cost / sim_s * total_sim
     out = {

@@ -151,7 +151,7 @@ def _hopf(points: list[linear.HopfPoint]) -> list[HopfPointReport]:
             h.converged,
             h.message,
             h.other_unstable,
-        )  # fmt: skip
+        )
         for h in points
     ]
 
@@ -164,8 +164,9 @@ def _cycle_point(model: Model, pt) -> CyclePointReport:
     for j, name in enumerate(model.output_names[nw:], start=nw):
         _, fac = edge_output(model.output_units.get(name, "-"))
         other[name] = float(amp[j] * fac)
-    return CyclePointReport(float(pt.speed / KMH), float(pt.period_s), wheels,
-                            float(pt.floquet_max_abs), other)  # fmt: skip
+    return CyclePointReport(
+        float(pt.speed / KMH), float(pt.period_s), wheels, float(pt.floquet_max_abs), other
+    )
 
 
 def _split(model: Model, branch: cont.Branch, k: int) -> list[CycleBranchReport]:
@@ -253,15 +254,22 @@ def run_analysis(
             float(s.floquet_max_abs),
             bool(s.refined),
             s.message,
-        )  # fmt: skip
+        )
         for s in rep.special
     ]
     curves: list[FoldCurveReport] = []
     for i, (si, edge, unit, factor) in enumerate(fold_names):
         for fc in cont.fold_curves(model, ps, si, lo, hi, report=rep):
-            curves.append(FoldCurveReport(edge, unit, [float(v) for v in fc.speed_kmh],
-                                          [float(q / factor) for q in fc.value],
-                                          int(fc.status), fc.message))  # fmt: skip
+            curves.append(
+                FoldCurveReport(
+                    edge,
+                    unit,
+                    [float(v) for v in fc.speed_kmh],
+                    [float(q / factor) for q in fc.value],
+                    int(fc.status),
+                    fc.message,
+                )
+            )
         step(0.7 + 0.3 * (i + 1) / len(fold_names))
     units = {}
     for name in model.output_names[len(model.wheels) :]:

@@ -162,14 +162,28 @@ class CLibrary:
         dp = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
         ip = np.ctypeslib.ndpointer(dtype=np.int32, flags="C_CONTIGUOUS")
         lp = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
-        fn.argtypes = [ctypes.c_int, dp, dp, ctypes.c_double, ctypes.c_long, ctypes.c_long, dp,
-                       ctypes.c_double, ctypes.c_int, dp, dp, dp, ip, lp, ctypes.c_long,
-                       ctypes.c_void_p]  # fmt: skip
+        fn.argtypes = [
+            ctypes.c_int,
+            dp,
+            dp,
+            ctypes.c_double,
+            ctypes.c_long,
+            ctypes.c_long,
+            dp,
+            ctypes.c_double,
+            ctypes.c_int,
+            dp,
+            dp,
+            dp,
+            ip,
+            lp,
+            ctypes.c_long,
+            ctypes.c_void_p,
+        ]
         fn.restype = ctypes.c_int
         self._fn = fn
 
-    def run(self, x0, p, dt, nsteps, win_steps, xbound, max_seconds=0.0, nthreads=0,
-            rec_every=0):  # fmt: skip
+    def run(self, x0, p, dt, nsteps, win_steps, xbound, max_seconds=0.0, nthreads=0, rec_every=0):
         """Integrate; returns (xf, ymax, ymin, status, fail_step, rec or None)."""
         x0 = np.ascontiguousarray(x0, dtype=np.float64)
         p = np.ascontiguousarray(p, dtype=np.float64)
@@ -190,8 +204,24 @@ class CLibrary:
             rec = np.zeros((n, nsteps // rec_every, self.nx))
             rec_ptr = rec.ctypes.data
         xb = np.ascontiguousarray(xbound, dtype=np.float64)
-        self._fn(n, x0, p, float(dt), int(nsteps), int(win_steps), xb, float(max_seconds),
-                 int(nthreads), xf, ymax, ymin, status, fail, int(rec_every), rec_ptr)  # fmt: skip
+        self._fn(
+            n,
+            x0,
+            p,
+            float(dt),
+            int(nsteps),
+            int(win_steps),
+            xb,
+            float(max_seconds),
+            int(nthreads),
+            xf,
+            ymax,
+            ymin,
+            status,
+            fail,
+            int(rec_every),
+            rec_ptr,
+        )
         return xf, ymax, ymin, status, fail, rec
 
 
@@ -213,8 +243,9 @@ def _compile(source: str, tag: str, flags: tuple[str, ...] = tuple(CFLAGS)) -> P
         src = Path(tmp) / f"{tag}.c"
         src.write_text(source)
         tmp_so = Path(tmp) / f"{tag}.so"
-        proc = subprocess.run([cc, *flags, "-o", str(tmp_so), str(src), "-lm"],
-                              capture_output=True, text=True)  # fmt: skip
+        proc = subprocess.run(
+            [cc, *flags, "-o", str(tmp_so), str(src), "-lm"], capture_output=True, text=True
+        )
         if proc.returncode != 0:
             raise CompileError(f"compiling {tag} failed:\n{proc.stderr[-2000:]}")
         os.replace(tmp_so, out)

@@ -72,15 +72,17 @@ def run_chunk(chunk: Chunk) -> ChunkResult:
     from .simulate import steady_state
 
     st = steady_state(get_model(chunk.model), chunk.x0, chunk.p, **chunk.options)
-    return ChunkResult(chunk.start, st.amplitude, st.half_p2p, st.converged, st.failed,
-                       st.message, st.t_end)  # fmt: skip
+    return ChunkResult(
+        chunk.start, st.amplitude, st.half_p2p, st.converged, st.failed, st.message, st.t_end
+    )
 
 
 def make_chunks(model: str, x0: np.ndarray, p: np.ndarray, size: int, **options) -> list[Chunk]:
     """Split an ensemble into chunks of at most ``size`` cases."""
     n = x0.shape[0]
-    return [Chunk(model, x0[k : k + size], p[k : k + size], dict(options), k)
-            for k in range(0, n, size)]  # fmt: skip
+    return [
+        Chunk(model, x0[k : k + size], p[k : k + size], dict(options), k) for k in range(0, n, size)
+    ]
 
 
 def merge(results: Sequence[ChunkResult]) -> ChunkResult:
@@ -104,8 +106,13 @@ CancelCheck = Callable[[], bool]
 class Executor(Protocol):
     """Runs ``fn`` over items and returns the results in item order."""
 
-    def map(self, fn: Callable, items: Sequence, progress: Progress | None = None,
-            cancel: CancelCheck | None = None) -> list: ...  # fmt: skip
+    def map(
+        self,
+        fn: Callable,
+        items: Sequence,
+        progress: Progress | None = None,
+        cancel: CancelCheck | None = None,
+    ) -> list: ...
 
     def close(self) -> None: ...
 

@@ -67,10 +67,10 @@ class MapReport:
             "excitations_deg": self.excitations_deg,
             "max_amplitude_deg": {
                 a: float(self.max_amplitude_deg[i].max()) for i, a in enumerate(self.axles)
-            },  # fmt: skip
+            },
             "coexistence_fraction": {
                 a: float(self.coexistence[i].mean()) for i, a in enumerate(self.axles)
-            },  # fmt: skip
+            },
             "failed_cases": self.failed_cases,
             "unconverged_cases": self.unconverged_cases,
             "cases": self.cases,
@@ -168,11 +168,20 @@ def run_map(
         flag = np.any(d > np.maximum(COEX_ABS_DEG, COEX_REL * big), axis=3)
         coex[i] = np.any(flag & valid.all(axis=3), axis=2)
     return MapReport(
-        model=model.name, x=x, y=y, axles=axles, speeds_kmh=speeds, excitations_deg=excs,
-        max_amplitude_deg=maxa, amplitude_difference_deg=diff, coexistence=coex,
-        failed_cases=int(res.failed.sum()), unconverged_cases=int((~res.converged).sum()),
-        cases=n, wall_seconds=time.perf_counter() - t0,
-    )  # fmt: skip
+        model=model.name,
+        x=x,
+        y=y,
+        axles=axles,
+        speeds_kmh=speeds,
+        excitations_deg=excs,
+        max_amplitude_deg=maxa,
+        amplitude_difference_deg=diff,
+        coexistence=coex,
+        failed_cases=int(res.failed.sum()),
+        unconverged_cases=int((~res.converged).sum()),
+        cases=n,
+        wall_seconds=time.perf_counter() - t0,
+    )
 
 
 def plot_map(report: MapReport, path) -> None:

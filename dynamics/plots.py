@@ -22,8 +22,9 @@ def plot_sweep(report: SweepReport, path: str | Path) -> Path:
     One marker per excitation, one colour per wheel; protocol-coexistence intervals shaded.
     """
     axles = list(report.protocol_coexistence_kmh)
-    fig, axes = plt.subplots(len(axles), 1, figsize=(8, 3.2 * len(axles)), sharex=True,
-                             squeeze=False)  # fmt: skip
+    fig, axes = plt.subplots(
+        len(axles), 1, figsize=(8, 3.2 * len(axles)), sharex=True, squeeze=False
+    )
     measure = "max |θ|" if report.amplitude_measure == "max_abs" else "half peak-to-peak θ"
     wheels_of = _wheels_by_axle(report)
     for ax, axle in zip(axes[:, 0], axles):
@@ -32,12 +33,22 @@ def plot_sweep(report: SweepReport, path: str | Path) -> Path:
             ax.axvspan(lo - step / 2, hi + step / 2, color="tab:red", alpha=0.12, lw=0)
         for wi, wheel in enumerate(wheels_of[axle]):
             for e, exc in enumerate(report.excitations_deg):
-                xs = [v for v, row in zip(report.speeds_kmh, report.amplitude_deg[wheel])
-                      if row[e] is not None]  # fmt: skip
+                xs = [
+                    v
+                    for v, row in zip(report.speeds_kmh, report.amplitude_deg[wheel])
+                    if row[e] is not None
+                ]
                 ys = [row[e] for row in report.amplitude_deg[wheel] if row[e] is not None]
-                ax.plot(xs, ys, linestyle="none", marker=_MARKERS[e % len(_MARKERS)],
-                        markersize=4 if e == 0 else 3, mfc="none" if e == 0 else None,
-                        color=f"C{wi}", label=f"{wheel}, excitation {exc:g}°")  # fmt: skip
+                ax.plot(
+                    xs,
+                    ys,
+                    linestyle="none",
+                    marker=_MARKERS[e % len(_MARKERS)],
+                    markersize=4 if e == 0 else 3,
+                    mfc="none" if e == 0 else None,
+                    color=f"C{wi}",
+                    label=f"{wheel}, excitation {exc:g}°",
+                )
         ax.set_ylabel(f"{measure} (deg)")
         title = f"{axle}: max swing {report.max_swing_deg[axle]:.2f}°"
         if report.protocol_coexistence_kmh[axle]:
@@ -76,8 +87,9 @@ def plot_analysis(report, path: str | Path) -> Path:
 
     model = get_model(report.model)
     axles = list(model.axles)
-    fig, axes = plt.subplots(len(axles), 1, figsize=(8, 3.4 * len(axles)), sharex=True,
-                             squeeze=False)  # fmt: skip
+    fig, axes = plt.subplots(
+        len(axles), 1, figsize=(8, 3.4 * len(axles)), sharex=True, squeeze=False
+    )
     for ax, axle in zip(axes[:, 0], axles):
         wheels = model.axles[axle]
         for lo, hi in report.coexistence_kmh:
@@ -88,8 +100,13 @@ def plot_analysis(report, path: str | Path) -> Path:
             for wi, w in enumerate(wheels):
                 ys = [p.amplitude_deg[w] for p in br.points]
                 top = max(top, max(ys, default=0.0))
-                ax.plot(xs, ys, color=f"C{wi}", lw=1.6 if br.stable else 1.2,
-                        ls="-" if br.stable else "--")  # fmt: skip
+                ax.plot(
+                    xs,
+                    ys,
+                    color=f"C{wi}",
+                    lw=1.6 if br.stable else 1.2,
+                    ls="-" if br.stable else "--",
+                )
         for wi, w in enumerate(wheels):
             ax.plot([], [], color=f"C{wi}", label=f"{w} stable cycle")
             ax.plot([], [], color=f"C{wi}", ls="--", label=f"{w} unstable cycle (threshold)")
@@ -114,8 +131,9 @@ def plot_analysis(report, path: str | Path) -> Path:
             for h in report.hopf_points
             if h.friction == "excluded" and not h.other_unstable
         ]
-        ax.plot(hx, [band] * len(hx), "^", color="k", mfc="w", ms=7,
-                label="Hopf, friction excluded")  # fmt: skip
+        ax.plot(
+            hx, [band] * len(hx), "^", color="k", mfc="w", ms=7, label="Hopf, friction excluded"
+        )
         ax.set_ylabel("max |θ| on the cycle (deg)")
         co = ", ".join(f"{a:.1f}–{b:.1f}" for a, b in report.coexistence_kmh) or "none"
         ax.set_title(f"{axle}: coexistence {co} km/h", fontsize=10)

@@ -198,8 +198,9 @@ def steady_state(
     active = np.arange(n)
     horizon = max(t_min, 2 * window)
     while active.size:
-        res = simulate(model, xf[active], p[active], horizon, dt, window, nthreads,
-                       max_seconds=max_seconds)  # fmt: skip
+        res = simulate(
+            model, xf[active], p[active], horizon, dt, window, nthreads, max_seconds=max_seconds
+        )
         t_end[active] += res.window_max.shape[1] * res.window
         xf[active] = res.xf
         ok = res.ok
@@ -244,8 +245,9 @@ def trajectory(
 
     The first row is the initial state. On failure the record stops at the failure time.
     """
-    res = simulate(model, x0[None, :], p[None, :], t_end, dt, window=t_end,
-                   record_every=record_every)  # fmt: skip
+    res = simulate(
+        model, x0[None, :], p[None, :], t_end, dt, window=t_end, record_every=record_every
+    )
     rec = res.record[0]
     t = (np.arange(rec.shape[0]) + 1) * record_every * dt
     if not res.ok[0]:

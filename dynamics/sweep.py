@@ -197,13 +197,23 @@ def run_sweep(
     chunk = chunk_cases or max(16, int(math.ceil(n / 20)))
     parts = []
     for k in range(0, n, chunk):
-        parts.append(steady_state(model, x0[k : k + chunk], p[k : k + chunk], dt=dt,
-                                  t_min=t_min, t_max=t_max, nthreads=nthreads,
-                                  max_seconds=max_seconds))  # fmt: skip
+        parts.append(
+            steady_state(
+                model,
+                x0[k : k + chunk],
+                p[k : k + chunk],
+                dt=dt,
+                t_min=t_min,
+                t_max=t_max,
+                nthreads=nthreads,
+                max_seconds=max_seconds,
+            )
+        )
         if progress is not None:
             progress(min(1.0, (k + chunk) / n))
-    amp = np.concatenate([s.amplitude if model.amplitude_measure == "max_abs" else s.half_p2p
-                          for s in parts])  # fmt: skip
+    amp = np.concatenate(
+        [s.amplitude if model.amplitude_measure == "max_abs" else s.half_p2p for s in parts]
+    )
     conv = np.concatenate([s.converged for s in parts])
     failed = np.concatenate([s.failed for s in parts])
     msgs = [m for s in parts for m in s.message]
@@ -216,8 +226,10 @@ def run_sweep(
     nw = len(model.wheels)
     for j, w in enumerate(model.wheels):
         a = np.degrees(amp[:, :, j])
-        amp_deg[w] = [[float(a[i, e]) if valid[i, e] else None for e in range(shape[1])]
-                      for i in range(shape[0])]  # fmt: skip
+        amp_deg[w] = [
+            [float(a[i, e]) if valid[i, e] else None for e in range(shape[1])]
+            for i in range(shape[0])
+        ]
     outputs: dict[str, OutputAmplitude] = {}
     for j, name in enumerate(model.output_names[nw:], start=nw):
         unit, fac = edge_output(model.output_units.get(name, "-"))
@@ -227,7 +239,7 @@ def run_sweep(
             "values": [
                 [float(a[i, e]) if valid[i, e] else None for e in range(shape[1])]
                 for i in range(shape[0])
-            ],  # fmt: skip
+            ],
         }
     coex: dict[str, list[list[float]]] = {}
     swing: dict[str, float] = {}

@@ -296,11 +296,14 @@ def _pareto(S: CaseSearch) -> list[ParetoPoint]:
         return []
     obj = np.array(
         [
-            [S.cands[k].distance, S.cands[k].metrics.amplitude_deg,
-             S.cands[k].metrics.coexistence_length_kmh]
+            [
+                S.cands[k].distance,
+                S.cands[k].metrics.amplitude_deg,
+                S.cands[k].metrics.coexistence_length_kmh,
+            ]
             for k in idx
         ]
-    )  # fmt: skip
+    )
     return [
         ParetoPoint(S.space.edge(S.cands[idx[j]].d), *map(float, obj[j]), int(idx[j]))
         for j in pareto_front(obj)

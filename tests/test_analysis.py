@@ -34,8 +34,10 @@ def _cycles_at(report, v_kmh):
             lo, hi = sorted((a["speed_kmh"], b["speed_kmh"]))
             if lo <= v_kmh <= hi and hi > lo:
                 w = (v_kmh - a["speed_kmh"]) / (b["speed_kmh"] - a["speed_kmh"])
-                amp = {k: (1 - w) * a["amplitude_deg"][k] + w * b["amplitude_deg"][k]
-                       for k in a["amplitude_deg"]}  # fmt: skip
+                amp = {
+                    k: (1 - w) * a["amplitude_deg"][k] + w * b["amplitude_deg"][k]
+                    for k in a["amplitude_deg"]
+                }
                 out.append(
                     (br["stable"], amp, (1 - w) * a["floquet_max_abs"] + w * b["floquet_max_abs"])
                 )
@@ -43,8 +45,13 @@ def _cycles_at(report, v_kmh):
 
 
 def test_schema(report):
-    for key in ("hopf_points", "cycle_branches", "folds_kmh", "coexistence_kmh",
-                "trigger_threshold_deg"):  # fmt: skip
+    for key in (
+        "hopf_points",
+        "cycle_branches",
+        "folds_kmh",
+        "coexistence_kmh",
+        "trigger_threshold_deg",
+    ):
         assert key in report
     h = report["hopf_points"][0]
     assert set(h) >= {
@@ -89,8 +96,9 @@ def test_65kmh_stable_and_unstable_cycle(report, dual):
 
 def test_coexistence_edges_are_the_folds(report):
     edges = sorted(v for iv in report["coexistence_kmh"] for v in iv)
-    assert edges and all(any(math.isclose(e, f, abs_tol=1e-6) for f in report["folds_kmh"])
-                         for e in edges)  # fmt: skip
+    assert edges and all(
+        any(math.isclose(e, f, abs_tol=1e-6) for f in report["folds_kmh"]) for e in edges
+    )
 
 
 def test_protocol_intervals_lie_inside_coexistence(report, dual):

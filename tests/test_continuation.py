@@ -39,8 +39,9 @@ def _fold_model() -> Model:
         return [g * x[0] - om * x[1], om * x[0] + g * x[1]]
 
     params = (ParamSpec("om", "rad/s", 2 * math.pi, 0.1, 100.0, "frequency"),)
-    return planar_model("test_fold_cycles", "fold of cycles", params, eq,
-                        state_bounds=(100.0, 100.0))  # fmt: skip
+    return planar_model(
+        "test_fold_cycles", "fold of cycles", params, eq, state_bounds=(100.0, 100.0)
+    )
 
 
 @pytest.fixture(scope="module")

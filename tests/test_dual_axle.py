@@ -59,20 +59,45 @@ def _energy_and_dissipation(ps, X):
     v = ps.values
     th1, th2, ph1, th3, th4, ph2, d1, d2, d3 = X[:, :9].T
     w1, w2, pd1, w3, w4, pd2, dd1, dd2, dd3 = X[:, 9:18].T
-    kphi = [0.5 * v["k_c"] * v[f"B{j}"] ** 2 + v["k_n"] + 2 * v["rho"] * v[f"h{j}"] ** 2
-            for j in (1, 2)]  # fmt: skip
-    T = 0.5 * (v["I1"] * (w1**2 + w2**2) + v["I2"] * (w3**2 + w4**2) + v["J1"] * pd1**2
-               + v["J2"] * pd2**2 + v["Ic1"] * dd1**2 + v["Ic2"] * dd2**2 + v["Ic3"] * dd3**2)  # fmt: skip
+    kphi = [
+        0.5 * v["k_c"] * v[f"B{j}"] ** 2 + v["k_n"] + 2 * v["rho"] * v[f"h{j}"] ** 2 for j in (1, 2)
+    ]
+    T = 0.5 * (
+        v["I1"] * (w1**2 + w2**2)
+        + v["I2"] * (w3**2 + w4**2)
+        + v["J1"] * pd1**2
+        + v["J2"] * pd2**2
+        + v["Ic1"] * dd1**2
+        + v["Ic2"] * dd2**2
+        + v["Ic3"] * dd3**2
+    )
     z1, z2 = v["r1"] * d1 + v["a1"] * th2, v["r3"] * d3 + v["a2"] * th4
     r1, r2 = v["g1"] * d1 - v["r2"] * d2, v["g2"] * d2 - v["g3"] * d3
-    U = 0.5 * (v["k_h1"] * (th1 - th2) ** 2 + v["k_h2"] * (th3 - th4) ** 2 + kphi[0] * ph1**2
-               + kphi[1] * ph2**2 + v["k_z1"] * z1**2 + v["k_z2"] * z2**2 + v["k_t"] * d1**2
-               + v["k_t1"] * r1**2 + v["k_t2"] * r2**2)  # fmt: skip
+    U = 0.5 * (
+        v["k_h1"] * (th1 - th2) ** 2
+        + v["k_h2"] * (th3 - th4) ** 2
+        + kphi[0] * ph1**2
+        + kphi[1] * ph2**2
+        + v["k_z1"] * z1**2
+        + v["k_z2"] * z2**2
+        + v["k_t"] * d1**2
+        + v["k_t1"] * r1**2
+        + v["k_t2"] * r2**2
+    )
     z1d, z2d = v["r1"] * dd1 + v["a1"] * w2, v["r3"] * dd3 + v["a2"] * w4
     r1d, r2d = v["g1"] * dd1 - v["r2"] * dd2, v["g2"] * dd2 - v["g3"] * dd3
-    P = (v["c_l1"] * (w1**2 + w2**2) + v["c_l2"] * (w3**2 + w4**2) + v["c_h1"] * (w1 - w2) ** 2
-         + v["c_h2"] * (w3 - w4) ** 2 + v["c_n"] * (pd1**2 + pd2**2) + v["c_z1"] * z1d**2
-         + v["c_z2"] * z2d**2 + v["c_t"] * dd1**2 + v["c_t1"] * r1d**2 + v["c_t2"] * r2d**2)  # fmt: skip
+    P = (
+        v["c_l1"] * (w1**2 + w2**2)
+        + v["c_l2"] * (w3**2 + w4**2)
+        + v["c_h1"] * (w1 - w2) ** 2
+        + v["c_h2"] * (w3 - w4) ** 2
+        + v["c_n"] * (pd1**2 + pd2**2)
+        + v["c_z1"] * z1d**2
+        + v["c_z2"] * z2d**2
+        + v["c_t"] * dd1**2
+        + v["c_t1"] * r1d**2
+        + v["c_t2"] * r2d**2
+    )
     mk, ms, ka, sr = v["mu_k"], v["mu_s"], v["kappa"], v["sigma_r"]
     for w in (w1, w2, w3, w4):
         mu_f = mk * (1 + (ms / mk - 1) * np.exp(-ka * np.abs(w))) * np.tanh(sr * w)
@@ -102,9 +127,16 @@ def test_free_mechanism_energy_decays(dual, friction):
 def _lsoda_amplitude(model, x0, p, t_end, window):
     f, jac = model.f, model.jac_x
     t_eval = np.arange(round((t_end - window) / 1e-3), round(t_end / 1e-3) + 1) * 1e-3
-    sol = solve_ivp(lambda t, x: np.asarray(f(x, p)).ravel(), (0, t_end), x0, method="LSODA",
-                    rtol=1e-10, atol=1e-12, jac=lambda t, x: np.asarray(jac(x, p)),
-                    t_eval=t_eval)  # fmt: skip
+    sol = solve_ivp(
+        lambda t, x: np.asarray(f(x, p)).ravel(),
+        (0, t_end),
+        x0,
+        method="LSODA",
+        rtol=1e-10,
+        atol=1e-12,
+        jac=lambda t, x: np.asarray(jac(x, p)),
+        t_eval=t_eval,
+    )
     assert sol.status == 0
     return np.degrees(np.max(np.abs(sol.y[[0, 1, 3, 4]]), axis=1))
 

@@ -38,8 +38,11 @@ from app.service.testing import LiveServer, worker_pids
 
 DUAL = "dual_axle_9dof"
 SMALL = {"model": DUAL, "speeds_kmh": [40.0, 60.0], "excitations_deg": [2.0]}
-MEDIUM = {"model": DUAL, "speeds_kmh": {"lo": 10.0, "hi": 100.0, "step": 2.0},
-          "excitations_deg": [2.0, 10.0]}  # 46 × 2 = 92 cases, a couple of seconds  # fmt: skip
+MEDIUM = {
+    "model": DUAL,
+    "speeds_kmh": {"lo": 10.0, "hi": 100.0, "step": 2.0},
+    "excitations_deg": [2.0, 10.0],
+}  # 46 × 2 = 92 cases, a couple of seconds
 TERMINAL = ("done", "failed", "cancelled", "interrupted")
 JOBS = {"SHIMMY_SYNC_LIMITS": "sweep=0"}  # every sweep is a job here
 
@@ -154,8 +157,11 @@ def tmpfs(size: str):
     if not _can_mount():
         pytest.skip("needs root to mount a tmpfs")
     d = Path(tempfile.mkdtemp(prefix="shimmy-mnt-"))
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size},mode=0755", "tmpfs", str(d)],
-                       capture_output=True, text=True)  # fmt: skip
+    r = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size},mode=0755", "tmpfs", str(d)],
+        capture_output=True,
+        text=True,
+    )
     if r.returncode != 0:
         d.rmdir()
         pytest.skip(f"mount not permitted here: {r.stderr.strip()}")
@@ -184,8 +190,13 @@ def serve_fails(data_dir: Path, env: dict | None = None) -> str:
     exe = Path(sys.executable).with_name("shimmy")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "app.cli"]
     full = {**os.environ, "SHIMMY_DATA_DIR": str(data_dir), "SHIMMY_THREADS": "1", **(env or {})}
-    r = subprocess.run([*cmd, "serve", "--host", "127.0.0.1", "--port", "0"], env=full,
-                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    r = subprocess.run(
+        [*cmd, "serve", "--host", "127.0.0.1", "--port", "0"],
+        env=full,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     err = r.stdout + r.stderr
     assert r.returncode == 2, (r.returncode, err[-2000:])
     assert "Traceback" not in err, err[-3000:]
@@ -250,8 +261,10 @@ def test_startup_disk_full_is_a_clear_error(tmp_path):
 
 
 def _snapshot(d: Path) -> dict[str, tuple[str, int]]:
-    return {p.name: (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns)
-            for p in sorted(d.iterdir())}  # fmt: skip
+    return {
+        p.name: (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns)
+        for p in sorted(d.iterdir())
+    }
 
 
 def test_startup_with_a_corrupted_sqlite_file_is_a_clear_error_and_the_file_is_untouched(
@@ -287,5 +300,6 @@ def test_startup_other_configuration_errors_are_clear(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
     assert "cannot create the data directory" in serve_fails(f)
-    assert "SHIMMY_WORKERS must be an integer" in serve_fails(tmp_path / "d",
-                                                              {"SHIMMY_WORKERS": "many"})  # fmt: skip
+    assert "SHIMMY_WORKERS must be an integer" in serve_fails(
+        tmp_path / "d", {"SHIMMY_WORKERS": "many"}
+    )

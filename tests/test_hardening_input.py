@@ -65,8 +65,7 @@ def report_counts(request):
 
 @pytest.fixture(scope="module")
 def api(tmp_path_factory):
-    s = Settings(data_dir=tmp_path_factory.mktemp("input") / "data",
-                 sync_timeout_s=SYNC_TIMEOUT_S)  # fmt: skip
+    s = Settings(data_dir=tmp_path_factory.mktemp("input") / "data", sync_timeout_s=SYNC_TIMEOUT_S)
     app = create_app(s, executor=ThreadExecutor(workers=1))
     with TestClient(app) as c:
         yield c, app.openapi()
@@ -92,8 +91,9 @@ def _number(prop: dict) -> st.SearchStrategy[float]:
     lo = prop.get("minimum", prop.get("exclusiveMinimum"))
     hi = prop.get("maximum", prop.get("exclusiveMaximum"))
     excl_lo, excl_hi = "exclusiveMinimum" in prop, "exclusiveMaximum" in prop
-    inner = st.floats(lo, hi, exclude_min=excl_lo, exclude_max=excl_hi, allow_nan=False,
-                      allow_infinity=False)  # fmt: skip
+    inner = st.floats(
+        lo, hi, exclude_min=excl_lo, exclude_max=excl_hi, allow_nan=False, allow_infinity=False
+    )
     ends = [x for x, ex in ((lo, excl_lo), (hi, excl_hi)) if not ex]
     if lo is not None and lo > 0 and hi / lo > 100:  # wide positive range: log-uniform
         inner = st.floats(math.log(lo), math.log(hi)).map(lambda z: min(hi, max(lo, math.exp(z))))
@@ -162,8 +162,12 @@ def test_in_range_small_sweeps_answer_a_report_or_a_reported_failure(api, model)
     c, schema = api
 
     @seed(20241214)
-    @settings(max_examples=EXAMPLES_OK, deadline=None, derandomize=False,
-              suppress_health_check=list(HealthCheck))  # fmt: skip
+    @settings(
+        max_examples=EXAMPLES_OK,
+        deadline=None,
+        derandomize=False,
+        suppress_health_check=list(HealthCheck),
+    )
     @given(body=sweep_requests(schema, model))
     def check(body):
         COUNT["in_range_sync"] += 1
@@ -185,8 +189,12 @@ def test_in_range_sweeps_as_jobs_end_done_or_failed_with_a_reason(api):
     c, schema = api
 
     @seed(20241215)
-    @settings(max_examples=EXAMPLES_JOB, deadline=None, derandomize=False,
-              suppress_health_check=list(HealthCheck))  # fmt: skip
+    @settings(
+        max_examples=EXAMPLES_JOB,
+        deadline=None,
+        derandomize=False,
+        suppress_health_check=list(HealthCheck),
+    )
     @given(data=st.data())
     def check(data):
         COUNT["in_range_job"] += 1
@@ -227,8 +235,12 @@ def test_stiff_and_degenerate_corners_answer_promptly_with_reasons(api, model, c
             over[s.edge_name] = s.to_edge(s.lo)
         elif stiff:
             over[s.edge_name] = s.to_edge(s.hi if corner == "stiff_light" else s.lo)
-    body = {"model": model, "parameters": over, "speeds_kmh": [0.0, 400.0],
-            "excitations_deg": [45.0]}  # fmt: skip
+    body = {
+        "model": model,
+        "parameters": over,
+        "speeds_kmh": [0.0, 400.0],
+        "excitations_deg": [45.0],
+    }
     t0 = time.monotonic()
     r = post_sweep(c, body)
     COUNT["corners"] += 1
@@ -286,8 +298,10 @@ def bad_values(draw, prop: dict) -> str:
     """A raw JSON token outside the property's range, non-finite, or of the wrong type."""
     lo = prop.get("minimum", prop.get("exclusiveMinimum"))
     hi = prop.get("maximum", prop.get("exclusiveMaximum"))
-    options = [st.sampled_from(["NaN", "Infinity", "-Infinity", "1e999", "-1e999"]),
-               st.sampled_from(['"1.0"', "true", "false", "null", "[]", "{}", '"NaN"'])]  # fmt: skip
+    options = [
+        st.sampled_from(["NaN", "Infinity", "-Infinity", "1e999", "-1e999"]),
+        st.sampled_from(['"1.0"', "true", "false", "null", "[]", "{}", '"NaN"']),
+    ]
     if hi is not None:
         options.append(st.floats(hi, 1e300, exclude_min=True).map(repr))
     if lo is not None:
@@ -297,8 +311,12 @@ def bad_values(draw, prop: dict) -> str:
 
 
 @seed(20241216)
-@settings(max_examples=EXAMPLES_BAD, deadline=None, derandomize=False,
-          suppress_health_check=list(HealthCheck))  # fmt: skip
+@settings(
+    max_examples=EXAMPLES_BAD,
+    deadline=None,
+    derandomize=False,
+    suppress_health_check=list(HealthCheck),
+)
 @given(data=st.data())
 def test_out_of_range_non_finite_and_mistyped_values_are_422_naming_the_field(api, data):
     c, schema = api
@@ -344,9 +362,17 @@ def test_the_per_case_wall_time_cap_reaches_the_numerics(tmp_path, monkeypatch):
         assert c.get("/v1/models").json()["limits"]["case_max_seconds"] == 7.5
     assert seen == [7.5, 7.5]
 
-    opts = JobKind(name="opts", request_model=Empty, run=options_job, result_schema=FakeResult,
-                   path="/v1/test-opts", operation_id="create_opts", tag="jobs",
-                   summary="echo the run options", cost=None)  # fmt: skip
+    opts = JobKind(
+        name="opts",
+        request_model=Empty,
+        run=options_job,
+        result_schema=FakeResult,
+        path="/v1/test-opts",
+        operation_id="create_opts",
+        tag="jobs",
+        summary="echo the run options",
+        cost=None,
+    )
     ex = LocalProcessExecutor(workers=1)
     with TestClient(create_app(s, executor=ex, kinds=KindRegistry([opts]))) as c:
         job = c.post("/v1/test-opts", json={}).json()

@@ -47,16 +47,30 @@ class FakeRequest(BaseModel):
 
 
 def kind(name: str, fn, sync: bool = False) -> JobKind:
-    return JobKind(name=name, request_model=FakeRequest, run=fn, result_schema=FakeResult,
-                   path=f"/v1/test-{name}", operation_id=f"create_{name}", tag="jobs",
-                   summary=f"test kind {name}", cost=(lambda r: 1) if sync else None,
-                   sync_max_cost=1)  # fmt: skip
+    return JobKind(
+        name=name,
+        request_model=FakeRequest,
+        run=fn,
+        result_schema=FakeResult,
+        path=f"/v1/test-{name}",
+        operation_id=f"create_{name}",
+        tag="jobs",
+        summary=f"test kind {name}",
+        cost=(lambda r: 1) if sync else None,
+        sync_max_cost=1,
+    )
 
 
 def registry() -> KindRegistry:
-    return KindRegistry([sweep_kind.KIND, kind("slow", slow_job), kind("stubborn", stubborn_job),
-                         kind("slowsync", slow_job, sync=True),
-                         kind("stubbornsync", stubborn_job, sync=True)])  # fmt: skip
+    return KindRegistry(
+        [
+            sweep_kind.KIND,
+            kind("slow", slow_job),
+            kind("stubborn", stubborn_job),
+            kind("slowsync", slow_job, sync=True),
+            kind("stubbornsync", stubborn_job, sync=True),
+        ]
+    )
 
 
 @contextmanager
@@ -146,8 +160,11 @@ def test_work_cap_cases_per_request(tmp_path):
     extended to at most 120 s), so work per request <= MAX_CASES × 120 s simulated."""
     n_exc = 32
     n_speeds = MAX_CASES // n_exc + 1
-    body = {"model": DUAL, "excitations_deg": [1.0 + k for k in range(n_exc)],
-            "speeds_kmh": {"lo": 0.0, "hi": (n_speeds - 1) * 0.01, "step": 0.01}}  # fmt: skip
+    body = {
+        "model": DUAL,
+        "excitations_deg": [1.0 + k for k in range(n_exc)],
+        "speeds_kmh": {"lo": 0.0, "hi": (n_speeds - 1) * 0.01, "step": 0.01},
+    }
     with client(tmp_path) as c:
         r = c.post("/v1/sweeps", json=body)
         limits = c.get("/v1/models").json()["limits"]
@@ -160,8 +177,9 @@ def test_work_cap_cases_per_request(tmp_path):
 # --------------------------------------------------------------------------- queue cap
 def test_queued_jobs_cap_is_503_with_retry_after(tmp_path):
     with client(tmp_path, max_pending_jobs=3) as c:
-        ids = [c.post("/v1/test-slow", json={"steps": 2000, "dt": 0.01}).json()["id"]
-               for _ in range(3)]  # fmt: skip
+        ids = [
+            c.post("/v1/test-slow", json={"steps": 2000, "dt": 0.01}).json()["id"] for _ in range(3)
+        ]
         r = c.post("/v1/test-slow", json={"steps": 1})
         r_sweep = c.post("/v1/sweeps", json=SMALL, headers={"Prefer": "respond-async"})
         assert r.status_code == 503 and r_sweep.status_code == 503
@@ -276,12 +294,26 @@ def test_limits_are_published_and_settings_are_checked(tmp_path):
     assert lim["max_pending_jobs"] == 7 and lim["sync_timeout_s"] == 12.0
     assert lim["job_timeout_s"] == 99.0 and lim["max_body_bytes"] == 4 * 1024 * 1024
     assert {"413", "503", "504"} <= set(doc) and "Retry-After" in doc["503"]["headers"]
-    env = {"SHIMMY_SYNC_TIMEOUT_S": "5", "SHIMMY_JOB_TIMEOUT_S": "60", "SHIMMY_SYNC_QUEUE": "3",
-           "SHIMMY_MAX_BODY_BYTES": "1000", "SHIMMY_CASE_MAX_SECONDS": "2.5"}  # fmt: skip
+    env = {
+        "SHIMMY_SYNC_TIMEOUT_S": "5",
+        "SHIMMY_JOB_TIMEOUT_S": "60",
+        "SHIMMY_SYNC_QUEUE": "3",
+        "SHIMMY_MAX_BODY_BYTES": "1000",
+        "SHIMMY_CASE_MAX_SECONDS": "2.5",
+    }
     s = Settings.from_env(env)
-    assert (s.sync_timeout_s, s.job_timeout_s, s.sync_queue, s.max_body_bytes,
-            s.case_max_seconds) == (5.0, 60.0, 3, 1000, 2.5)  # fmt: skip
-    for bad in ({"SHIMMY_WORKERS": "two"}, {"SHIMMY_SYNC_TIMEOUT_S": "nan"},
-                {"SHIMMY_MAX_BODY_BYTES": "-1"}, {"SHIMMY_SYNC_LIMITS": "sweep"}):  # fmt: skip
+    assert (
+        s.sync_timeout_s,
+        s.job_timeout_s,
+        s.sync_queue,
+        s.max_body_bytes,
+        s.case_max_seconds,
+    ) == (5.0, 60.0, 3, 1000, 2.5)
+    for bad in (
+        {"SHIMMY_WORKERS": "two"},
+        {"SHIMMY_SYNC_TIMEOUT_S": "nan"},
+        {"SHIMMY_MAX_BODY_BYTES": "-1"},
+        {"SHIMMY_SYNC_LIMITS": "sweep"},
+    ):
         with pytest.raises(ConfigError, match=next(iter(bad))):
             Settings.from_env(bad)

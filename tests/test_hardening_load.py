@@ -30,8 +30,16 @@ def test_short_load_has_no_errors_and_loses_no_job(request):
     out = load.run_load(duration=10.0, clients=5, workers=1, seed=1, drain=60.0)
     tr = request.config.pluginmanager.get_plugin("terminalreporter")
     capman = request.config.pluginmanager.get_plugin("capturemanager")
-    keys = ("requests", "errors", "sync_p50_ms", "sync_p95_ms", "jobs_submitted",
-            "jobs_completed", "jobs_lost", "jobs_unfinished")  # fmt: skip
+    keys = (
+        "requests",
+        "errors",
+        "sync_p50_ms",
+        "sync_p95_ms",
+        "jobs_submitted",
+        "jobs_completed",
+        "jobs_lost",
+        "jobs_unfinished",
+    )
     line = "load: " + json.dumps({k: out[k] for k in keys})
     if tr is not None and capman is not None:
         with capman.global_and_fixture_disabled():

@@ -42,8 +42,15 @@ def toy_model(rhs, params: dict[str, float], friction: tuple[str, ...] = ()) -> 
     """Unregistered 2-state Model; rhs(x, p, v) -> [x1', x2']."""
     specs = tuple(ParamSpec(k, "-", v, -1e3, 1e3, k) for k, v in params.items())
     names = ("x1", "x2")
-    return planar_model("toy", "toy", specs, rhs, states=names,
-                        excitation=lambda a, ps: np.full(2, a), friction_params=friction)  # fmt: skip
+    return planar_model(
+        "toy",
+        "toy",
+        specs,
+        rhs,
+        states=names,
+        excitation=lambda a, ps: np.full(2, a),
+        friction_params=friction,
+    )
 
 
 def planar(fexpr, gexpr, omega):
@@ -201,10 +208,14 @@ def normal_form_model(alpha, quintic=0.0, c=0.0, b=0.0, omega=2.0):
     def rhs(x, p, v):
         lam, r2 = v - p["v0"], x[0] ** 2 + x[1] ** 2
         return [
-            lam * x[0] - omega * x[1] + c * x[0] ** 2 + b * x[0] * x[1]
-            + alpha * x[0] * r2 + quintic * x[0] * r2**2,
+            lam * x[0]
+            - omega * x[1]
+            + c * x[0] ** 2
+            + b * x[0] * x[1]
+            + alpha * x[0] * r2
+            + quintic * x[0] * r2**2,
             omega * x[0] + lam * x[1] + alpha * x[1] * r2 + quintic * x[1] * r2**2,
-        ]  # fmt: skip
+        ]
 
     return toy_model(rhs, {"v0": 1.5})
 
@@ -366,8 +377,9 @@ def test_dual_axle_small_cycle_vs_simulation(dual):
     dks = (0.1, 0.4)
     p = np.array([m.pvec(ps, h.speed + dk * KMH) for dk in dks])
     x0 = np.array([m.excite(math.radians(0.1), ps)] * len(dks))
-    ss = steady_state(m, x0, p, t_min=60.0, t_extend=30.0, t_max=900.0,
-                      atol=math.radians(1e-6), rtol=1e-4)  # fmt: skip
+    ss = steady_state(
+        m, x0, p, t_min=60.0, t_extend=30.0, t_max=900.0, atol=math.radians(1e-6), rtol=1e-4
+    )
     assert ss.converged.all(), ss.message
     wheels = [m.state_index(w) for w in m.wheels]
     errs = []

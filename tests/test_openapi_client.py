@@ -75,10 +75,22 @@ def test_generated_client_drives_a_sweep_and_a_job(app, tmp_path):
     cfg.write_text("literal_enums: true\npackage_name_override: shimmy_client\n")
     exe = Path(sys.executable).with_name("openapi-python-client")
     out = subprocess.run(
-        [str(exe), "generate", "--path", str(spec_path), "--output-path",
-         str(tmp_path / "shimmy_client"), "--meta", "none", "--config", str(cfg)],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+        [
+            str(exe),
+            "generate",
+            "--path",
+            str(spec_path),
+            "--output-path",
+            str(tmp_path / "shimmy_client"),
+            "--meta",
+            "none",
+            "--config",
+            str(cfg),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stdout + out.stderr
     assert "Warning" not in out.stdout + out.stderr, out.stdout + out.stderr
 
@@ -101,15 +113,24 @@ def test_generated_client_drives_a_sweep_and_a_job(app, tmp_path):
             assert "dual_axle_9dof" in [m.name for m in catalogue.models]
 
             body = models.DualAxle9DofSweepRequest.from_dict(
-                {"model": "dual_axle_9dof", "speeds_kmh": [40.0, 60.0],
-                 "excitations_deg": [2.0, 10.0], "parameters": {"caster_deg": 3.0}})  # fmt: skip
+                {
+                    "model": "dual_axle_9dof",
+                    "speeds_kmh": [40.0, 60.0],
+                    "excitations_deg": [2.0, 10.0],
+                    "parameters": {"caster_deg": 3.0},
+                }
+            )
             report = create_sweep.sync(client=client, body=body)
             assert isinstance(report, models.SweepReport), report
             assert report.cases == 4 and report.speeds_kmh == [40.0, 60.0]
 
             big = models.DualAxle9DofSweepRequest.from_dict(
-                {"model": "dual_axle_9dof", "speeds_kmh": {"lo": 40.0, "hi": 60.0, "step": 10.0},
-                 "excitations_deg": [2.0, 10.0]})  # fmt: skip
+                {
+                    "model": "dual_axle_9dof",
+                    "speeds_kmh": {"lo": 40.0, "hi": 60.0, "step": 10.0},
+                    "excitations_deg": [2.0, 10.0],
+                }
+            )
             accepted = create_sweep.sync_detailed(client=client, body=big)
             assert accepted.status_code == 202
             job = accepted.parsed

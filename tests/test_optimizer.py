@@ -192,8 +192,9 @@ def test_convex_surrogate_finds_closest_point():
     y = np.maximum(0.0, 1.0 - s)
     q = fit_convex_surrogate(u, y, s >= 1.0, np.zeros(2), tau=0.0)
     assert q is not None
-    us, status, _ = closest_in_sublevel(q, np.zeros(2), np.array([1.0, 3.0]), np.zeros(2),
-                                     np.ones(2), tau=0.0)  # fmt: skip
+    us, status, _ = closest_in_sublevel(
+        q, np.zeros(2), np.array([1.0, 3.0]), np.zeros(2), np.ones(2), tau=0.0
+    )
     assert status.startswith("optimal")
     assert us == pytest.approx([1.0, 0.0], abs=0.08)
 
@@ -229,9 +230,25 @@ def test_cli_parses_and_prints_json(monkeypatch, capsys):
         return [Fake(c) for c in cases]
 
     monkeypatch.setattr(cmd, "recommend", fake)
-    argv = ["recommend", "--mu", "0.4,0.6,0.8/0.5", "--bounds", "caster_deg=0.5:4",
-            "--speeds", "10:90", "--seed", "3", "--min-caster", "1.0", "--weights", "k_t1=2",
-            "--priorities", "margin,shimmy,closeness", "--json", "--no-progress"]  # fmt: skip
+    argv = [
+        "recommend",
+        "--mu",
+        "0.4,0.6,0.8/0.5",
+        "--bounds",
+        "caster_deg=0.5:4",
+        "--speeds",
+        "10:90",
+        "--seed",
+        "3",
+        "--min-caster",
+        "1.0",
+        "--weights",
+        "k_t1=2",
+        "--priorities",
+        "margin,shimmy,closeness",
+        "--json",
+        "--no-progress",
+    ]
     assert cli.main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     assert out == [{"mu": [0.4]}, {"mu": [0.6]}, {"mu": [0.8, 0.5]}]

@@ -160,8 +160,7 @@ def _hopf_normal_form() -> Model:
         ParamSpec("lam", "1/s", 0.5, -5.0, 5.0, "growth rate"),
         ParamSpec("om", "rad/s", 2 * math.pi, 0.1, 100.0, "frequency"),
     )
-    return planar_model("test_hopf_nf", "Hopf normal form", params, eq,
-                        state_bounds=(100.0, 100.0))  # fmt: skip
+    return planar_model("test_hopf_nf", "Hopf normal form", params, eq, state_bounds=(100.0, 100.0))
 
 
 def test_shooting_finds_analytic_cycle_exactly():

@@ -12,8 +12,11 @@ import httpx
 
 from app.service.testing import LiveServer
 
-BIG = {"model": "dual_axle_9dof", "speeds_kmh": {"lo": 5.0, "hi": 100.0, "step": 1.0},
-       "excitations_deg": [2.0, 10.0]}  # 96 speeds x 2 = 192 cases (a few seconds)  # fmt: skip
+BIG = {
+    "model": "dual_axle_9dof",
+    "speeds_kmh": {"lo": 5.0, "hi": 100.0, "step": 1.0},
+    "excitations_deg": [2.0, 10.0],
+}  # 96 speeds x 2 = 192 cases (a few seconds)
 SMALL = {"model": "dual_axle_9dof", "speeds_kmh": [40.0, 60.0], "excitations_deg": [2.0]}
 
 
@@ -87,8 +90,9 @@ def test_kill_9_during_a_job_then_restart_and_resubmit(tmp_path):
             assert r.json()["resubmitted_from"] == big_id
             assert wait(c, new_id, finished)["state"] == "done"
             res = c.get(f"/v1/jobs/{new_id}/result").json()
-            assert res["result"]["cases"] == 192 and res["request"]["speeds_kmh"] == BIG[
-                "speeds_kmh"]  # fmt: skip
+            assert (
+                res["result"]["cases"] == 192 and res["request"]["speeds_kmh"] == BIG["speeds_kmh"]
+            )
             assert c.get(f"/v1/jobs/{big_id}").json()["resubmitted_as"] == new_id
     finally:
         srv.stop()

@@ -40,8 +40,12 @@ def param_sets(draw, model_name):
 def test_random_in_range_parameters_never_raise_or_nan(model_name):
     model = get_model(model_name)
 
-    @settings(max_examples=25, deadline=None, derandomize=True,
-              suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
+    @settings(
+        max_examples=25,
+        deadline=None,
+        derandomize=True,
+        suppress_health_check=[HealthCheck.too_slow],
+    )
     @given(over=param_sets(model_name), v_kmh=st.floats(0.0, 250.0), exc=st.floats(0.1, 20.0))
     def check(over, v_kmh, exc):
         ps = model.param_set(over)
@@ -68,8 +72,9 @@ def test_stiff_or_degenerate_sets_do_not_hang(model_name):
             over[s.name] = s.lo  # inertias at their minimum
     ps = model.param_set(over)
     x0 = model.excite(math.radians(5.0), ps)[None]
-    res = steady_state(model, x0, model.pvec(ps, 20.0)[None], t_min=2.0, window=1.0,
-                       t_max=2.0, max_seconds=5.0)  # fmt: skip
+    res = steady_state(
+        model, x0, model.pvec(ps, 20.0)[None], t_min=2.0, window=1.0, t_max=2.0, max_seconds=5.0
+    )
     assert res.failed[0] and res.message[0].startswith(("diverged", "stopped"))
     assert np.all(np.isfinite(res.amplitude))
 
@@ -80,11 +85,13 @@ def test_stiff_or_degenerate_sets_do_not_hang(model_name):
 def test_out_of_range_and_nonfinite_are_rejected_naming_the_field(model_name, data):
     model = get_model(model_name)
     spec = data.draw(st.sampled_from(model.params))
-    bad = data.draw(st.one_of(
-        st.sampled_from([math.nan, math.inf, -math.inf]),
-        st.floats(spec.hi, 1e12, exclude_min=True),
-        st.floats(-1e12, spec.lo, exclude_max=True),
-    ))  # fmt: skip
+    bad = data.draw(
+        st.one_of(
+            st.sampled_from([math.nan, math.inf, -math.inf]),
+            st.floats(spec.hi, 1e12, exclude_min=True),
+            st.floats(-1e12, spec.lo, exclude_max=True),
+        )
+    )
     name = spec.edge_name
     value = spec.to_edge(bad) if math.isfinite(bad) else bad
     with pytest.raises(ParameterError) as err:

@@ -52,8 +52,12 @@ def test_local_pool_equals_inline(dual, reference):
 def cluster():
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as lc, Client(lc) as client:  # fmt: skip
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as lc,
+        Client(lc) as client,
+    ):
         client.run(os.environ.__setitem__, "SHIMMY_THREADS", "1")
         yield client
 

@@ -50,8 +50,11 @@ app = create_app(
 schema = schemathesis.openapi.from_asgi("/openapi.json", app)
 SEED = 20241214
 CASES: Counter[str] = Counter()
-CHECKS = [c for c in schemathesis.checks.CHECKS.get_all()
-          if not isinstance(c, type) and c is not schemathesis.checks.positive_data_acceptance]  # fmt: skip
+CHECKS = [
+    c
+    for c in schemathesis.checks.CHECKS.get_all()
+    if not isinstance(c, type) and c is not schemathesis.checks.positive_data_acceptance
+]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -60,8 +63,10 @@ def report_cases(request):
     yield
     total = sum(CASES.values())
     per_op = ", ".join(f"{op}={n}" for op, n in sorted(CASES.items()))
-    line = (f"schemathesis: {total} cases over {len(CASES)} operations, seed {SEED}, "
-            f"{len(CHECKS)} checks: {per_op}")  # fmt: skip
+    line = (
+        f"schemathesis: {total} cases over {len(CASES)} operations, seed {SEED}, "
+        f"{len(CHECKS)} checks: {per_op}"
+    )
     tr = request.config.pluginmanager.get_plugin("terminalreporter")
     capman = request.config.pluginmanager.get_plugin("capturemanager")
     if tr is not None and capman is not None:
@@ -75,15 +80,21 @@ def report_cases(request):
 def test_schema_covers_every_route():
     """The fuzzed schema has every API operation of the app (nothing hidden from fuzzing)."""
     ops = {o.ok().label for o in schema.get_all_operations()}
-    routes = {f"{m} {r.path}" for r in app.routes if getattr(r, "include_in_schema", False)
-              for m in r.methods if m != "HEAD"}  # fmt: skip
+    routes = {
+        f"{m} {r.path}"
+        for r in app.routes
+        if getattr(r, "include_in_schema", False)
+        for m in r.methods
+        if m != "HEAD"
+    }
     assert routes and routes <= ops, routes - ops
 
 
 @schema.parametrize()
 @seed(SEED)
-@settings(max_examples=15, deadline=None, derandomize=False,
-          suppress_health_check=list(HealthCheck))  # fmt: skip
+@settings(
+    max_examples=15, deadline=None, derandomize=False, suppress_health_check=list(HealthCheck)
+)
 def test_api_conforms_to_its_schema(case, record_property):
     # positive_data_acceptance is left out: cross-field rules that JSON Schema cannot state
     # (speed grid hi >= lo, speeds × excitations <= cap, mu case lengths) rightly answer 422

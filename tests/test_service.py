@@ -52,9 +52,17 @@ class FakeRequest(BaseModel):
 
 
 def fake_kind(name: str, fn, path: str | None = None) -> JobKind:
-    return JobKind(name=name, request_model=FakeRequest, run=fn, result_schema=FakeResult,
-                   path=path or f"/v1/test-{name}", operation_id=f"create_{name}", tag="jobs",
-                   summary=f"test kind {name}", cost=None)  # fmt: skip
+    return JobKind(
+        name=name,
+        request_model=FakeRequest,
+        run=fn,
+        result_schema=FakeResult,
+        path=path or f"/v1/test-{name}",
+        operation_id=f"create_{name}",
+        tag="jobs",
+        summary=f"test kind {name}",
+        cost=None,
+    )
 
 
 def registry(*extra: JobKind) -> KindRegistry:
@@ -68,9 +76,17 @@ def registry(*extra: JobKind) -> KindRegistry:
 @contextmanager
 def client(tmp_path, executor=None, kinds=None, **settings):
     s = Settings(data_dir=tmp_path / "data", **settings)
-    app = create_app(s, executor=executor or ThreadExecutor(), kinds=kinds or registry(
-        fake_kind("slow", slow_job), fake_kind("fail", failing_job),
-        fake_kind("stubborn", stubborn_job), fake_kind("crash", crashing_job)))  # fmt: skip
+    app = create_app(
+        s,
+        executor=executor or ThreadExecutor(),
+        kinds=kinds
+        or registry(
+            fake_kind("slow", slow_job),
+            fake_kind("fail", failing_job),
+            fake_kind("stubborn", stubborn_job),
+            fake_kind("crash", crashing_job),
+        ),
+    )
     with TestClient(app) as c:
         yield c
 
@@ -119,8 +135,11 @@ def test_request_schema_is_generated_from_the_param_specs(tmp_path):
         schema = c.get("/openapi.json").json()["components"]["schemas"]
     for name in list_models():
         model = get_model(name)
-        comp = next(v for k, v in schema.items() if k.endswith("Parameters") and
-                    k.lower().startswith(name.replace("_", "")[:6]))  # fmt: skip
+        comp = next(
+            v
+            for k, v in schema.items()
+            if k.endswith("Parameters") and k.lower().startswith(name.replace("_", "")[:6])
+        )
         assert comp["additionalProperties"] is False
         assert list(comp["properties"]) == [s.edge_name for s in model.params]
         for s in model.params:
@@ -202,8 +221,10 @@ def test_recommendation_checks_mu_cases_and_bounds(tmp_path):
     body = {"model": DUAL, "mu_cases": [[0.8, 0.8, 0.8]], "speeds_kmh": {"lo": 5, "hi": 100}}
     with client(tmp_path) as c:
         r = c.post("/v1/recommendations", json=body)
-        r2 = c.post("/v1/recommendations", json={**body, "mu_cases": [0.8],
-                                                  "speeds_kmh": {"lo": 50, "hi": 40}})  # fmt: skip
+        r2 = c.post(
+            "/v1/recommendations",
+            json={**body, "mu_cases": [0.8], "speeds_kmh": {"lo": 50, "hi": 40}},
+        )
     assert r.status_code == 422
     if rec_kind._module is not None:  # the optimizer validates case lengths
         assert r.json()["detail"][0]["field"] == "mu_cases.0"
@@ -217,8 +238,9 @@ def test_small_sweep_is_synchronous_and_equals_run_sweep(tmp_path):
     with client(tmp_path) as c:
         r = c.post("/v1/sweeps", json=body)
     assert r.status_code == 200, r.text
-    ref = run_sweep(m, m.param_set({"caster_deg": 3.0}), [40.0, 60.0], [2.0, 10.0],
-                    mu=[0.8, 0.8, 0.6, 0.6]).to_dict()  # fmt: skip
+    ref = run_sweep(
+        m, m.param_set({"caster_deg": 3.0}), [40.0, 60.0], [2.0, 10.0], mu=[0.8, 0.8, 0.6, 0.6]
+    ).to_dict()
     assert strip(r.json()) == strip(json.loads(json.dumps(ref)))
 
 
@@ -234,8 +256,11 @@ def test_large_sweep_is_a_job_and_its_result_equals_the_sync_answer(tmp_path):
         assert st["state"] == "done" and st["progress"] == 1.0
         assert st["started_at"] and st["finished_at"]
         res = c.get(f"/v1/jobs/{job['id']}/result").json()
-        assert res["kind"] == "sweep" and res["request"]["speeds_kmh"] == {"lo": 40.0,
-                                                                           "hi": 60.0, "step": 20.0}  # fmt: skip
+        assert res["kind"] == "sweep" and res["request"]["speeds_kmh"] == {
+            "lo": 40.0,
+            "hi": 60.0,
+            "step": 20.0,
+        }
         assert res["request"]["parameters"] == {}
     with client(tmp_path / "b") as c:
         sync = c.post("/v1/sweeps", json=body).json()
@@ -244,8 +269,9 @@ def test_large_sweep_is_a_job_and_its_result_equals_the_sync_answer(tmp_path):
 
 def test_prefer_respond_async_forces_a_job(tmp_path):
     with client(tmp_path) as c:
-        r = c.post("/v1/sweeps", json=sweep_body(speeds_kmh=[40.0]),
-                   headers={"Prefer": "respond-async"})  # fmt: skip
+        r = c.post(
+            "/v1/sweeps", json=sweep_body(speeds_kmh=[40.0]), headers={"Prefer": "respond-async"}
+        )
         assert r.status_code == 202
         assert wait_state(c, r.json()["id"])["state"] == "done"
 
@@ -311,8 +337,10 @@ def test_analysis_kind_registers_itself_when_dynamics_analysis_exists(tmp_path, 
         assert "analysis" in REGISTRY and REGISTRY["analysis"].result_schema is StabilityReport
         with client(tmp_path, kinds=load_kinds()) as c:
             ok = c.post("/v1/analyses", json={"model": DUAL, "speeds_kmh": [40.0, 50.0]})
-            job = c.post("/v1/analyses", json={"model": DUAL, "speeds_kmh": [40.0, 50, 60],
-                                               "fold_params": ["caster_deg"]})  # fmt: skip
+            job = c.post(
+                "/v1/analyses",
+                json={"model": DUAL, "speeds_kmh": [40.0, 50, 60], "fold_params": ["caster_deg"]},
+            )
             st = wait_state(c, job.json()["id"])
             res = c.get(f"/v1/jobs/{st['id']}/result").json()
             spec = c.get("/openapi.json").json()
@@ -349,8 +377,7 @@ def test_events_stream_progress_and_resume_with_last_event_id(tmp_path):
     with client(tmp_path) as c:
         job_id = c.post("/v1/test-slow", json={"steps": 5, "dt": 0.01}).json()["id"]
         events = sse(c, job_id)
-        assert [e["state"] for e in events if e["type"] == "state"] == [
-            "queued", "running", "done"]  # fmt: skip
+        assert [e["state"] for e in events if e["type"] == "state"] == ["queued", "running", "done"]
         progress = [e["progress"] for e in events if e["type"] == "progress"]
         assert progress == sorted(progress) and progress[-1] == 1.0 and len(progress) >= 2
         assert [e["seq"] for e in events] == list(range(1, len(events) + 1))
@@ -424,8 +451,9 @@ def test_job_list_is_paginated_and_filtered(tmp_path):
         assert p1["total"] == 6 and len(p1["items"]) == 2 and p1["next_offset"] == 2
         allj = c.get("/v1/jobs", params={"limit": 200}).json()
         assert allj["next_offset"] is None and {j["id"] for j in allj["items"]} == {*ids, fail}
-        assert [j["id"] for j in c.get("/v1/jobs", params={"state": "failed"}).json()["items"]] \
-            == [fail]  # fmt: skip
+        assert [j["id"] for j in c.get("/v1/jobs", params={"state": "failed"}).json()["items"]] == [
+            fail
+        ]
         assert c.get("/v1/jobs", params={"kind": "sweep"}).json()["total"] == 0
         assert c.get("/v1/jobs", params={"limit": 0}).status_code == 422
 
@@ -453,9 +481,18 @@ def test_openapi_operations_are_named_tagged_and_documented(tmp_path):
     op_ids = [op["operationId"] for op in ops]
     assert len(op_ids) == len(set(op_ids))
     assert all(re.fullmatch(r"[a-z]+(_[a-z]+)*", i) for i in op_ids), op_ids
-    assert {"list_models", "create_sweep", "create_recommendation", "get_job", "list_jobs",
-            "get_job_result", "stream_job_events", "cancel_job", "resubmit_job",
-            "get_health"} <= set(op_ids)  # fmt: skip
+    assert {
+        "list_models",
+        "create_sweep",
+        "create_recommendation",
+        "get_job",
+        "list_jobs",
+        "get_job_result",
+        "stream_job_events",
+        "cancel_job",
+        "resubmit_job",
+        "get_health",
+    } <= set(op_ids)
     assert all(op.get("tags") for op in ops)
     assert "/" not in spec["paths"]  # GET / is left to the web form
     assert all(p == "/healthz" or p.startswith("/v1/") for p in spec["paths"])

@@ -53,8 +53,10 @@ def server(tmp_path_factory):
 def test_sweep_job_over_http_matches_the_cli(server, tmp_path):
     with httpx.Client(base_url=server.url, timeout=30) as c:
         assert c.get("/healthz").json()["status"] == "ok"
-        r = c.post("/v1/sweeps", json={"model": "dual_axle_9dof", "speeds_kmh": SPEEDS,
-                                       "excitations_deg": EXCITATIONS})  # fmt: skip
+        r = c.post(
+            "/v1/sweeps",
+            json={"model": "dual_axle_9dof", "speeds_kmh": SPEEDS, "excitations_deg": EXCITATIONS},
+        )
         assert r.status_code == 202, r.text
         job_id = r.json()["id"]
         assert r.headers["location"] == f"/v1/jobs/{job_id}"
@@ -75,10 +77,21 @@ def test_sweep_job_over_http_matches_the_cli(server, tmp_path):
 
     exe = Path(sys.executable).with_name("shimmy")
     out = subprocess.run(
-        [str(exe), "sweep", "--speeds", "30:70:2", "--excitations", "2,10", "--json",
-         "--no-progress"], capture_output=True, text=True, timeout=300,
+        [
+            str(exe),
+            "sweep",
+            "--speeds",
+            "30:70:2",
+            "--excitations",
+            "2,10",
+            "--json",
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
         env={**os.environ, "SHIMMY_THREADS": "1"},
-    )  # fmt: skip
+    )
     assert out.returncode == 0, out.stderr
     cli = json.loads(out.stdout)
     served.pop("wall_seconds")
@@ -88,9 +101,17 @@ def test_sweep_job_over_http_matches_the_cli(server, tmp_path):
 
 def test_small_sweep_answers_synchronously(server):
     with httpx.Client(base_url=server.url, timeout=60) as c:
-        r = c.post("/v1/sweeps", json={"model": "dual_axle_9dof", "speeds_kmh": [40.0, 60.0],
-                                       "excitations_deg": [2.0, 10.0]})  # fmt: skip
-        bad = c.post("/v1/sweeps", json={"model": "dual_axle_9dof", "speeds_kmh": [40.0],
-                                         "parameters": {"I1": -1.0}})  # fmt: skip
+        r = c.post(
+            "/v1/sweeps",
+            json={
+                "model": "dual_axle_9dof",
+                "speeds_kmh": [40.0, 60.0],
+                "excitations_deg": [2.0, 10.0],
+            },
+        )
+        bad = c.post(
+            "/v1/sweeps",
+            json={"model": "dual_axle_9dof", "speeds_kmh": [40.0], "parameters": {"I1": -1.0}},
+        )
     assert r.status_code == 200 and r.json()["cases"] == 4
     assert bad.status_code == 422 and bad.json()["detail"][0]["field"] == "parameters.I1"

@@ -37,8 +37,14 @@ def test_map_job_equals_direct_map(tmp_path: Path, dual):
         assert st["state"] == "done", st
         res = c.get(f"/v1/jobs/{jid}/result").json()["result"]
     arrays = np.load(io.BytesIO(base64.b64decode(res["npz_base64"])))
-    ref = run_map(dual, dual.param_set(), MapAxis("caster_deg", [1.5, 2.5, 3.5]),
-                  MapAxis("mu", [0.6, 0.8]), [65.0], (2.0, 10.0))  # fmt: skip
+    ref = run_map(
+        dual,
+        dual.param_set(),
+        MapAxis("caster_deg", [1.5, 2.5, 3.5]),
+        MapAxis("mu", [0.6, 0.8]),
+        [65.0],
+        (2.0, 10.0),
+    )
     assert np.array_equal(arrays["max_amplitude_deg"], ref.max_amplitude_deg.astype(np.float32))
     assert np.array_equal(arrays["coexistence"], ref.coexistence)
     assert res["summary"]["cases"] == 12 and res["summary"]["x"]["values"] == [1.5, 2.5, 3.5]
@@ -51,8 +57,12 @@ def test_map_request_errors_name_the_field(tmp_path: Path):
         nospeed = {**BODY, "speeds_kmh": []}
         unknown = {**BODY, "x": {"name": "nonsense", "lo": 1, "hi": 2, "step": 1}}
         huge = {**BODY, "x": {"name": "caster_deg", "lo": 0, "hi": 10, "step": 0.01}}
-        for body, field in ((same, "y.name"), (nospeed, "speeds_kmh"), (unknown, "x.name"),
-                            (huge, "x")):  # fmt: skip
+        for body, field in (
+            (same, "y.name"),
+            (nospeed, "speeds_kmh"),
+            (unknown, "x.name"),
+            (huge, "x"),
+        ):
             r = c.post("/v1/maps", json=body)
             assert r.status_code == 422, r.text
             assert r.json()["detail"][0]["field"] == field

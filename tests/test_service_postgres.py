@@ -58,8 +58,11 @@ def test_store_transitions_results_and_events_on_postgres(pg_url):
         assert store.get_result(rec.id) == {"cases": 1, "amplitude_deg": {"theta1": [[1.5]]}}
         ev = store.events_after(rec.id, 0)
         assert [(e.seq, e.type, e.state) for e in ev] == [
-            (1, "state", "queued"), (2, "state", "running"), (3, "progress", "running"),
-            (4, "state", "done")]  # fmt: skip
+            (1, "state", "queued"),
+            (2, "state", "running"),
+            (3, "progress", "running"),
+            (4, "state", "done"),
+        ]
         assert [e.seq for e in store.events_after(rec.id, 2)] == [3, 4]
 
         run = store.create("sweep", {})

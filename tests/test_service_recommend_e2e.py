@@ -34,8 +34,15 @@ def _strip(rec: dict) -> dict:
 
 def test_recommendation_job_over_http_matches_the_cli(tmp_path):
     with LiveServer(tmp_path / "srv") as srv, httpx.Client(base_url=srv.url, timeout=30) as c:
-        r = c.post("/v1/recommendations", json={"model": "dual_axle_9dof", "mu_cases": [0.4],
-                                                "speeds_kmh": {"lo": 5, "hi": 100}, "seed": 0})  # fmt: skip
+        r = c.post(
+            "/v1/recommendations",
+            json={
+                "model": "dual_axle_9dof",
+                "mu_cases": [0.4],
+                "speeds_kmh": {"lo": 5, "hi": 100},
+                "seed": 0,
+            },
+        )
         assert r.status_code == 202, r.text
         job_id = r.json()["id"]
         assert r.headers["location"] == f"/v1/jobs/{job_id}"
@@ -49,10 +56,23 @@ def test_recommendation_job_over_http_matches_the_cli(tmp_path):
 
     exe = Path(sys.executable).with_name("shimmy")
     out = subprocess.run(
-        [str(exe), "recommend", "--mu", "0.4", "--speeds", "5:100", "--seed", "0", "--json",
-         "--no-progress"], capture_output=True, text=True, timeout=600,
+        [
+            str(exe),
+            "recommend",
+            "--mu",
+            "0.4",
+            "--speeds",
+            "5:100",
+            "--seed",
+            "0",
+            "--json",
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
         env={**os.environ, "SHIMMY_THREADS": "1"},
-    )  # fmt: skip
+    )
     assert out.returncode == 0, out.stderr
     cli = json.loads(out.stdout)
     assert _strip(served[0]) == _strip(cli[0])

@@ -79,12 +79,14 @@ def test_smaller_caster_suppresses_shimmy(dual):
 
 def test_protocol_coexistence_threshold_rule():
     # speeds × excitations × wheels, amplitudes in degrees
-    amp = np.array([
-        [[0.0, 0.0], [0.04, 0.0]],   # differ by 0.04 deg < 0.05: same attractor
-        [[0.0, 0.0], [0.06, 0.0]],   # 0.06 > max(0.05, 5 %): different
-        [[2.0, 2.0], [2.09, 2.0]],   # 0.09 < 5 % of 2.09 (0.1045): same
-        [[2.0, 2.0], [2.0, 2.2]],    # 0.2 > 5 % of 2.2 in the second wheel: different
-    ])  # fmt: skip
+    amp = np.array(
+        [
+            [[0.0, 0.0], [0.04, 0.0]],  # differ by 0.04 deg < 0.05: same attractor
+            [[0.0, 0.0], [0.06, 0.0]],  # 0.06 > max(0.05, 5 %): different
+            [[2.0, 2.0], [2.09, 2.0]],  # 0.09 < 5 % of 2.09 (0.1045): same
+            [[2.0, 2.0], [2.0, 2.2]],  # 0.2 > 5 % of 2.2 in the second wheel: different
+        ]
+    )
     valid = np.ones((4, 2), dtype=bool)
     assert protocol_coexistence(amp, valid).tolist() == [False, True, False, True]
     valid[3, 1] = False  # a failed case never makes a coexistence claim

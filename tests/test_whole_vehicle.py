@@ -68,8 +68,11 @@ def _mf_np(alpha, fz_n, coeffs, c=1.3, mu=1.0):
 def _mu_friction(w, af, p):
     """Section 7.5 friction coefficient (numpy): Stribeck or hysteretic."""
     if p["friction_law"] < 0.5:
-        return (p["mu_k"] * (1 + (p["mu_s"] / p["mu_k"] - 1) * np.exp(-p["kappa"] * abs(w)))
-                * np.tanh(p["sigma_r"] * w))  # fmt: skip
+        return (
+            p["mu_k"]
+            * (1 + (p["mu_s"] / p["mu_k"] - 1) * np.exp(-p["kappa"] * abs(w)))
+            * np.tanh(p["sigma_r"] * w)
+        )
     mu_a = p["mu_k"] + (p["mu_sa"] - p["mu_k"]) * np.exp(-abs(w) / p["v_a"])
     mu_d = p["mu_k"] + (p["mu_sd"] - p["mu_k"]) * np.exp(-abs(w) / p["v_d"])
     W = 0.5 * (1 + np.tanh(w * af / p["eps_h"]))
@@ -79,8 +82,9 @@ def _mu_friction(w, af, p):
 def _forces(x, p, v):
     """Section 7 forces: F_yL, F_yR, F_yr (N), ΔF_z (N), M_fL, M_fR (N·m)."""
     d = _spec_derived(p)
-    thL, thR, phi, wL, wR, wphi, vy, r, alL, alR, afL, afR = x[[0, 1, 4, 5, 6, 9, 10, 11, 12,
-                                                                 13, 14, 15]]  # fmt: skip
+    thL, thR, phi, wL, wR, wphi, vy, r, alL, alR, afL, afR = x[
+        [0, 1, 4, 5, 6, 9, 10, 11, 12, 13, 14, 15]
+    ]
     zL = d["c_1"] * math.sin(thL) + d["c_2"] * (1 - math.cos(thL))
     zR = -d["c_1"] * math.sin(thR) + d["c_2"] * (1 - math.cos(thR))
     rear = list(FRONT_MF)
@@ -105,18 +109,73 @@ def _forces(x, p, v):
 
 # ------------------------------------------------------------------ metadata and parameters
 SPEC_TABLE = {  # section 9, SI (angles in rad)
-    "m": 1900, "m_s": 1650, "a": 1.25, "b": 1.75, "I_z": 3500, "I_x": 960, "h_s": 0.50,
-    "B_f": 1.55, "h_rf": 0.08, "K_phi": 1.1e5, "K_phif": 6.6e4, "C_phif": 3000,
-    "C_phi": 5000, "g": 9.81, "I_k": 1.5, "i_k": 1.2, "R": 0.34, "caster": 5 * DEG,
-    "beta": 12 * DEG, "l_s": 0.02, "t_p": 0.03, "c_k": 27, "eta": 0.7, "eps_f": -0.05,
-    "eps_r": 0.05, "a_k": 0.15, "r_s": 0.18, "r_r": 0.18, "I_s": 0.40, "I_r": 0.08,
-    "k_tr": 1.0e6, "c_tr": 100, "k_m": 2.0e6, "c_m": 100, "k_s": 13000, "c_s": 15,
-    "k_r": 500, "c_r": 2, "k_t": 2.5e5, "sigma": 0.6, "a_c": 0.09, "M": 1.5, "mu_k": 0.3,
-    "mu_s": 0.5, "kappa": 4.6, "sigma_r": 50, "mu_sa": 0.5, "mu_sd": 0.38, "v_a": 0.217,
-    "v_d": 0.08, "eps_h": 0.05, "tau_f": 2e-3, "mf_a1": -22.1, "mf_a2": 1011, "mf_a3": 1078,
-    "mf_a4": 1.82, "mf_a5": 0.208, "mf_a6": 0.0, "mf_a7": -0.354, "mf_a8": 0.707, "mf_C": 1.3,
-    "mf_a3_rear": 1186, "mu_fl": 1.0, "mu_fr": 1.0, "mu_r": 1.0, "friction_law": 0.0,
-}  # fmt: skip
+    "m": 1900,
+    "m_s": 1650,
+    "a": 1.25,
+    "b": 1.75,
+    "I_z": 3500,
+    "I_x": 960,
+    "h_s": 0.50,
+    "B_f": 1.55,
+    "h_rf": 0.08,
+    "K_phi": 1.1e5,
+    "K_phif": 6.6e4,
+    "C_phif": 3000,
+    "C_phi": 5000,
+    "g": 9.81,
+    "I_k": 1.5,
+    "i_k": 1.2,
+    "R": 0.34,
+    "caster": 5 * DEG,
+    "beta": 12 * DEG,
+    "l_s": 0.02,
+    "t_p": 0.03,
+    "c_k": 27,
+    "eta": 0.7,
+    "eps_f": -0.05,
+    "eps_r": 0.05,
+    "a_k": 0.15,
+    "r_s": 0.18,
+    "r_r": 0.18,
+    "I_s": 0.40,
+    "I_r": 0.08,
+    "k_tr": 1.0e6,
+    "c_tr": 100,
+    "k_m": 2.0e6,
+    "c_m": 100,
+    "k_s": 13000,
+    "c_s": 15,
+    "k_r": 500,
+    "c_r": 2,
+    "k_t": 2.5e5,
+    "sigma": 0.6,
+    "a_c": 0.09,
+    "M": 1.5,
+    "mu_k": 0.3,
+    "mu_s": 0.5,
+    "kappa": 4.6,
+    "sigma_r": 50,
+    "mu_sa": 0.5,
+    "mu_sd": 0.38,
+    "v_a": 0.217,
+    "v_d": 0.08,
+    "eps_h": 0.05,
+    "tau_f": 2e-3,
+    "mf_a1": -22.1,
+    "mf_a2": 1011,
+    "mf_a3": 1078,
+    "mf_a4": 1.82,
+    "mf_a5": 0.208,
+    "mf_a6": 0.0,
+    "mf_a7": -0.354,
+    "mf_a8": 0.707,
+    "mf_C": 1.3,
+    "mf_a3_rear": 1186,
+    "mu_fl": 1.0,
+    "mu_fr": 1.0,
+    "mu_r": 1.0,
+    "friction_law": 0.0,
+}
 
 
 def test_metadata_and_parameter_table(wv):
@@ -133,8 +192,14 @@ def test_metadata_and_parameter_table(wv):
         assert ps.values[name] == pytest.approx(value, rel=1e-12, abs=1e-15), name
     assert ps["caster_deg"] == pytest.approx(5.0) and ps["beta_deg"] == pytest.approx(12.0)
     assert {s.group for s in wv.params} <= {
-        "inertia", "stiffness", "damping", "tyre", "friction", "geometry", "adhesion"
-    }  # fmt: skip
+        "inertia",
+        "stiffness",
+        "damping",
+        "tyre",
+        "friction",
+        "geometry",
+        "adhesion",
+    }
     # derived quantities quoted in section 9
     d = _spec_derived(ps.values)
     assert d["t_a"] == pytest.approx(0.0596, abs=1e-4)
@@ -211,9 +276,35 @@ def test_energy_balance_at_standstill(wv, overrides, momenta):
 
 # ------------------------------------------------------------------ Lagrange with sympy
 _Q = ["thL", "thR", "ds", "dr", "Y", "psi", "phi"]
-_PAR = ["I_k", "I_s", "I_r", "m", "m_s", "h_s", "I_x", "I_z", "k_tr", "k_m", "k_s", "k_r",
-        "K_phi", "g", "k_t", "a_k", "r_s", "r_r", "c_k", "c_tr", "c_m", "c_s", "c_r", "C_phi",
-        "eta", "a", "b"]  # fmt: skip
+_PAR = [
+    "I_k",
+    "I_s",
+    "I_r",
+    "m",
+    "m_s",
+    "h_s",
+    "I_x",
+    "I_z",
+    "k_tr",
+    "k_m",
+    "k_s",
+    "k_r",
+    "K_phi",
+    "g",
+    "k_t",
+    "a_k",
+    "r_s",
+    "r_r",
+    "c_k",
+    "c_tr",
+    "c_m",
+    "c_s",
+    "c_r",
+    "C_phi",
+    "eta",
+    "a",
+    "b",
+]
 _EXTRA = ["H", "t_a", "c_1", "c_2", "F_z0", "FyL", "FyR", "Fyr", "dFz", "MfL", "MfR"]
 
 
@@ -227,36 +318,57 @@ def _lagrange(simplified: bool):
     dthL, dthR, dds, ddr, dY, dpsi, dphi = qd
     s_gyro = S["eta"] * phi if simplified else sp.sin(S["eta"] * phi)
     grav = phi**2 / 2 if simplified else 1 - sp.cos(phi)
-    T = (S["I_k"] / 2 * ((dthL + dpsi) ** 2 + (dthR + dpsi) ** 2)
-         + S["H"] * s_gyro * (dthL + dthR)
-         + S["I_s"] / 2 * dds**2 + S["I_r"] / 2 * ddr**2
-         + S["m"] / 2 * dY**2 - S["m_s"] * S["h_s"] * dY * dphi
-         + S["I_x"] / 2 * dphi**2 + S["I_z"] / 2 * dpsi**2)  # fmt: skip
+    T = (
+        S["I_k"] / 2 * ((dthL + dpsi) ** 2 + (dthR + dpsi) ** 2)
+        + S["H"] * s_gyro * (dthL + dthR)
+        + S["I_s"] / 2 * dds**2
+        + S["I_r"] / 2 * ddr**2
+        + S["m"] / 2 * dY**2
+        - S["m_s"] * S["h_s"] * dY * dphi
+        + S["I_x"] / 2 * dphi**2
+        + S["I_z"] / 2 * dpsi**2
+    )
     zL = S["c_1"] * sp.sin(thL) + S["c_2"] * (1 - sp.cos(thL))
     zR = -S["c_1"] * sp.sin(thR) + S["c_2"] * (1 - sp.cos(thR))
-    U = (S["k_tr"] / 2 * (S["a_k"] * thL - S["r_s"] * ds) ** 2
-         + S["k_tr"] / 2 * (S["a_k"] * thR - S["r_r"] * dr) ** 2
-         + S["k_m"] / 2 * (S["r_s"] * ds - S["r_r"] * dr) ** 2
-         + S["k_s"] / 2 * ds**2 + S["k_r"] / 2 * dr**2
-         + S["K_phi"] / 2 * phi**2 - S["m_s"] * S["g"] * S["h_s"] * grav
-         + sum(S["k_t"] / 2 * z**2 + S["F_z0"] * z for z in (zL, zR))
-         - S["F_z0"] * S["c_1"] * (thL - thR))  # fmt: skip
-    D = (S["c_k"] / 2 * (dthL**2 + dthR**2)
-         + S["c_tr"] / 2 * ((S["a_k"] * dthL - S["r_s"] * dds) ** 2
-                            + (S["a_k"] * dthR - S["r_r"] * ddr) ** 2)
-         + S["c_m"] / 2 * (S["r_s"] * dds - S["r_r"] * ddr) ** 2
-         + S["c_s"] / 2 * dds**2 + S["c_r"] / 2 * ddr**2 + S["C_phi"] / 2 * dphi**2)  # fmt: skip
+    U = (
+        S["k_tr"] / 2 * (S["a_k"] * thL - S["r_s"] * ds) ** 2
+        + S["k_tr"] / 2 * (S["a_k"] * thR - S["r_r"] * dr) ** 2
+        + S["k_m"] / 2 * (S["r_s"] * ds - S["r_r"] * dr) ** 2
+        + S["k_s"] / 2 * ds**2
+        + S["k_r"] / 2 * dr**2
+        + S["K_phi"] / 2 * phi**2
+        - S["m_s"] * S["g"] * S["h_s"] * grav
+        + sum(S["k_t"] / 2 * z**2 + S["F_z0"] * z for z in (zL, zR))
+        - S["F_z0"] * S["c_1"] * (thL - thR)
+    )
+    D = (
+        S["c_k"] / 2 * (dthL**2 + dthR**2)
+        + S["c_tr"]
+        / 2
+        * ((S["a_k"] * dthL - S["r_s"] * dds) ** 2 + (S["a_k"] * dthR - S["r_r"] * ddr) ** 2)
+        + S["c_m"] / 2 * (S["r_s"] * dds - S["r_r"] * ddr) ** 2
+        + S["c_s"] / 2 * dds**2
+        + S["c_r"] / 2 * ddr**2
+        + S["C_phi"] / 2 * dphi**2
+    )
     FyL, FyR, Fyr, dFz = S["FyL"], S["FyR"], S["Fyr"], S["dFz"]
     Q = [
         -S["t_a"] * FyL - S["MfL"] + dFz * sp.diff(zL, thL),
         -S["t_a"] * FyR - S["MfR"] - dFz * sp.diff(zR, thR),
-        0, 0,
+        0,
+        0,
         FyL + FyR + Fyr,
         S["a"] * (FyL + FyR) - S["b"] * Fyr,
         0,
-    ]  # fmt: skip
-    eqs = [sp.diff(sp.diff(T, qd[i]), t) - sp.diff(T, q[i]) + sp.diff(U, q[i])
-           + sp.diff(D, qd[i]) - Q[i] for i in range(7)]  # fmt: skip
+    ]
+    eqs = [
+        sp.diff(sp.diff(T, qd[i]), t)
+        - sp.diff(T, q[i])
+        + sp.diff(U, q[i])
+        + sp.diff(D, qd[i])
+        - Q[i]
+        for i in range(7)
+    ]
     qs = sp.symbols(" ".join(_Q))
     qds = sp.symbols(" ".join(f"{n}_d" for n in _Q))
     qdds = sp.symbols(" ".join(f"{n}_dd" for n in _Q))
@@ -300,8 +412,19 @@ def _sym_accel(lagrange_fns, x, p, v):
     fyL, fyR, fyr, dfz, mfL, mfR = _forces(x, p, v)
     q = [x[0], x[1], x[2], x[3], 0.0, 0.0, x[4]]
     qd = [x[5], x[6], x[7], x[8], x[10], x[11], x[9]]  # Y' value does not enter
-    extra = [p["i_k"] * v / p["R"], d["t_a"], d["c_1"], d["c_2"], d["F_z0"],
-             fyL, fyR, fyr, dfz, mfL, mfR]  # fmt: skip
+    extra = [
+        p["i_k"] * v / p["R"],
+        d["t_a"],
+        d["c_1"],
+        d["c_2"],
+        d["F_z0"],
+        fyL,
+        fyR,
+        fyr,
+        dfz,
+        mfL,
+        mfR,
+    ]
     args = [*q, *qd, *(p[n] for n in _PAR), *extra]
     Mm = np.array(m_fn(*args), dtype=float)
     rhs = np.array(r_fn(*args), dtype=float).ravel()
@@ -327,8 +450,9 @@ def test_equations_match_lagrange_derivation(wv, lagrange, simplified):
         # first-order parts: relaxation (7.1) and hysteresis memory (7.5)
         d = _spec_derived(p)
         for i, (th, w, al) in enumerate(((x[0], x[5], x[12]), (x[1], x[6], x[13]))):
-            ald = (v * (th + p["eps_f"] * x[4]) - d["l_k"] * w - (x[10] + p["a"] * x[11])
-                   - v * al) / p["sigma"]  # fmt: skip
+            ald = (
+                v * (th + p["eps_f"] * x[4]) - d["l_k"] * w - (x[10] + p["a"] * x[11]) - v * al
+            ) / p["sigma"]
             assert f[12 + i] == pytest.approx(ald, rel=1e-10, abs=1e-10)
             assert f[14 + i] == pytest.approx((f[5 + i] - x[14 + i]) / p["tau_f"], rel=1e-12)
         scale = np.max(np.abs(Mm @ acc)) + 1.0
@@ -339,8 +463,9 @@ def test_equations_match_lagrange_derivation(wv, lagrange, simplified):
             one_m_cos = 1.0 - math.cos(p["eta"] * phi)
             expect = np.zeros(7)
             expect[0] = expect[1] = -eta_h * one_m_cos * x[9]
-            expect[6] = (p["m_s"] * p["g"] * p["h_s"] * (phi - math.sin(phi))
-                         + eta_h * one_m_cos * (x[5] + x[6]))  # fmt: skip
+            expect[6] = p["m_s"] * p["g"] * p["h_s"] * (phi - math.sin(phi)) + eta_h * one_m_cos * (
+                x[5] + x[6]
+            )
             np.testing.assert_allclose(resid, expect, rtol=0, atol=1e-9 * scale)
     if not simplified:
         assert 0 < worst < 0.05, worst  # N·m at |φ| <= 0.01 rad, |θ'| <= 5 rad/s
@@ -370,8 +495,9 @@ def test_hopf_points_friction_excluded(wv):
 
 
 def _close(lam, target, re_tol, im_tol):
-    return np.any((np.abs(lam.real - target.real) <= re_tol)
-                  & (np.abs(lam.imag - target.imag) <= im_tol))  # fmt: skip
+    return np.any(
+        (np.abs(lam.real - target.real) <= re_tol) & (np.abs(lam.imag - target.imag) <= im_tol)
+    )
 
 
 def test_modes_at_100kmh_friction_excluded(wv):
@@ -387,8 +513,12 @@ def test_modes_at_100kmh_friction_excluded(wv):
         (-5.5 + 10.4j, 0.051, 0.051),  # body
     ]:
         assert _close(lam, target, re_tol, im_tol), target
-    for v_kmh, target in [(30, -1.54 + 47.8j), (50, 0.29 + 51.1j), (150, 0.75 + 60.2j),
-                          (200, -0.04 + 62.4j)]:  # fmt: skip
+    for v_kmh, target in [
+        (30, -1.54 + 47.8j),
+        (50, 0.29 + 51.1j),
+        (150, 0.75 + 60.2j),
+        (200, -0.04 + 62.4j),
+    ]:
         lead = eigenvalues(wv, wv.param_set(), [v_kmh * KMH], "excluded")[0][0]
         assert lead.real == pytest.approx(target.real, abs=0.01), v_kmh
         assert abs(lead.imag) == pytest.approx(target.imag, abs=0.1), v_kmh
@@ -519,8 +649,9 @@ def test_magic_formula_adhesion(wv):
         peak1 = np.abs(f1).max()
         for mu in (0.8, 0.5, 0.3):
             fm = np.array([magic_formula(a, fz, FRONT_MF, 1.3, mu) for a in alphas])
-            np.testing.assert_allclose(fm, _mf_np(alphas, fz, FRONT_MF, mu=mu), rtol=1e-12,
-                                       atol=1e-9)  # fmt: skip
+            np.testing.assert_allclose(
+                fm, _mf_np(alphas, fz, FRONT_MF, mu=mu), rtol=1e-12, atol=1e-9
+            )
             assert np.abs(fm).max() < peak1
             assert np.abs(fm).max() / peak1 == pytest.approx(mu, rel=2e-3)  # D* = μ D
     # section 9: front at 5.44 kN C_α = 61.7 kN/rad, peak 4.84 kN at 10.3 deg; rear 64.2
@@ -553,12 +684,21 @@ def test_model_uses_adhesion_per_wheel(wv):
 
 
 def test_hysteretic_law_matches_spec():
-    p = {"mu_k": 0.3, "mu_sa": 0.5, "mu_sd": 0.38, "v_a": 0.217, "v_d": 0.08, "sigma_r": 50.0,
-         "eps_h": 0.05, "friction_law": 1.0}  # fmt: skip
+    p = {
+        "mu_k": 0.3,
+        "mu_sa": 0.5,
+        "mu_sd": 0.38,
+        "v_a": 0.217,
+        "v_d": 0.08,
+        "sigma_r": 50.0,
+        "eps_h": 0.05,
+        "friction_law": 1.0,
+    }
     for _ in range(200):
         w, af = RNG.normal(scale=0.5), RNG.normal(scale=50.0)
-        got = hysteretic(w, af, p["mu_k"], p["mu_sa"], p["mu_sd"], p["v_a"], p["v_d"],
-                         p["sigma_r"], p["eps_h"])  # fmt: skip
+        got = hysteretic(
+            w, af, p["mu_k"], p["mu_sa"], p["mu_sd"], p["v_a"], p["v_d"], p["sigma_r"], p["eps_h"]
+        )
         assert float(got) == pytest.approx(_mu_friction(w, af, p), rel=1e-12, abs=1e-15)
         assert float(got) * w >= 0.0  # dissipative
     # a loop under sinusoidal sliding: accelerating branch above the decelerating one

@@ -7,8 +7,14 @@ import numpy as np
 from dynamics import Model, ParamSpec
 
 
-def planar_model(name: str, title: str, params: tuple[ParamSpec, ...], equations,
-                 states: tuple[str, str] = ("x", "y"), **extra) -> Model:  # fmt: skip
+def planar_model(
+    name: str,
+    title: str,
+    params: tuple[ParamSpec, ...],
+    equations,
+    states: tuple[str, str] = ("x", "y"),
+    **extra,
+) -> Model:
     """A 2-state Model: outputs and "wheels" are the two states, excitation (a, 0)."""
     fields = dict(
         name=name,

@@ -37,17 +37,22 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         json.dump(rep.to_dict(), sys.stdout)
         sys.stdout.write("\n")
         return 0
-    print(f"model {rep.model}, mu {rep.mu}, {rep.speed_range_kmh[0]:g}-"
-          f"{rep.speed_range_kmh[1]:g} km/h ({rep.wall_seconds:.1f} s): {rep.message}")  # fmt: skip
+    print(
+        f"model {rep.model}, mu {rep.mu}, {rep.speed_range_kmh[0]:g}-"
+        f"{rep.speed_range_kmh[1]:g} km/h ({rep.wall_seconds:.1f} s): {rep.message}"
+    )
     for h in rep.hopf_points:
         l1 = "n/a" if h.first_lyapunov is None else f"{h.first_lyapunov:.3g}"
         extra = "" if not h.other_unstable else f" ({h.other_unstable} other unstable)"
-        print(f"  Hopf ({h.friction} friction) {h.speed_kmh:8.3f} km/h {h.frequency_hz:6.3f} Hz "
-              f"{h.direction}, l1 = {l1} -> {h.kind}{extra}")  # fmt: skip
+        print(
+            f"  Hopf ({h.friction} friction) {h.speed_kmh:8.3f} km/h {h.frequency_hz:6.3f} Hz "
+            f"{h.direction}, l1 = {l1} -> {h.kind}{extra}"
+        )
     if not any(h.friction == "included" for h in rep.hopf_points):
         print("  no Hopf point with friction included: straight running linearly stable")
-    print("  folds of cycles: " + (", ".join(f"{v:.2f}" for v in rep.folds_kmh) or "none")
-          + " km/h")  # fmt: skip
+    print(
+        "  folds of cycles: " + (", ".join(f"{v:.2f}" for v in rep.folds_kmh) or "none") + " km/h"
+    )
     co = ", ".join(f"{a:.2f}-{b:.2f}" for a, b in rep.coexistence_kmh) or "none"
     print(f"  coexisting attractors: {co} km/h")
     thr = rep.trigger_threshold_deg
@@ -66,8 +71,14 @@ def register(sub, add_common) -> None:
     p = sub.add_parser("analyze", help="stability report by continuation")
     add_common(p)
     p.add_argument("--speeds", default="1:120:1", help="speed range km/h (lo:hi:step)")
-    p.add_argument("--fold-curves", help="comma list of parameters (edge names) or mu whose "
-                   "(speed, parameter) fold curves to add, e.g. caster_deg,mu")  # fmt: skip
-    p.add_argument("--plot", help="write the bifurcation diagram to FILE.png or .svg (and the "
-                   "fold curves to FILE-folds.png)")  # fmt: skip
+    p.add_argument(
+        "--fold-curves",
+        help="comma list of parameters (edge names) or mu whose "
+        "(speed, parameter) fold curves to add, e.g. caster_deg,mu",
+    )
+    p.add_argument(
+        "--plot",
+        help="write the bifurcation diagram to FILE.png or .svg (and the "
+        "fold curves to FILE-folds.png)",
+    )
     p.set_defaults(func=cmd_analyze)

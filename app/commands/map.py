@@ -49,8 +49,10 @@ def cmd_map(args: argparse.Namespace) -> int:
         sys.stdout.write("\n")
     else:
         s = rep.summary()
-        print(f"{s['cases']} cases in {s['wall_seconds']:.1f} s; failed {s['failed_cases']}, "
-              f"not converged {s['unconverged_cases']}")  # fmt: skip
+        print(
+            f"{s['cases']} cases in {s['wall_seconds']:.1f} s; failed {s['failed_cases']}, "
+            f"not converged {s['unconverged_cases']}"
+        )
         for a in rep.axles:
             frac = 100 * s["coexistence_fraction"][a]
             amp = s["max_amplitude_deg"][a]
@@ -65,8 +67,12 @@ def register(sub, add_common) -> None:
     p.add_argument("--y", required=True, help="y axis, e.g. mu=0.4:0.8:0.05 or speed_kmh=5:100:5")
     p.add_argument("--speed", help="speed(s) in km/h when no axis is the speed")
     p.add_argument("--excitations", default="2,10", help="initial excitations (deg)")
-    p.add_argument("--executor", default="local", choices=["local", "inline"],
-                   help="local process pool (default) or in-process")  # fmt: skip
+    p.add_argument(
+        "--executor",
+        default="local",
+        choices=["local", "inline"],
+        help="local process pool (default) or in-process",
+    )
     p.add_argument("--scheduler", help="Dask scheduler address (else DASK_SCHEDULER_ADDRESS)")
     p.add_argument("--out", help="write the arrays to FILE.npz (compressed)")
     p.add_argument("--plot", help="write the heat map to FILE.png or .svg")

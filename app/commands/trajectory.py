@@ -27,16 +27,27 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
     x0 = model.excite(math.radians(args.excitation), ps)
     every = max(1, int(round(args.sample / 1e-3)))
     t, X, msg = trajectory(model, x0, model.pvec(ps, v), args.t_end, record_every=every)
-    out = {"model": model.name, "speed_kmh": args.speed, "excitation_deg": args.excitation,
-           "status": msg, "t_s": t.tolist()}  # fmt: skip
+    out = {
+        "model": model.name,
+        "speed_kmh": args.speed,
+        "excitation_deg": args.excitation,
+        "status": msg,
+        "t_s": t.tolist(),
+    }
     for w in model.wheels:
         out[f"{w}_deg"] = np.degrees(X[:, model.state_index(w)]).tolist()
     path = None
     if model.vehicle_path is not None:
-        path = model.vehicle_path(model, ps, v, math.radians(args.excitation), args.t_end,
-                                  record_every=every)  # fmt: skip
-        out.update({"X_m": path.X.tolist(), "Y_m": path.Y.tolist(),
-                    "psi_deg": np.degrees(path.psi).tolist()})  # fmt: skip
+        path = model.vehicle_path(
+            model, ps, v, math.radians(args.excitation), args.t_end, record_every=every
+        )
+        out.update(
+            {
+                "X_m": path.X.tolist(),
+                "Y_m": path.Y.tolist(),
+                "psi_deg": np.degrees(path.psi).tolist(),
+            }
+        )
     if args.plot:
         if path is not None and model.plot_vehicle_path is not None:
             model.plot_vehicle_path(path, args.plot)

@@ -86,17 +86,30 @@ __all__ = ["create_app", "FieldProblem"]
 log = logging.getLogger("shimmy.service")
 
 JOB_ID_PATTERN = r"^[0-9a-f]{32}$"
-JobIdPath = Annotated[str, Path(pattern=JOB_ID_PATTERN, description=(
-    "Job id as returned on submission (32 hex digits). "
-    "Example: 3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b."),
-    examples=["3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b"])]  # fmt: skip
+JobIdPath = Annotated[
+    str,
+    Path(
+        pattern=JOB_ID_PATTERN,
+        description=(
+            "Job id as returned on submission (32 hex digits). "
+            "Example: 3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b."
+        ),
+        examples=["3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b"],
+    ),
+]
 
 E404 = {"model": ErrorResponse, "description": "No such job or model."}
 E409 = {"model": ErrorResponse, "description": "The job is not in a state that allows this."}
-E422 = {"model": ValidationErrorResponse,
-        "description": "Invalid request; each entry names its field."}  # fmt: skip
-RETRY_AFTER = {"Retry-After": {"description": "Seconds to wait (integer). Example: 30.",
-                               "schema": {"type": "integer"}}}  # fmt: skip
+E422 = {
+    "model": ValidationErrorResponse,
+    "description": "Invalid request; each entry names its field.",
+}
+RETRY_AFTER = {
+    "Retry-After": {
+        "description": "Seconds to wait (integer). Example: 30.",
+        "schema": {"type": "integer"},
+    }
+}
 E503 = {
     "model": ErrorResponse,
     "headers": RETRY_AFTER,
@@ -105,17 +118,32 @@ E503 = {
         "with its waiting line full, or the job store unavailable; retry after Retry-After s."
     ),
 }
-E503_JOBS = {"model": ErrorResponse, "headers": RETRY_AFTER, "description": (
-    "Too many jobs queued or running (max_pending_jobs), or the job store unavailable; retry "
-    "after Retry-After s.")}  # fmt: skip
-E504 = {"model": ErrorResponse, "description": (
-    "The synchronous computation did not finish within sync_timeout_s and was stopped; send "
-    "'Prefer: respond-async' to run it as a job.")}  # fmt: skip
+E503_JOBS = {
+    "model": ErrorResponse,
+    "headers": RETRY_AFTER,
+    "description": (
+        "Too many jobs queued or running (max_pending_jobs), or the job store unavailable; retry "
+        "after Retry-After s."
+    ),
+}
+E504 = {
+    "model": ErrorResponse,
+    "description": (
+        "The synchronous computation did not finish within sync_timeout_s and was stopped; send "
+        "'Prefer: respond-async' to run it as a job."
+    ),
+}
 E400 = {"model": ErrorResponse, "description": "The body could not be read (not UTF-8 JSON)."}
-E413 = {"model": ErrorResponse, "description": "The body exceeds the size limit "
-        "(max_body_bytes, default 4 MiB)."}  # fmt: skip
-LOCATION = {"Location": {"description": "URL of the job status: /v1/jobs/{id}.",
-                         "schema": {"type": "string"}}}  # fmt: skip
+E413 = {
+    "model": ErrorResponse,
+    "description": "The body exceeds the size limit (max_body_bytes, default 4 MiB).",
+}
+LOCATION = {
+    "Location": {
+        "description": "URL of the job status: /v1/jobs/{id}.",
+        "schema": {"type": "string"},
+    }
+}
 
 
 class FieldProblem(Exception):  # noqa: N818
@@ -143,8 +171,14 @@ def _clean_errors(errors: list[dict], model_names: set[str]) -> list[dict]:
             disc = str(e["ctx"].get("discriminator", "")).strip("'")
             if disc:
                 loc = [*loc, disc]
-        out.append({"loc": loc, "field": _field_name(loc), "msg": str(e.get("msg", "")),
-                    "type": str(e.get("type", ""))})  # fmt: skip
+        out.append(
+            {
+                "loc": loc,
+                "field": _field_name(loc),
+                "msg": str(e.get("msg", "")),
+                "type": str(e.get("type", "")),
+            }
+        )
     return out
 
 
@@ -159,25 +193,40 @@ def _param_problem(exc: ParameterError, model_fields: set[str]) -> FieldProblem:
 
 def _links(job_id: str) -> JobLinks:
     base = f"/v1/jobs/{job_id}"
-    return JobLinks(self=base, result=f"{base}/result", events=f"{base}/events",
-                    resubmit=f"{base}/resubmit")  # fmt: skip
+    return JobLinks(
+        self=base, result=f"{base}/result", events=f"{base}/events", resubmit=f"{base}/resubmit"
+    )
 
 
 def job_status(rec: JobRecord) -> JobStatus:
-    err = JobError(type=rec.error_type or "Error", reason=rec.error_reason or "") \
-        if rec.error_reason else None  # fmt: skip
+    err = (
+        JobError(type=rec.error_type or "Error", reason=rec.error_reason or "")
+        if rec.error_reason
+        else None
+    )
     return JobStatus(
-        id=rec.id, kind=rec.kind, state=rec.state, progress=rec.progress,
-        cancel_requested=rec.cancel_requested, created_at=rec.created_at,
-        started_at=rec.started_at, finished_at=rec.finished_at, updated_at=rec.updated_at,
-        error=err, resubmitted_from=rec.resubmitted_from, resubmitted_as=rec.resubmitted_as,
+        id=rec.id,
+        kind=rec.kind,
+        state=rec.state,
+        progress=rec.progress,
+        cancel_requested=rec.cancel_requested,
+        created_at=rec.created_at,
+        started_at=rec.started_at,
+        finished_at=rec.finished_at,
+        updated_at=rec.updated_at,
+        error=err,
+        resubmitted_from=rec.resubmitted_from,
+        resubmitted_as=rec.resubmitted_as,
         links=_links(rec.id),
-    )  # fmt: skip
+    )
 
 
 def _accepted(rec: JobRecord) -> JSONResponse:
-    return JSONResponse(status_code=202, content=job_status(rec).model_dump(mode="json"),
-                        headers={"Location": f"/v1/jobs/{rec.id}"})  # fmt: skip
+    return JSONResponse(
+        status_code=202,
+        content=job_status(rec).model_dump(mode="json"),
+        headers={"Location": f"/v1/jobs/{rec.id}"},
+    )
 
 
 def _version() -> str:
@@ -190,16 +239,26 @@ def _version() -> str:
 def _job_result_type(kinds: KindRegistry) -> Any:
     variants = []
     for k in kinds:
-        variants.append(create_model(
-            f"{camel(k.name)}JobResult", __config__=OUT,
-            __doc__=f"Result of a finished {k.name} job, with the request it answers.",
-            kind=(Literal[k.name], Field(description=f"Job kind. Example: {k.name!r}.",
-                                         examples=[k.name])),
-            job_id=(str, Field(description="Job id (32 hex digits). Example: "
-                               "3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b.")),
-            request=(k.request_model, Field(description="The request the job ran.")),
-            result=(k.result_schema, Field(description=f"The {k.name} result.")),
-        ))  # fmt: skip
+        variants.append(
+            create_model(
+                f"{camel(k.name)}JobResult",
+                __config__=OUT,
+                __doc__=f"Result of a finished {k.name} job, with the request it answers.",
+                kind=(
+                    Literal[k.name],
+                    Field(description=f"Job kind. Example: {k.name!r}.", examples=[k.name]),
+                ),
+                job_id=(
+                    str,
+                    Field(
+                        description="Job id (32 hex digits). Example: "
+                        "3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b."
+                    ),
+                ),
+                request=(k.request_model, Field(description="The request the job ran.")),
+                result=(k.result_schema, Field(description=f"The {k.name} result.")),
+            )
+        )
     if len(variants) == 1:
         return variants[0]
     return Annotated[Union[tuple(variants)], Field(discriminator="kind")]  # noqa: UP007
@@ -239,8 +298,11 @@ def _load_web(app: FastAPI) -> None:
         app.include_router(router, include_in_schema=False)
 
 
-def create_app(settings: Settings | None = None, executor: Executor | None = None,
-               kinds: KindRegistry | None = None) -> FastAPI:  # fmt: skip
+def create_app(
+    settings: Settings | None = None,
+    executor: Executor | None = None,
+    kinds: KindRegistry | None = None,
+) -> FastAPI:
     """Build the service. settings: default from the environment. executor: where jobs run
     (default a :class:`LocalProcessExecutor` with ``settings.workers`` processes). kinds: job
     kind registry (default the built-in kinds that are available)."""
@@ -248,15 +310,16 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     kinds = (kinds if kinds is not None else builtin_kinds.load()).copy()
     store = JobStore(settings.effective_database_url)
     check_store(settings, store)  # ConfigError (a clear message) before anything starts
-    executor = executor or LocalProcessExecutor(settings.workers, settings.cancel_grace_s,
-                                                job_timeout_s=settings.job_timeout_s)  # fmt: skip
+    executor = executor or LocalProcessExecutor(
+        settings.workers, settings.cancel_grace_s, job_timeout_s=settings.job_timeout_s
+    )
     run_options = {"case_max_seconds": settings.case_max_seconds}
-    manager = JobManager(store, executor, kinds, settings.max_pending_jobs,
-                         run_options=run_options)  # fmt: skip
+    manager = JobManager(store, executor, kinds, settings.max_pending_jobs, run_options=run_options)
     sync = SyncRunner(settings.sync_slots, settings.sync_queue, settings.sync_timeout_s)
     model_names = set(list_models())
-    sync_limits = {k.name: settings.sync_limit(k.name, k.sync_max_cost) for k in kinds
-                   if not k.always_job}  # fmt: skip
+    sync_limits = {
+        k.name: settings.sync_limit(k.name, k.sync_max_cost) for k in kinds if not k.always_job
+    }
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
@@ -271,11 +334,14 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
             store.dispose()
 
     lines = "\n".join(
-        f"* `{k.path}` ({k.name}): " + (
-            "always a job (202)." if k.always_job else
-            f"synchronous (200) up to {sync_limits[k.name]} {k.cost_unit}, else a job (202).")
+        f"* `{k.path}` ({k.name}): "
+        + (
+            "always a job (202)."
+            if k.always_job
+            else f"synchronous (200) up to {sync_limits[k.name]} {k.cost_unit}, else a job (202)."
+        )
         for k in kinds
-    )  # fmt: skip
+    )
     app = FastAPI(
         title="Shimmy design service",
         version=_version(),
@@ -295,15 +361,17 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
         generate_unique_id_function=lambda route: route.name,
         separate_input_output_schemas=False,
         openapi_tags=[
-            {"name": "models", "description": "Models, their parameters (units, ranges) and "
-             "presets."},
+            {
+                "name": "models",
+                "description": "Models, their parameters (units, ranges) and presets.",
+            },
             {"name": "sweeps", "description": "Speed sweeps (amplitude vs speed)."},
             {"name": "analyses", "description": "Stability reports (bifurcation analysis)."},
             {"name": "recommendations", "description": "Design recommendations (optimizer)."},
             {"name": "jobs", "description": "Long computations: status, progress, results."},
             {"name": "health", "description": "Liveness and readiness."},
         ],
-    )  # fmt: skip
+    )
     app.state.shimmy = manager
     app.state.settings = settings
     app.state.kinds = kinds
@@ -384,30 +452,48 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     case_cap = settings.case_max_seconds
 
     def _limits() -> Limits:
-        return Limits(max_cases=MAX_CASES, max_excitations=MAX_EXCITATIONS,
-                      sync_max_cost=sync_limits, max_body_bytes=settings.max_body_bytes,
-                      max_pending_jobs=settings.max_pending_jobs,
-                      sync_timeout_s=settings.sync_timeout_s,
-                      job_timeout_s=settings.job_timeout_s,
-                      case_max_seconds=case_cap)  # fmt: skip
+        return Limits(
+            max_cases=MAX_CASES,
+            max_excitations=MAX_EXCITATIONS,
+            sync_max_cost=sync_limits,
+            max_body_bytes=settings.max_body_bytes,
+            max_pending_jobs=settings.max_pending_jobs,
+            sync_timeout_s=settings.sync_timeout_s,
+            job_timeout_s=settings.job_timeout_s,
+            case_max_seconds=case_cap,
+        )
 
-    @v1.get("/models", tags=["models"], name="list_models", response_model=ModelList,
-            summary="List the models with their parameter schema and presets")  # fmt: skip
+    @v1.get(
+        "/models",
+        tags=["models"],
+        name="list_models",
+        response_model=ModelList,
+        summary="List the models with their parameter schema and presets",
+    )
     def list_models_route() -> ModelList:
         """Every model with its parameters (edge name, unit, default, range, description,
         group), presets, wheels and axles, and the work limits of this instance."""
         models = [ModelInfo.model_validate(get_model(n).info()) for n in sorted(model_names)]
         return ModelList(models=models, limits=_limits())
 
-    @v1.get("/models/{model_name}", tags=["models"], name="get_model", response_model=ModelInfo,
-            responses={404: E404, 422: E422},
-            summary="One model with its parameter schema")  # fmt: skip
-    def get_model_route(model_name: Annotated[str, Path(
-            description="Model name. Example: dual_axle_9dof.",
-            examples=["dual_axle_9dof"])]) -> ModelInfo:  # fmt: skip
+    @v1.get(
+        "/models/{model_name}",
+        tags=["models"],
+        name="get_model",
+        response_model=ModelInfo,
+        responses={404: E404, 422: E422},
+        summary="One model with its parameter schema",
+    )
+    def get_model_route(
+        model_name: Annotated[
+            str,
+            Path(description="Model name. Example: dual_axle_9dof.", examples=["dual_axle_9dof"]),
+        ],
+    ) -> ModelInfo:
         if model_name not in model_names:
-            raise NotFound(f"model {model_name!r} not found; available: "
-                           f"{', '.join(sorted(model_names))}")  # fmt: skip
+            raise NotFound(
+                f"model {model_name!r} not found; available: {', '.join(sorted(model_names))}"
+            )
         return ModelInfo.model_validate(get_model(model_name).info())
 
     # ------------------------------------------------------------------ kinds
@@ -422,8 +508,14 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     JobResult = _job_result_type(kinds)
     kind_names = tuple(kinds.names())
 
-    @v1.get("/jobs", tags=["jobs"], name="list_jobs", response_model=JobPage,
-            responses={422: E422}, summary="List jobs, newest first (paginated)")  # fmt: skip
+    @v1.get(
+        "/jobs",
+        tags=["jobs"],
+        name="list_jobs",
+        response_model=JobPage,
+        responses={422: E422},
+        summary="List jobs, newest first (paginated)",
+    )
     def list_jobs(
         limit: Annotated[
             int,
@@ -462,27 +554,43 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
         """Jobs of every state; filter by state and kind; page with limit and offset."""
         recs, total = store.list(limit, offset, state, kind)
         nxt = offset + len(recs) if offset + len(recs) < total else None
-        return JobPage(items=[job_status(r) for r in recs], total=total, limit=limit,
-                       offset=offset, next_offset=nxt)  # fmt: skip
+        return JobPage(
+            items=[job_status(r) for r in recs],
+            total=total,
+            limit=limit,
+            offset=offset,
+            next_offset=nxt,
+        )
 
-    @v1.get("/jobs/{job_id}", tags=["jobs"], name="get_job", response_model=JobStatus,
-            responses={404: E404, 422: E422},
-            summary="Job status: state, progress, times, error")  # fmt: skip
+    @v1.get(
+        "/jobs/{job_id}",
+        tags=["jobs"],
+        name="get_job",
+        response_model=JobStatus,
+        responses={404: E404, 422: E422},
+        summary="Job status: state, progress, times, error",
+    )
     def get_job(job: Annotated[JobRecord, Depends(existing_job)]) -> JobStatus:
         """State (queued, running, done, failed, cancelled, interrupted), progress 0–1,
         timestamps and, for failed/cancelled/interrupted jobs, the error with its reason."""
         return job_status(job)
 
-    @v1.get("/jobs/{job_id}/result", tags=["jobs"], name="get_job_result",
-            response_model=JobResult, response_model_exclude_unset=True,
-            responses={404: E404, 409: E409, 422: E422},
-            summary="Result of a finished job")  # fmt: skip
+    @v1.get(
+        "/jobs/{job_id}/result",
+        tags=["jobs"],
+        name="get_job_result",
+        response_model=JobResult,
+        response_model_exclude_unset=True,
+        responses={404: E404, 409: E409, 422: E422},
+        summary="Result of a finished job",
+    )
     def get_job_result(job: Annotated[JobRecord, Depends(existing_job)]) -> Any:
         """The result with the request it answers (409 until the job is done)."""
         if job.state != "done":
             why = f": {job.error_reason}" if job.error_reason else ""
-            raise Conflict(f"job {job.id} is {job.state} (progress {job.progress:.0%}){why}; "
-                           "no result")  # fmt: skip
+            raise Conflict(
+                f"job {job.id} is {job.state} (progress {job.progress:.0%}){why}; no result"
+            )
         if job.kind not in kinds:
             raise Conflict(f"job kind {job.kind!r} is not available in this server")
         result = store.get_result(job.id)
@@ -490,9 +598,14 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
             raise Conflict(f"job {job.id} has no stored result")
         return {"kind": job.kind, "job_id": job.id, "request": job.request, "result": result}
 
-    @v1.get("/jobs/{job_id}/events", tags=["jobs"], name="stream_job_events",
-            response_class=EventSourceResponse, responses={404: E404, 422: E422},
-            summary="Progress as server-sent events (resumable)")  # fmt: skip
+    @v1.get(
+        "/jobs/{job_id}/events",
+        tags=["jobs"],
+        name="stream_job_events",
+        response_class=EventSourceResponse,
+        responses={404: E404, 422: E422},
+        summary="Progress as server-sent events (resumable)",
+    )
     async def stream_job_events(
         job: Annotated[JobRecord, Depends(existing_job)],
         last_event_id: Annotated[
@@ -505,7 +618,7 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
                     "Example: 7."
                 ),
             ),
-        ] = None,  # fmt: skip
+        ] = None,
         after: Annotated[
             int | None,
             Query(
@@ -515,7 +628,7 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
                 ),
                 examples=[7],
             ),
-        ] = None,  # fmt: skip
+        ] = None,
     ) -> AsyncIterable[JobEvent]:
         """Events `state` and `progress`, each with `id:` = its per-job sequence number and
         data = a JobEvent (JSON). The history is replayed first (after Last-Event-ID), then new
@@ -530,9 +643,18 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
                 for r in rows:
                     seq = r.seq
                     yield ServerSentEvent(
-                        data=JobEvent(seq=r.seq, job_id=r.job_id, type=r.type, state=r.state,
-                                      progress=r.progress, message=r.message, at=r.at),
-                        event=r.type, id=str(r.seq))  # fmt: skip
+                        data=JobEvent(
+                            seq=r.seq,
+                            job_id=r.job_id,
+                            type=r.type,
+                            state=r.state,
+                            progress=r.progress,
+                            message=r.message,
+                            at=r.at,
+                        ),
+                        event=r.type,
+                        id=str(r.seq),
+                    )
                 if rows:
                     continue
                 cur = await run_in_threadpool(store.get, job.id)
@@ -545,19 +667,30 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
         finally:
             manager.notifier.unsubscribe(job.id, ev)
 
-    @v1.delete("/jobs/{job_id}", tags=["jobs"], name="cancel_job", status_code=202,
-               response_model=JobStatus, responses={404: E404, 409: E409, 422: E422},
-               summary="Cancel a queued or running job")  # fmt: skip
+    @v1.delete(
+        "/jobs/{job_id}",
+        tags=["jobs"],
+        name="cancel_job",
+        status_code=202,
+        response_model=JobStatus,
+        responses={404: E404, 409: E409, 422: E422},
+        summary="Cancel a queued or running job",
+    )
     def cancel_job(job: Annotated[JobRecord, Depends(existing_job)]) -> JobStatus:
         """A queued job is cancelled at once; a running one stops at its next progress check
         (the worker is killed if it does not stop within the grace period). 409 if the job
         already finished."""
         return job_status(manager.cancel(job.id))
 
-    @v1.post("/jobs/{job_id}/resubmit", tags=["jobs"], name="resubmit_job", status_code=202,
-             response_model=JobStatus, responses={202: {"headers": LOCATION}, 404: E404,
-                                                  409: E409, 422: E422, 503: E503_JOBS},
-             summary="Run an interrupted (or failed/cancelled) job again")  # fmt: skip
+    @v1.post(
+        "/jobs/{job_id}/resubmit",
+        tags=["jobs"],
+        name="resubmit_job",
+        status_code=202,
+        response_model=JobStatus,
+        responses={202: {"headers": LOCATION}, 404: E404, 409: E409, 422: E422, 503: E503_JOBS},
+        summary="Run an interrupted (or failed/cancelled) job again",
+    )
     def resubmit_job(job: Annotated[JobRecord, Depends(existing_job)]) -> JSONResponse:
         """Queues a new job with the same kind and request and links the two
         (resubmitted_from / resubmitted_as). Idempotent: a job already resubmitted answers with
@@ -569,9 +702,14 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     app.include_router(kind_router)
 
     # ------------------------------------------------------------------ health
-    @app.get("/healthz", tags=["health"], name="get_health", response_model=Health,
-             responses={503: {"model": Health, "description": "Database unreachable."}},
-             summary="Liveness and readiness")  # fmt: skip
+    @app.get(
+        "/healthz",
+        tags=["health"],
+        name="get_health",
+        response_model=Health,
+        responses={503: {"model": Health, "description": "Database unreachable."}},
+        summary="Liveness and readiness",
+    )
     def get_health() -> Any:
         """ok with the executor state, or 503 when the database cannot be reached."""
         try:
@@ -579,9 +717,14 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
             db = "ok"
         except Exception as exc:
             db = f"error: {type(exc).__name__}: {exc}"[:500]
-        body = Health(status="ok" if db == "ok" else "degraded", database=db,
-                      executor=manager.executor_info(), sync=sync.info(), kinds=kinds.names(),
-                      version=_version())  # fmt: skip
+        body = Health(
+            status="ok" if db == "ok" else "degraded",
+            database=db,
+            executor=manager.executor_info(),
+            sync=sync.info(),
+            kinds=kinds.names(),
+            version=_version(),
+        )
         if db != "ok":
             return JSONResponse(status_code=503, content=body.model_dump(mode="json"))
         return body
@@ -591,10 +734,14 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     # ------------------------------------------------------------------ OpenAPI
     def custom_openapi() -> dict:
         if app.openapi_schema is None:
-            schema = get_openapi(title=app.title, version=app.version,
-                                 description=app.description, routes=app.routes,
-                                 tags=app.openapi_tags,
-                                 separate_input_output_schemas=False)  # fmt: skip
+            schema = get_openapi(
+                title=app.title,
+                version=app.version,
+                description=app.description,
+                routes=app.routes,
+                tags=app.openapi_tags,
+                separate_input_output_schemas=False,
+            )
             apply_field_docs(schema, [k.result_schema for k in kinds])
             _json_errors(schema)
             app.openapi_schema = schema
@@ -604,9 +751,14 @@ def create_app(settings: Settings | None = None, executor: Executor | None = Non
     return app
 
 
-def _add_kind_route(router: APIRouter, kind: JobKind, manager: JobManager,
-                    sync_limits: dict[str, int], sync: SyncRunner,
-                    run_options: dict[str, Any]) -> None:  # fmt: skip
+def _add_kind_route(
+    router: APIRouter,
+    kind: JobKind,
+    manager: JobManager,
+    sync_limits: dict[str, int],
+    sync: SyncRunner,
+    run_options: dict[str, Any],
+) -> None:
     RequestT = kind.request_model
     body_desc = f"The {kind.name} request; see the schema for units and ranges."
 
@@ -627,11 +779,22 @@ def _add_kind_route(router: APIRouter, kind: JobKind, manager: JobManager,
             "\n\nAlways a job: 202 Accepted, `Location: /v1/jobs/{id}`, body: the job status."
         )
         router.add_api_route(
-            kind.path, submit_job, methods=["POST"], name=kind.operation_id, tags=[kind.tag],
-            summary=kind.summary, status_code=202, response_model=JobStatus,
-            responses={202: {"headers": LOCATION, "description": "Job queued."}, 400: E400,
-                       413: E413, 422: E422, 503: E503_JOBS},
-        )  # fmt: skip
+            kind.path,
+            submit_job,
+            methods=["POST"],
+            name=kind.operation_id,
+            tags=[kind.tag],
+            summary=kind.summary,
+            status_code=202,
+            response_model=JobStatus,
+            responses={
+                202: {"headers": LOCATION, "description": "Job queued."},
+                400: E400,
+                413: E413,
+                422: E422,
+                503: E503_JOBS,
+            },
+        )
         return
 
     limit = sync_limits[kind.name]
@@ -646,11 +809,13 @@ def _add_kind_route(router: APIRouter, kind: JobKind, manager: JobManager,
         except ParameterError as exc:
             raise _param_problem(exc, fields) from None
         except NonFiniteResult as exc:
-            raise FieldProblem(["body"], f"computation failed: {exc}",
-                               "computation_failed") from None  # fmt: skip
+            raise FieldProblem(
+                ["body"], f"computation failed: {exc}", "computation_failed"
+            ) from None
         except (ShimmyError, ArithmeticError, np.linalg.LinAlgError) as exc:
-            raise FieldProblem(["body"], f"computation failed: {exc}",
-                               "computation_failed") from None  # fmt: skip
+            raise FieldProblem(
+                ["body"], f"computation failed: {exc}", "computation_failed"
+            ) from None
 
     async def submit(
         body: Annotated[RequestT, Body(description=body_desc)],
@@ -662,7 +827,7 @@ def _add_kind_route(router: APIRouter, kind: JobKind, manager: JobManager,
                     "Example: respond-async."
                 )
             ),
-        ] = None,  # fmt: skip
+        ] = None,
     ) -> Any:
         request = checked(body)
         wants_async = prefer is not None and "respond-async" in prefer.lower()
@@ -679,14 +844,27 @@ def _add_kind_route(router: APIRouter, kind: JobKind, manager: JobManager,
         "answer takes at most the server's sync_timeout_s (see `GET /v1/models`, limits): past "
         "it, 504; when every synchronous slot is busy and the waiting line is full, 503 with "
         "Retry-After."
-    )  # fmt: skip
+    )
     router.add_api_route(
-        kind.path, submit, methods=["POST"], name=kind.operation_id, tags=[kind.tag],
-        summary=kind.summary, status_code=200, response_model=kind.result_schema,
+        kind.path,
+        submit,
+        methods=["POST"],
+        name=kind.operation_id,
+        tags=[kind.tag],
+        summary=kind.summary,
+        status_code=200,
+        response_model=kind.result_schema,
         responses={
             200: {"description": f"The {kind.name} result (small requests)."},
-            202: {"model": JobStatus, "headers": LOCATION,
-                  "description": "Queued as a job (large requests or Prefer: respond-async)."},
-            400: E400, 413: E413, 422: E422, 503: E503, 504: E504,
+            202: {
+                "model": JobStatus,
+                "headers": LOCATION,
+                "description": "Queued as a job (large requests or Prefer: respond-async).",
+            },
+            400: E400,
+            413: E413,
+            422: E422,
+            503: E503,
+            504: E504,
         },
-    )  # fmt: skip
+    )

@@ -98,8 +98,10 @@ class Executor(ABC):
 
 
 def timeout_reason(limit_s: float) -> str:
-    return (f"the job ran longer than its time limit of {limit_s:g} s (SHIMMY_JOB_TIMEOUT_S) "
-            "and was stopped")  # fmt: skip
+    return (
+        f"the job ran longer than its time limit of {limit_s:g} s (SHIMMY_JOB_TIMEOUT_S) "
+        "and was stopped"
+    )
 
 
 def _report(sink: JobSink, job_id: str, outcome: tuple) -> None:
@@ -205,8 +207,12 @@ class ThreadExecutor(Executor):
 
     def info(self) -> dict[str, Any]:
         with self._lock:
-            return {"name": self.name, "workers": self.workers, "running": len(self._running),
-                    "pending": len(self._futures) - len(self._running)}  # fmt: skip
+            return {
+                "name": self.name,
+                "workers": self.workers,
+                "running": len(self._running),
+                "pending": len(self._futures) - len(self._running),
+            }
 
 
 # --------------------------------------------------------------------------- processes
@@ -234,9 +240,14 @@ class LocalProcessExecutor(Executor):
 
     name = "local-processes"
 
-    def __init__(self, workers: int = 1, cancel_grace_s: float = 10.0,
-                 start_method: str = "spawn", progress_interval_s: float = 0.1,
-                 job_timeout_s: float = 0.0) -> None:  # fmt: skip
+    def __init__(
+        self,
+        workers: int = 1,
+        cancel_grace_s: float = 10.0,
+        start_method: str = "spawn",
+        progress_interval_s: float = 0.1,
+        job_timeout_s: float = 0.0,
+    ) -> None:
         self.workers = max(1, int(workers))
         self.cancel_grace_s = cancel_grace_s
         self.job_timeout_s = float(job_timeout_s)
@@ -313,8 +324,12 @@ class LocalProcessExecutor(Executor):
     def info(self) -> dict[str, Any]:
         with self._lock:
             busy = sum(1 for w in self._pool if w.task is not None)
-            return {"name": self.name, "workers": len(self._pool), "running": busy,
-                    "pending": len(self._pending)}  # fmt: skip
+            return {
+                "name": self.name,
+                "workers": len(self._pool),
+                "running": busy,
+                "pending": len(self._pending),
+            }
 
     def worker_pids(self) -> list[int]:
         """Pids of the worker processes (fault-injection tests)."""
@@ -337,9 +352,11 @@ class LocalProcessExecutor(Executor):
     def _spawn(self) -> _Worker:
         parent, child = self._ctx.Pipe(duplex=True)
         proc = self._ctx.Process(
-            target=worker_main, args=(child, os.getpid(), self.progress_interval_s),
-            name="shimmy-worker", daemon=True,
-        )  # fmt: skip
+            target=worker_main,
+            args=(child, os.getpid(), self.progress_interval_s),
+            name="shimmy-worker",
+            daemon=True,
+        )
         proc.start()
         child.close()
         return _Worker(proc, parent)
@@ -462,15 +479,23 @@ class LocalProcessExecutor(Executor):
                 with self._lock:
                     pool = list(self._pool)
                 for w in pool:
-                    if w.task is not None and w.cancel_deadline is not None \
-                            and now > w.cancel_deadline:  # fmt: skip
-                        log.warning("job %s ignored cancel for %.0f s: killing its worker",
-                                    w.task.job_id, self.cancel_grace_s)  # fmt: skip
+                    if (
+                        w.task is not None
+                        and w.cancel_deadline is not None
+                        and now > w.cancel_deadline
+                    ):
+                        log.warning(
+                            "job %s ignored cancel for %.0f s: killing its worker",
+                            w.task.job_id,
+                            self.cancel_grace_s,
+                        )
                         self._lost(w, "cancelled: worker killed")
-                    elif w.task is not None and w.run_deadline is not None \
-                            and now > w.run_deadline:  # fmt: skip
-                        log.warning("job %s exceeded the job time limit of %g s: killing its "
-                                    "worker", w.task.job_id, self.job_timeout_s)  # fmt: skip
+                    elif w.task is not None and w.run_deadline is not None and now > w.run_deadline:
+                        log.warning(
+                            "job %s exceeded the job time limit of %g s: killing its worker",
+                            w.task.job_id,
+                            self.job_timeout_s,
+                        )
                         self._lost(w, timeout_reason(self.job_timeout_s), "JobTimeout")
                     elif not w.proc.is_alive() and not self._stopping.is_set():
                         self._lost(w, "worker process exited unexpectedly")

@@ -35,8 +35,13 @@ __all__ = ["BodyLimit", "SyncRunner", "SyncBusy", "SyncTimeout", "bind_options"]
 
 
 def _size(n: int) -> str:
-    return f"{n} bytes" if n < 1024 else f"{n / 1024:.0f} KiB" if n < 1024**2 else \
-        f"{n / 1024**2:.1f} MiB"  # fmt: skip
+    return (
+        f"{n} bytes"
+        if n < 1024
+        else f"{n / 1024:.0f} KiB"
+        if n < 1024**2
+        else f"{n / 1024**2:.1f} MiB"
+    )
 
 
 class BodyLimit:
@@ -48,8 +53,10 @@ class BodyLimit:
 
     def _detail(self, n: int | None) -> str:
         what = f"of {_size(n)} " if n is not None else ""
-        return (f"the request body {what}exceeds the limit of {_size(self.max_bytes)} "
-                "(SHIMMY_MAX_BODY_BYTES)")  # fmt: skip
+        return (
+            f"the request body {what}exceeds the limit of {_size(self.max_bytes)} "
+            "(SHIMMY_MAX_BODY_BYTES)"
+        )
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -64,10 +71,17 @@ class BodyLimit:
                     length = None
         if length is not None and length > self.max_bytes:
             body = json.dumps({"detail": self._detail(length)}).encode()
-            await send({"type": "http.response.start", "status": 413,
-                        "headers": [(b"content-type", b"application/json"),
-                                    (b"content-length", str(len(body)).encode()),
-                                    (b"connection", b"close")]})  # fmt: skip
+            await send(
+                {
+                    "type": "http.response.start",
+                    "status": 413,
+                    "headers": [
+                        (b"content-type", b"application/json"),
+                        (b"content-length", str(len(body)).encode()),
+                        (b"connection", b"close"),
+                    ],
+                }
+            )
             await send({"type": "http.response.body", "body": body})
             return
         seen = 0
@@ -108,9 +122,13 @@ class SyncRunner:
 
     def info(self) -> dict[str, int]:
         with self._lock:
-            return {"slots": self.slots, "running": self._running,
-                    "waiting": self._admitted - self._running, "rejected": self.rejected,
-                    "timed_out": self.timed_out}  # fmt: skip
+            return {
+                "slots": self.slots,
+                "running": self._running,
+                "waiting": self._admitted - self._running,
+                "rejected": self.rejected,
+                "timed_out": self.timed_out,
+            }
 
     def _release(self, _fut: Any = None) -> None:
         with self._lock:

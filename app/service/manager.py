@@ -73,9 +73,15 @@ class JobManager:
     accepts them (``case_max_seconds``: the per-case wall-time cap of the simulator).
     """
 
-    def __init__(self, store: JobStore, executor: Executor, kinds: KindRegistry,
-                 max_pending: int = 200, notifier: Notifier | None = None,
-                 run_options: dict[str, Any] | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        store: JobStore,
+        executor: Executor,
+        kinds: KindRegistry,
+        max_pending: int = 200,
+        notifier: Notifier | None = None,
+        run_options: dict[str, Any] | None = None,
+    ) -> None:
         self.store = store
         self.run_options = dict(run_options or {})
         self.executor = executor
@@ -105,22 +111,27 @@ class JobManager:
         self.started = False
         running = self.executor.shutdown()
         for job_id in running:
-            self.store.interrupt(job_id, "the server shut down while the job was running; "
-                                 "resubmit it with POST /v1/jobs/{id}/resubmit")  # fmt: skip
+            self.store.interrupt(
+                job_id,
+                "the server shut down while the job was running; "
+                "resubmit it with POST /v1/jobs/{id}/resubmit",
+            )
             self.notifier.notify(job_id)
 
     # ---------------------------------------------------------------- commands
     def _dispatch(self, rec: JobRecord) -> None:
         kind = self.kinds.get(rec.kind)
         if kind is None:
-            self.job_failed(rec.id, f"job kind {rec.kind!r} is not available in this server",
-                            "UnknownKind")  # fmt: skip
+            self.job_failed(
+                rec.id, f"job kind {rec.kind!r} is not available in this server", "UnknownKind"
+            )
             return
         fn = bind_options(kind.run, self.run_options)
         self.executor.submit(Task(rec.id, rec.kind, fn, rec.request))
 
-    def submit(self, kind_name: str, request: dict, resubmitted_from: str | None = None
-               ) -> JobRecord:  # fmt: skip
+    def submit(
+        self, kind_name: str, request: dict, resubmitted_from: str | None = None
+    ) -> JobRecord:
         with self._submit_lock:
             if self.store.count_active() >= self.max_pending:
                 raise Busy(f"{self.max_pending} jobs are queued or running; try again later")
@@ -149,8 +160,10 @@ class JobManager:
         if rec.resubmitted_as is not None:
             return self.get(rec.resubmitted_as), False
         if rec.state not in ("interrupted", "failed", "cancelled"):
-            raise Conflict(f"job {job_id} is {rec.state}: only interrupted, failed or cancelled "
-                           "jobs can be resubmitted")  # fmt: skip
+            raise Conflict(
+                f"job {job_id} is {rec.state}: only interrupted, failed or cancelled "
+                "jobs can be resubmitted"
+            )
         if rec.kind not in self.kinds:
             raise Conflict(f"job kind {rec.kind!r} is not available in this server")
         try:

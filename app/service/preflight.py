@@ -89,8 +89,10 @@ def _check_dir(d: Path, min_free: int) -> None:
 def _check_sqlite_file(db: Path) -> None:
     if not db.exists():
         return
-    keep = (f"{db} was left untouched: move it away (the server then starts with an empty "
-            "job store) or restore it from a backup, then start again")  # fmt: skip
+    keep = (
+        f"{db} was left untouched: move it away (the server then starts with an empty "
+        "job store) or restore it from a backup, then start again"
+    )
     try:
         with open(db, "rb") as f:
             head = f.read(len(SQLITE_HEADER))
@@ -112,11 +114,13 @@ def _check_sqlite_file(db: Path) -> None:
             conn.close()
     except sqlite3.DatabaseError as exc:
         raise ConfigError(f"the job store {db} is damaged ({exc}); {keep}") from None
-    problems = [" ".join(r[0].replace("*** in database main ***", "").split()) for r in rows
-                if r[0] != "ok"]  # fmt: skip
+    problems = [
+        " ".join(r[0].replace("*** in database main ***", "").split()) for r in rows if r[0] != "ok"
+    ]
     if problems:
-        raise ConfigError(f"the job store {db} is damaged (SQLite quick_check: "
-                          f"{'; '.join(problems[:3])}); {keep}")  # fmt: skip
+        raise ConfigError(
+            f"the job store {db} is damaged (SQLite quick_check: {'; '.join(problems[:3])}); {keep}"
+        )
 
 
 def check_store(settings: Settings, store: JobStore) -> None:

@@ -128,7 +128,7 @@ def parameters_model(model_name: str) -> type[BaseModel]:
                 description=desc,
                 examples=[d],
                 title=s.edge_name,
-            ),  # fmt: skip
+            ),
         )
     return create_model(
         f"{camel(model_name)}Parameters",
@@ -148,15 +148,30 @@ class SpeedRange(BaseModel):
 
     model_config = STRICT
 
-    lo: float = Field(ge=0.0, le=SPEED_MAX_KMH, description=(
-        f"First speed. Unit: km/h. Range [0, {SPEED_MAX_KMH:g}] km/h. Example: 5."),
-        examples=[5.0])  # fmt: skip
-    hi: float = Field(ge=0.0, le=SPEED_MAX_KMH, description=(
-        f"Last speed (inclusive, >= lo). Unit: km/h. Range [0, {SPEED_MAX_KMH:g}] km/h. "
-        "Example: 100."), examples=[100.0])  # fmt: skip
-    step: float = Field(ge=MIN_STEP_KMH, le=SPEED_MAX_KMH, description=(
-        f"Grid step. Unit: km/h. Range [{MIN_STEP_KMH:g}, {SPEED_MAX_KMH:g}] km/h. "
-        "Example: 0.5."), examples=[0.5])  # fmt: skip
+    lo: float = Field(
+        ge=0.0,
+        le=SPEED_MAX_KMH,
+        description=(f"First speed. Unit: km/h. Range [0, {SPEED_MAX_KMH:g}] km/h. Example: 5."),
+        examples=[5.0],
+    )
+    hi: float = Field(
+        ge=0.0,
+        le=SPEED_MAX_KMH,
+        description=(
+            f"Last speed (inclusive, >= lo). Unit: km/h. Range [0, {SPEED_MAX_KMH:g}] km/h. "
+            "Example: 100."
+        ),
+        examples=[100.0],
+    )
+    step: float = Field(
+        ge=MIN_STEP_KMH,
+        le=SPEED_MAX_KMH,
+        description=(
+            f"Grid step. Unit: km/h. Range [{MIN_STEP_KMH:g}, {SPEED_MAX_KMH:g}] km/h. "
+            "Example: 0.5."
+        ),
+        examples=[0.5],
+    )
 
     @model_validator(mode="after")
     def _check(self) -> SpeedRange:
@@ -200,7 +215,7 @@ SpeedsSpec = Annotated[
         _speeds_tag,
         custom_error_type="speeds_type",
         custom_error_message="give a list of speeds (km/h) or {lo, hi, step}",
-    ),  # fmt: skip
+    ),
 ]
 
 
@@ -225,7 +240,7 @@ def speeds_field(what: str = "the sweep") -> tuple[Any, Any]:
                 f"and at most {MAX_CASES} cases (speeds × excitations) per request."
             ),
             examples=[[20.0, 40.0, 60.0], {"lo": 5.0, "hi": 100.0, "step": 0.5}],
-        ),  # fmt: skip
+        ),
     )
 
 
@@ -240,7 +255,7 @@ def excitations_field() -> tuple[Any, Any]:
                 "Example: [2, 10] (the papers' protocol)."
             ),
             examples=[[2.0, 10.0]],
-        ),  # fmt: skip
+        ),
     )
 
 
@@ -289,13 +304,13 @@ def mu_type(model: Model) -> tuple[Any, str]:
             Annotated[Mu, Tag("value")],
             Annotated[
                 list[Mu], Tag("per_wheel"), Field(min_length=len(names), max_length=len(names))
-            ],  # fmt: skip
+            ],
         ],
         Discriminator(
             tag,
             custom_error_type="mu_type",
             custom_error_message=f"give one number or a list of {len(names)} numbers",
-        ),  # fmt: skip
+        ),
     ]
     ex = ", ".join("0.8" for _ in names)
     desc = (
@@ -319,7 +334,7 @@ def common_fields(model: Model, with_mu: bool = True) -> dict[str, Any]:
                     f"Model name (see GET /v1/models). Example: {model.name!r}: {model.title}."
                 ),
                 examples=[model.name],
-            ),  # fmt: skip
+            ),
         ),
         "preset": (
             Literal[tuple(presets)] | None if presets else None,  # type: ignore[misc]
@@ -331,7 +346,7 @@ def common_fields(model: Model, with_mu: bool = True) -> dict[str, Any]:
                     f"Example: {presets[0] if presets else None!r}."
                 ),
                 examples=[presets[0]] if presets else [None],
-            ),  # fmt: skip
+            ),
         ),
         "parameters": (
             params,
@@ -342,14 +357,19 @@ def common_fields(model: Model, with_mu: bool = True) -> dict[str, Any]:
                     '{"caster_deg": 3.0}; see GET /v1/models for names, units and ranges.'
                 ),
                 examples=[{"caster_deg": 3.0}] if "caster_deg" in params.model_fields else [{}],
-            ),  # fmt: skip
+            ),
         ),
     }
     if with_mu:
         t, desc = mu_type(model)
-        fields["mu"] = (t | None, Field(
-            default=None, description=desc + " Null: use the parameters' adhesion values.",
-            examples=[0.8]))  # fmt: skip
+        fields["mu"] = (
+            t | None,
+            Field(
+                default=None,
+                description=desc + " Null: use the parameters' adhesion values.",
+                examples=[0.8],
+            ),
+        )
     return fields
 
 
@@ -368,11 +388,15 @@ def request_union(
     for name in list_models():
         model = get_model(name)
         f = {**common_fields(model, with_mu), **fields(model)}
-        variants.append(create_model(
-            f"{camel(name)}{camel(kind)}Request", __config__=STRICT,
-            __doc__=f"{doc} (model {name}: {model.title}).",
-            __validators__=dict(validators or {}), **f,
-        ))  # fmt: skip
+        variants.append(
+            create_model(
+                f"{camel(name)}{camel(kind)}Request",
+                __config__=STRICT,
+                __doc__=f"{doc} (model {name}: {model.title}).",
+                __validators__=dict(validators or {}),
+                **f,
+            )
+        )
     if len(variants) == 1:
         return variants[0]
     return Annotated[Union[tuple(variants)], Field(discriminator="model")]  # noqa: UP007
@@ -412,22 +436,30 @@ class FieldError(BaseModel):
     """One validation problem, naming its field."""
 
     model_config = OUT
-    loc: list[str | int] = Field(description=(
-        "Path of the offending field from the request root, e.g. "
-        '["body", "parameters", "caster_deg"].'),
-        examples=[["body", "parameters", "caster_deg"]])  # fmt: skip
-    field: str = Field(description=(
-        "Dotted name of the offending field within the body or query, e.g. "
-        "'parameters.caster_deg', 'mu', 'speeds_kmh'."),
-        examples=["parameters.caster_deg"])  # fmt: skip
+    loc: list[str | int] = Field(
+        description=(
+            "Path of the offending field from the request root, e.g. "
+            '["body", "parameters", "caster_deg"].'
+        ),
+        examples=[["body", "parameters", "caster_deg"]],
+    )
+    field: str = Field(
+        description=(
+            "Dotted name of the offending field within the body or query, e.g. "
+            "'parameters.caster_deg', 'mu', 'speeds_kmh'."
+        ),
+        examples=["parameters.caster_deg"],
+    )
     msg: str = Field(
         description="Why it was rejected, with units. Example: 'Input should be "
         "less than or equal to 10'.",
         examples=["Input should be a finite number"],
     )
-    type: str = Field(description="Machine-readable error type, e.g. 'less_than_equal', "
-                      "'extra_forbidden', 'finite_number', 'parameter'.",
-                      examples=["extra_forbidden"])  # fmt: skip
+    type: str = Field(
+        description="Machine-readable error type, e.g. 'less_than_equal', "
+        "'extra_forbidden', 'finite_number', 'parameter'.",
+        examples=["extra_forbidden"],
+    )
 
 
 class ValidationErrorResponse(BaseModel):
@@ -448,10 +480,13 @@ class JobError(BaseModel):
     """Why a job did not produce a result."""
 
     model_config = OUT
-    type: str = Field(description=(
-        "Error class: a numerics error (e.g. 'ParameterError', 'CompileError'), 'WorkerDied', "
-        "'Cancelled', 'Interrupted', 'InvalidResult'. Example: 'Interrupted'."),
-        examples=["Interrupted"])  # fmt: skip
+    type: str = Field(
+        description=(
+            "Error class: a numerics error (e.g. 'ParameterError', 'CompileError'), 'WorkerDied', "
+            "'Cancelled', 'Interrupted', 'InvalidResult'. Example: 'Interrupted'."
+        ),
+        examples=["Interrupted"],
+    )
     reason: str = Field(
         description="The reason, for people. Example: 'the server stopped while "
         "the job was running'.",
@@ -495,10 +530,14 @@ class JobStatus(BaseModel):
         description="Job kind: sweep, analysis or recommendation. Example: sweep.",
         examples=["sweep"],
     )
-    state: JobStateLit = Field(description=(
-        "queued (waiting for a worker), running, done (result available), failed (see error), "
-        "cancelled, interrupted (the server stopped while it ran; POST .../resubmit). "
-        "Example: running."), examples=["running"])  # fmt: skip
+    state: JobStateLit = Field(
+        description=(
+            "queued (waiting for a worker), running, done (result available), failed (see error), "
+            "cancelled, interrupted (the server stopped while it ran; POST .../resubmit). "
+            "Example: running."
+        ),
+        examples=["running"],
+    )
     progress: float = Field(
         ge=0.0,
         le=1.0,
@@ -515,9 +554,11 @@ class JobStatus(BaseModel):
     started_at: datetime | None = Field(
         description=f"When a worker started it (UTC), or null. Example: {_T_EX}.", examples=[_T_EX]
     )
-    finished_at: datetime | None = Field(description="When it reached done/failed/cancelled/"
-                                         f"interrupted (UTC), or null. Example: {_T_EX}.",
-                                         examples=[_T_EX])  # fmt: skip
+    finished_at: datetime | None = Field(
+        description="When it reached done/failed/cancelled/"
+        f"interrupted (UTC), or null. Example: {_T_EX}.",
+        examples=[_T_EX],
+    )
     updated_at: datetime = Field(
         description=f"Last change (UTC). Example: {_T_EX}.", examples=[_T_EX]
     )
@@ -631,9 +672,11 @@ class ModelInfo(BaseModel):
         description="State names (SI inside: rad, rad/s, m). Example: [theta1, theta2, ...].",
         examples=[["theta1", "theta2"]],
     )
-    wheels: list[str] = Field(description="Kingpin angle outputs, one per steered wheel; keys "
-                              "of amplitude_deg in a sweep. Example: [theta1, theta2].",
-                              examples=[["theta1", "theta2", "theta3", "theta4"]])  # fmt: skip
+    wheels: list[str] = Field(
+        description="Kingpin angle outputs, one per steered wheel; keys "
+        "of amplitude_deg in a sweep. Example: [theta1, theta2].",
+        examples=[["theta1", "theta2", "theta3", "theta4"]],
+    )
     axles: dict[str, list[str]] = Field(
         description="Axle -> its wheels. Example: {axle1: [theta1, theta2]}.",
         examples=[{"axle1": ["theta1", "theta2"]}],
@@ -651,9 +694,13 @@ class ModelInfo(BaseModel):
     parameters: list[ParameterInfo] = Field(
         description="Every parameter with edge name, unit, default, range, description and group."
     )
-    presets: dict[str, dict[str, float]] = Field(description=(
-        "Preset name -> the parameters it changes (edge names and units). Example: "
-        "{sample_truck: {}}."), examples=[{"sample_truck": {}}])  # fmt: skip
+    presets: dict[str, dict[str, float]] = Field(
+        description=(
+            "Preset name -> the parameters it changes (edge names and units). Example: "
+            "{sample_truck: {}}."
+        ),
+        examples=[{"sample_truck": {}}],
+    )
 
 
 class Limits(BaseModel):
@@ -669,26 +716,50 @@ class Limits(BaseModel):
         description=f"Most excitations per request (count). Example: {MAX_EXCITATIONS}.",
         examples=[MAX_EXCITATIONS],
     )
-    sync_max_cost: dict[str, int] = Field(description=(
-        "Per job kind, the largest cost answered synchronously (200); larger requests become "
-        "jobs (202). Units: sweep in cases, analysis in speed points. Example: {sweep: 32}."),
-        examples=[{"sweep": 32}])  # fmt: skip
-    max_body_bytes: int | None = Field(default=None, description=(
-        "Largest request body (bytes); larger bodies answer 413. Example: 4194304."),
-        examples=[4194304])  # fmt: skip
-    max_pending_jobs: int | None = Field(default=None, description=(
-        "Jobs queued or running (count) beyond which submissions answer 503 with Retry-After. "
-        "Example: 200."), examples=[200])  # fmt: skip
-    sync_timeout_s: float | None = Field(default=None, description=(
-        "Longest synchronous answer (s, waiting for a slot included); past it 504 and the "
-        "computation is stopped; 0: no limit. Example: 30."), examples=[30.0])  # fmt: skip
-    job_timeout_s: float | None = Field(default=None, description=(
-        "Longest run of one job (s); a job past it is stopped and fails with error type "
-        "JobTimeout; 0: no limit. Example: 14400."), examples=[14400.0])  # fmt: skip
-    case_max_seconds: float | None = Field(default=None, description=(
-        "Wall-time cap of one simulated case per stage (s); a case past it is a failed case "
-        "('stopped: per-case wall-time cap reached'); 0: none. Example: 20."),
-        examples=[20.0])  # fmt: skip
+    sync_max_cost: dict[str, int] = Field(
+        description=(
+            "Per job kind, the largest cost answered synchronously (200); larger requests become "
+            "jobs (202). Units: sweep in cases, analysis in speed points. Example: {sweep: 32}."
+        ),
+        examples=[{"sweep": 32}],
+    )
+    max_body_bytes: int | None = Field(
+        default=None,
+        description=("Largest request body (bytes); larger bodies answer 413. Example: 4194304."),
+        examples=[4194304],
+    )
+    max_pending_jobs: int | None = Field(
+        default=None,
+        description=(
+            "Jobs queued or running (count) beyond which submissions answer 503 with Retry-After. "
+            "Example: 200."
+        ),
+        examples=[200],
+    )
+    sync_timeout_s: float | None = Field(
+        default=None,
+        description=(
+            "Longest synchronous answer (s, waiting for a slot included); past it 504 and the "
+            "computation is stopped; 0: no limit. Example: 30."
+        ),
+        examples=[30.0],
+    )
+    job_timeout_s: float | None = Field(
+        default=None,
+        description=(
+            "Longest run of one job (s); a job past it is stopped and fails with error type "
+            "JobTimeout; 0: no limit. Example: 14400."
+        ),
+        examples=[14400.0],
+    )
+    case_max_seconds: float | None = Field(
+        default=None,
+        description=(
+            "Wall-time cap of one simulated case per stage (s); a case past it is a failed case "
+            "('stopped: per-case wall-time cap reached'); 0: none. Example: 20."
+        ),
+        examples=[20.0],
+    )
 
 
 class ModelList(BaseModel):
@@ -721,25 +792,31 @@ class SyncInfo(BaseModel):
     """Synchronous computations of this instance (bounded: slots + waiting line)."""
 
     model_config = OUT
-    slots: int = Field(description="Threads for synchronous computations (count). Example: 2.",
-                       examples=[2])  # fmt: skip
-    running: int = Field(description="Synchronous computations running (count). Example: 1.",
-                         examples=[1])  # fmt: skip
-    waiting: int = Field(description="Synchronous requests waiting for a slot (count). "
-                         "Example: 0.", examples=[0])  # fmt: skip
-    rejected: int = Field(description="Requests refused with 503 since start (count). "
-                          "Example: 0.", examples=[0])  # fmt: skip
-    timed_out: int = Field(description="Requests answered 504 since start (count). Example: 0.",
-                           examples=[0])  # fmt: skip
+    slots: int = Field(
+        description="Threads for synchronous computations (count). Example: 2.", examples=[2]
+    )
+    running: int = Field(
+        description="Synchronous computations running (count). Example: 1.", examples=[1]
+    )
+    waiting: int = Field(
+        description="Synchronous requests waiting for a slot (count). Example: 0.", examples=[0]
+    )
+    rejected: int = Field(
+        description="Requests refused with 503 since start (count). Example: 0.", examples=[0]
+    )
+    timed_out: int = Field(
+        description="Requests answered 504 since start (count). Example: 0.", examples=[0]
+    )
 
 
 class Health(BaseModel):
     """Liveness and readiness."""
 
     model_config = OUT
-    status: Literal["ok", "degraded"] = Field(description="ok, or degraded when the database is "
-                                              "unreachable (HTTP 503). Example: ok.",
-                                              examples=["ok"])  # fmt: skip
+    status: Literal["ok", "degraded"] = Field(
+        description="ok, or degraded when the database is unreachable (HTTP 503). Example: ok.",
+        examples=["ok"],
+    )
     database: str = Field(description="ok or the database error. Example: ok.", examples=["ok"])
     executor: ExecutorInfo = Field(description="Executor state.")
     sync: SyncInfo | None = Field(default=None, description="Synchronous computations.")

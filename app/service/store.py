@@ -217,9 +217,13 @@ class JobStore:
         )
 
     def _transition(
-        self, job_id: str, to: str, from_states: Iterable[str], message: str | None = None,
+        self,
+        job_id: str,
+        to: str,
+        from_states: Iterable[str],
+        message: str | None = None,
         **values: Any,
-    ) -> bool:  # fmt: skip
+    ) -> bool:
         now = _now()
         with self._write, self.engine.begin() as conn:
             res = conn.execute(
@@ -249,7 +253,7 @@ class JobStore:
                     cancel_requested=False,
                     resubmitted_from=resubmitted_from,
                     event_seq=0,
-                )  # fmt: skip
+                )
             )
             self._event(conn, job_id, "state")
             if resubmitted_from is not None:
@@ -298,16 +302,26 @@ class JobStore:
 
     def fail(self, job_id: str, reason: str, error_type: str) -> bool:
         return self._transition(
-            job_id, "failed", ["running", "queued"], reason,
-            finished_at=_now(), error_reason=reason, error_type=error_type,
-        )  # fmt: skip
+            job_id,
+            "failed",
+            ["running", "queued"],
+            reason,
+            finished_at=_now(),
+            error_reason=reason,
+            error_type=error_type,
+        )
 
     def cancel(self, job_id: str, reason: str = "cancelled by request") -> bool:
         return self._transition(
-            job_id, "cancelled", ["running", "queued"], reason,
-            finished_at=_now(), cancel_requested=True, error_reason=reason,
+            job_id,
+            "cancelled",
+            ["running", "queued"],
+            reason,
+            finished_at=_now(),
+            cancel_requested=True,
+            error_reason=reason,
             error_type="Cancelled",
-        )  # fmt: skip
+        )
 
     def request_cancel(self, job_id: str) -> bool:
         with self._write, self.engine.begin() as conn:
@@ -320,15 +334,21 @@ class JobStore:
 
     def interrupt(self, job_id: str, reason: str) -> bool:
         return self._transition(
-            job_id, "interrupted", ["running"], reason,
-            finished_at=_now(), error_reason=reason, error_type="Interrupted",
-        )  # fmt: skip
+            job_id,
+            "interrupted",
+            ["running"],
+            reason,
+            finished_at=_now(),
+            error_reason=reason,
+            error_type="Interrupted",
+        )
 
     def recover(self, reason: str) -> tuple[list[str], list[JobRecord]]:
         """Start-up: mark running jobs interrupted; return (interrupted ids, queued jobs)."""
         with self.engine.connect() as conn:
-            running = [r.id for r in conn.execute(
-                sa.select(jobs.c.id).where(jobs.c.state == "running"))]  # fmt: skip
+            running = [
+                r.id for r in conn.execute(sa.select(jobs.c.id).where(jobs.c.state == "running"))
+            ]
         done = [j for j in running if self.interrupt(j, reason)]
         return done, self.list_by_state(["queued"])
 
@@ -366,9 +386,14 @@ class JobStore:
 
     def count_active(self) -> int:
         with self.engine.connect() as conn:
-            return int(conn.execute(
-                sa.select(sa.func.count()).select_from(jobs)
-                .where(jobs.c.state.in_(["queued", "running"]))).scalar() or 0)  # fmt: skip
+            return int(
+                conn.execute(
+                    sa.select(sa.func.count())
+                    .select_from(jobs)
+                    .where(jobs.c.state.in_(["queued", "running"]))
+                ).scalar()
+                or 0
+            )
 
     def get_result_text(self, job_id: str) -> str | None:
         with self.engine.connect() as conn:
@@ -391,6 +416,6 @@ class JobStore:
         return [
             EventRecord(
                 r.job_id, int(r.seq), r.type, r.state, float(r.progress), r.message, _aware(r.at)
-            )  # fmt: skip
+            )
             for r in rows
         ]

@@ -22,10 +22,19 @@ from dynamics.errors import ShimmyError
 from .jobs import cancellable
 
 __all__ = [
-    "LiveServer", "free_port", "slow_job", "stubborn_job", "failing_job", "crashing_job",
-    "FakeResult", "FakeRecommendation", "fake_recommend_job", "options_job", "child_pids",
+    "LiveServer",
+    "free_port",
+    "slow_job",
+    "stubborn_job",
+    "failing_job",
+    "crashing_job",
+    "FakeResult",
+    "FakeRecommendation",
+    "fake_recommend_job",
+    "options_job",
+    "child_pids",
     "worker_pids",
-]  # fmt: skip
+]
 
 
 def free_port() -> int:
@@ -80,17 +89,32 @@ class LiveServer:
 
     def start(self, timeout: float = 60.0) -> LiveServer:
         self.port = free_port()
-        env = {**os.environ, "SHIMMY_DATA_DIR": str(self.data_dir), "SHIMMY_THREADS": "1",
-               **self.env}  # fmt: skip
+        env = {
+            **os.environ,
+            "SHIMMY_DATA_DIR": str(self.data_dir),
+            "SHIMMY_THREADS": "1",
+            **self.env,
+        }
         exe = Path(sys.executable).with_name("shimmy")
         cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "app.cli"]
         self.log_path = Path(self.data_dir) / f"server-{self.port}.log"
         Path(self.data_dir).mkdir(parents=True, exist_ok=True)
         log = open(self.log_path, "w")  # noqa: SIM115  (closed with the process)
         self.proc = subprocess.Popen(
-            [*cmd, "serve", "--host", "127.0.0.1", "--port", str(self.port),
-             "--log-level", "warning"], env=env, stdout=log, stderr=subprocess.STDOUT,
-        )  # fmt: skip
+            [
+                *cmd,
+                "serve",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(self.port),
+                "--log-level",
+                "warning",
+            ],
+            env=env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
@@ -105,8 +129,7 @@ class LiveServer:
         raise RuntimeError(f"server did not come up in {timeout} s: {self.log()}")
 
     def log(self) -> str:
-        return self.log_path.read_text()[-4000:] if self.log_path and self.log_path.exists() \
-            else ""  # fmt: skip
+        return self.log_path.read_text()[-4000:] if self.log_path and self.log_path.exists() else ""
 
     def stop(self, timeout: float = 20.0) -> None:
         if self.proc is not None and self.proc.poll() is None:

@@ -31,8 +31,12 @@ __all__ = ["run_task", "worker_main"]
 log = logging.getLogger("shimmy.worker")
 
 
-def run_task(fn: Callable[..., dict], request: dict, progress: Callable[[float], None],
-             cancel_check: Callable[[], bool]) -> tuple:  # fmt: skip
+def run_task(
+    fn: Callable[..., dict],
+    request: dict,
+    progress: Callable[[float], None],
+    cancel_check: Callable[[], bool],
+) -> tuple:
     """Run a job function; return its outcome as a plain (picklable) tuple."""
     try:
         result = fn(request, progress, cancel_check)
@@ -41,8 +45,9 @@ def run_task(fn: Callable[..., dict], request: dict, progress: Callable[[float],
     except ShimmyError as exc:
         return ("failed", str(exc), type(exc).__name__)
     except Exception as exc:
-        log.error("job function %s failed:\n%s", getattr(fn, "__qualname__", fn),
-                  traceback.format_exc())  # fmt: skip
+        log.error(
+            "job function %s failed:\n%s", getattr(fn, "__qualname__", fn), traceback.format_exc()
+        )
         return ("failed", f"{type(exc).__name__}: {exc}", type(exc).__name__)
     try:
         return ("done", encode_json(result))
@@ -82,8 +87,14 @@ def worker_main(conn: Connection, parent_pid: int, progress_interval: float = 0.
                 return
 
 
-def _run_one(conn: Connection, parent_pid: int, interval: float, job_id: str,
-             fn: Callable[..., dict], request: dict) -> bool:  # fmt: skip
+def _run_one(
+    conn: Connection,
+    parent_pid: int,
+    interval: float,
+    job_id: str,
+    fn: Callable[..., dict],
+    request: dict,
+) -> bool:
     """Run one job; return True if the worker should exit afterwards."""
     state = {"cancel": False, "stop": False, "last": 0.0}
 

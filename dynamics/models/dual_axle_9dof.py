@@ -149,11 +149,29 @@ PARAMS: tuple[ParamSpec, ...] = (
 )
 
 STATES = (
-    "theta1", "theta2", "phi1", "theta3", "theta4", "phi2", "delta1", "delta2", "delta3",
-    "theta1_dot", "theta2_dot", "phi1_dot", "theta3_dot", "theta4_dot", "phi2_dot",
-    "delta1_dot", "delta2_dot", "delta3_dot",
-    "alpha1", "alpha2", "alpha3", "alpha4",
-)  # fmt: skip
+    "theta1",
+    "theta2",
+    "phi1",
+    "theta3",
+    "theta4",
+    "phi2",
+    "delta1",
+    "delta2",
+    "delta3",
+    "theta1_dot",
+    "theta2_dot",
+    "phi1_dot",
+    "theta3_dot",
+    "theta4_dot",
+    "phi2_dot",
+    "delta1_dot",
+    "delta2_dot",
+    "delta3_dot",
+    "alpha1",
+    "alpha2",
+    "alpha3",
+    "alpha4",
+)
 
 
 def equations(x, p, v):
@@ -168,8 +186,10 @@ def equations(x, p, v):
     a_f = p["R"] * gam + p["e"]
     coeffs = [p[f"mf_a{i}"] for i in range(1, 9)]
     fy = [magic_formula(al[i], p["Fz"], coeffs, p["mf_C"], p[f"mu{i + 1}"]) for i in range(4)]
-    mf = [p["M"] * stribeck_smoothed(thd[i], p["mu_k"], p["mu_s"], p["kappa"], p["sigma_r"])
-          for i in range(4)]  # fmt: skip
+    mf = [
+        p["M"] * stribeck_smoothed(thd[i], p["mu_k"], p["mu_s"], p["kappa"], p["sigma_r"])
+        for i in range(4)
+    ]
 
     def axle(j, ta, tb, wa, wb, ph, pd, fya, fyb, mfa, mfb, rod_pos, rod_vel):
         """Kingpin and roll accelerations of axle j; rod_* = longitudinal rod stretch."""
@@ -183,18 +203,21 @@ def equations(x, p, v):
         rod = kz * rod_pos + cz * rod_vel
         dda = (a_f * fya - mfa - (cl * wa + kh * (ta - tb) + ch * (wa - wb) + G * pd + S * ph)) / I
         ddb = (
-            a_f * fyb - mfb
+            a_f * fyb
+            - mfb
             - (cl * wb + kh * (tb - ta) + ch * (wb - wa) + arm * rod + G * pd + S * ph)
-        ) / I  # fmt: skip
+        ) / I
         ddp = (-(fya + fyb) * h - (p["c_n"] * pd + Kphi * ph - G * (wa + wb))) / J
         return dda, ddb, ddp, rod
 
     z1_pos, z1_vel = p["r1"] * d1 + p["a1"] * th2, p["r1"] * dd1 + p["a1"] * w2
     z2_pos, z2_vel = p["r3"] * d3 + p["a2"] * th4, p["r3"] * dd3 + p["a2"] * w4
-    a1dd, a2dd, p1dd, rod1 = axle(1, th1, th2, w1, w2, ph1, pd1, fy[0], fy[1], mf[0], mf[1],
-                                  z1_pos, z1_vel)  # fmt: skip
-    a3dd, a4dd, p2dd, rod2 = axle(2, th3, th4, w3, w4, ph2, pd2, fy[2], fy[3], mf[2], mf[3],
-                                  z2_pos, z2_vel)  # fmt: skip
+    a1dd, a2dd, p1dd, rod1 = axle(
+        1, th1, th2, w1, w2, ph1, pd1, fy[0], fy[1], mf[0], mf[1], z1_pos, z1_vel
+    )
+    a3dd, a4dd, p2dd, rod2 = axle(
+        2, th3, th4, w3, w4, ph2, pd2, fy[2], fy[3], mf[2], mf[3], z2_pos, z2_vel
+    )
 
     g1, g2, g3, r1, r2, r3 = (p[k] for k in ("g1", "g2", "g3", "r1", "r2", "r3"))
     t1 = p["k_t1"] * (g1 * d1 - r2 * d2) + p["c_t1"] * (g1 * dd1 - r2 * dd2)  # rod 1 force
@@ -205,8 +228,27 @@ def equations(x, p, v):
 
     sig = p["sigma"]
     ald = [-(v / sig) * (al[i] + th[i]) + (p["e_c"] / sig) * thd[i] for i in range(4)]
-    return [w1, w2, pd1, w3, w4, pd2, dd1, dd2, dd3,
-            a1dd, a2dd, p1dd, a3dd, a4dd, p2dd, d1dd, d2dd, d3dd, *ald]  # fmt: skip
+    return [
+        w1,
+        w2,
+        pd1,
+        w3,
+        w4,
+        pd2,
+        dd1,
+        dd2,
+        dd3,
+        a1dd,
+        a2dd,
+        p1dd,
+        a3dd,
+        a4dd,
+        p2dd,
+        d1dd,
+        d2dd,
+        d3dd,
+        *ald,
+    ]
 
 
 def outputs(x, p, v, xdot):
@@ -250,7 +292,7 @@ MODEL = register(
             + [10.0] * 3
             + [1e3] * 9
             + [math.pi / 2] * 4
-        ),  # fmt: skip
+        ),
         output_units={k: "rad" for k in ("theta1", "theta2", "theta3", "theta4")},
     )
 )

@@ -222,10 +222,23 @@ PARAMS: tuple[ParamSpec, ...] = (
 )
 
 STATES: tuple[str, ...] = (
-    "theta_L", "theta_R", "delta_s", "delta_r", "phi",
-    "theta_L_dot", "theta_R_dot", "delta_s_dot", "delta_r_dot", "phi_dot",
-    "v_y", "r", "alpha_L", "alpha_R", "a_fL", "a_fR",
-)  # fmt: skip
+    "theta_L",
+    "theta_R",
+    "delta_s",
+    "delta_r",
+    "phi",
+    "theta_L_dot",
+    "theta_R_dot",
+    "delta_s_dot",
+    "delta_r_dot",
+    "phi_dot",
+    "v_y",
+    "r",
+    "alpha_L",
+    "alpha_R",
+    "a_fL",
+    "a_fR",
+)
 
 OUTPUTS: tuple[str, ...] = ("theta_L", "theta_R", "r", "v_y", "phi", "a_y")
 OUTPUT_UNITS: dict[str, str] = {
@@ -306,8 +319,9 @@ def equations(x, p, v):
 
     def mu_f(w, af):
         mu_str = stribeck_smoothed(w, p["mu_k"], p["mu_s"], p["kappa"], p["sigma_r"])
-        mu_hys = hysteretic(w, af, p["mu_k"], p["mu_sa"], p["mu_sd"], p["v_a"], p["v_d"],
-                            p["sigma_r"], p["eps_h"])  # fmt: skip
+        mu_hys = hysteretic(
+            w, af, p["mu_k"], p["mu_sa"], p["mu_sd"], p["v_a"], p["v_d"], p["sigma_r"], p["eps_h"]
+        )
         return ca.if_else(hyst, mu_hys, mu_str)
 
     mfL = p["M"] * mu_f(wL, afL)
@@ -344,8 +358,24 @@ def equations(x, p, v):
     alRd = (v * (thR + p["eps_f"] * phi) - l_k * wR - front_vel - v * alR) / sig
     afLd = (thLdd - afL) / p["tau_f"]
     afRd = (thRdd - afR) / p["tau_f"]
-    return [wL, wR, wds, wdr, wphi, thLdd, thRdd, dsdd, drdd, phidd,
-            vydot, rdot, alLd, alRd, afLd, afRd]  # fmt: skip
+    return [
+        wL,
+        wR,
+        wds,
+        wdr,
+        wphi,
+        thLdd,
+        thRdd,
+        dsdd,
+        drdd,
+        phidd,
+        vydot,
+        rdot,
+        alLd,
+        alRd,
+        afLd,
+        afRd,
+    ]
 
 
 def outputs(x, p, v, xdot):
@@ -402,7 +432,7 @@ MODEL = register(
             math.pi / 2,
             1e7,
             1e7,
-        ),  # fmt: skip
+        ),
         output_units=OUTPUT_UNITS,
         amplitude_measure="half_p2p",
     )

@@ -36,8 +36,9 @@ MAX_FOLD_PARAMS = 3
 
 
 def _fields(model) -> dict[str, Any]:
-    names = tuple([s.edge_name for s in model.params if s.name not in model.adhesion_params]
-                  + ["mu"])  # fmt: skip
+    names = tuple(
+        [s.edge_name for s in model.params if s.name not in model.adhesion_params] + ["mu"]
+    )
     return {
         "speeds_kmh": speeds_field(
             f"the analysis: the report covers [min, max]; the list also sets the grid of the "
@@ -53,7 +54,7 @@ def _fields(model) -> dict[str, Any]:
                     "Example: ['caster_deg']."
                 ),
                 examples=[["caster_deg"]],
-            ),  # fmt: skip
+            ),
         ),
     }
 

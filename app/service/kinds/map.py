@@ -68,12 +68,15 @@ class _AxisBase(BaseModel):
     """One map axis: an inclusive grid lo, lo+step, ..., <= hi in the name's edge unit."""
 
     model_config = STRICT
-    lo: float = Field(allow_inf_nan=False, description="First value, edge unit. Example: 0.5.",
-                      examples=[0.5])  # fmt: skip
-    hi: float = Field(allow_inf_nan=False, description="Last value (inclusive). Example: 4.",
-                      examples=[4.0])  # fmt: skip
-    step: float = Field(gt=0, allow_inf_nan=False, description="Grid step. Example: 0.5.",
-                        examples=[0.5])  # fmt: skip
+    lo: float = Field(
+        allow_inf_nan=False, description="First value, edge unit. Example: 0.5.", examples=[0.5]
+    )
+    hi: float = Field(
+        allow_inf_nan=False, description="Last value (inclusive). Example: 4.", examples=[4.0]
+    )
+    step: float = Field(
+        gt=0, allow_inf_nan=False, description="Grid step. Example: 0.5.", examples=[0.5]
+    )
 
     def values(self) -> list[float]:
         return parse_range(f"{self.lo}:{self.hi}:{self.step}", self.name)  # type: ignore[attr-defined]
@@ -81,11 +84,20 @@ class _AxisBase(BaseModel):
 
 def _axis_model(model) -> type[BaseModel]:
     """Per-model axis schema (its own name, so generated clients get one class per model)."""
-    names = tuple([s.edge_name for s in model.params if s.name not in model.adhesion_params]
-                  + ["mu", "speed_kmh"])  # fmt: skip
-    name_field = (Literal[names], Field(description=(  # type: ignore[valid-type]
-        "Parameter edge name (unit as in GET /v1/models), 'mu' (all wheels) or 'speed_kmh' "
-        "(km/h). Example: caster_deg."), examples=["caster_deg"]))  # fmt: skip
+    names = tuple(
+        [s.edge_name for s in model.params if s.name not in model.adhesion_params]
+        + ["mu", "speed_kmh"]
+    )
+    name_field = (
+        Literal[names],
+        Field(
+            description=(  # type: ignore[valid-type]
+                "Parameter edge name (unit as in GET /v1/models), 'mu' (all wheels) or 'speed_kmh' "
+                "(km/h). Example: caster_deg."
+            ),
+            examples=["caster_deg"],
+        ),
+    )
     return create_model(f"{camel(model.name)}MapAxis", __base__=_AxisBase, name=name_field)
 
 
@@ -107,7 +119,7 @@ def _fields(model) -> dict[str, Any]:
                 ),
                 examples=[[65.0]],
             ),
-        ),  # fmt: skip
+        ),
         "excitations_deg": excitations_field(),
     }
 
@@ -164,66 +176,86 @@ def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) ->
     executor = get_executor(None) if os.environ.get("DASK_SCHEDULER_ADDRESS") else InlineExecutor()
     try:
         x, y = MapAxis(req.x.name, req.x.values()), MapAxis(req.y.name, req.y.values())
-        rep = run_map(model, ps, x, y, speeds_of(req.speeds_kmh), req.excitations_deg,
-                      executor=executor, progress=cancellable(progress, cancel_check),
-                      cancel=cancel_check)  # fmt: skip
+        rep = run_map(
+            model,
+            ps,
+            x,
+            y,
+            speeds_of(req.speeds_kmh),
+            req.excitations_deg,
+            executor=executor,
+            progress=cancellable(progress, cancel_check),
+            cancel=cancel_check,
+        )
     finally:
         executor.close()
     return {"summary": rep.summary(), "npz_base64": base64.b64encode(rep.to_npz()).decode()}
 
 
-KIND = register_kind(JobKind(
-    name="map",
-    request_model=MapRequest,
-    run=run,
-    result_schema=MapResult,
-    path="/v1/maps",
-    operation_id="create_map",
-    tag="maps",
-    summary="Design-space map of amplitude and coexistence (always a job)",
-    description=(
-        "A parameter map (e.g. caster × μ at a speed, or caster × speed) of the max kingpin "
-        "amplitude (deg), the amplitude difference between excitations (deg) and coexisting "
-        "attractors, per axle. Chunks go to a Dask cluster when DASK_SCHEDULER_ADDRESS is set. "
-        f"Work cap: {MAX_MAP_CASES} cases. Result: a summary and a compressed .npz archive."
-    ),
-    cost=None,
-    sync_max_cost=0,
-    cost_unit="cases",
-    check=check,
-))  # fmt: skip
+KIND = register_kind(
+    JobKind(
+        name="map",
+        request_model=MapRequest,
+        run=run,
+        result_schema=MapResult,
+        path="/v1/maps",
+        operation_id="create_map",
+        tag="maps",
+        summary="Design-space map of amplitude and coexistence (always a job)",
+        description=(
+            "A parameter map (e.g. caster × μ at a speed, or caster × speed) of the max kingpin "
+            "amplitude (deg), the amplitude difference between excitations (deg) and coexisting "
+            "attractors, per axle. Chunks go to a Dask cluster when DASK_SCHEDULER_ADDRESS is set. "
+            f"Work cap: {MAX_MAP_CASES} cases. Result: a summary and a compressed .npz archive."
+        ),
+        cost=None,
+        sync_max_cost=0,
+        cost_unit="cases",
+        check=check,
+    )
+)
 
 
 def _document() -> None:
     from ..results import document
 
-    document(MapAxisOut, {
-        "name": "Axis name: parameter edge name, 'mu' or 'speed_kmh'. Example: 'caster_deg'.",
-        "values": "Grid values in the axis' edge unit. Example: [0.5, 1.0, 1.5].",
-    })  # fmt: skip
-    document(MapSummary, {
-        "model": "Model mapped. Example: 'dual_axle_9dof'.",
-        "x": "x axis with its values. Example: {'name': 'caster_deg', 'values': [0.5, 1.0]}.",
-        "y": "y axis with its values. Example: {'name': 'mu', 'values': [0.4, 0.8]}.",
-        "axles": "Axles of the arrays' first dimension. Example: ['axle1', 'axle2'].",
-        "speeds_kmh": "Fixed speed(s) of every point (empty when an axis is the speed). "
-                      "Unit: km/h. Example: [65.0].",
-        "excitations_deg": "Initial excitations of every point. Unit: deg. Example: [2.0, 10.0].",
-        "max_amplitude_deg": "Axle -> largest amplitude over the map. Unit: deg. "
-                             "Example: {'axle2': 8.7}.",
-        "coexistence_fraction": "Axle -> fraction of grid points with coexisting attractors "
-                                "(0-1). Example: {'axle2': 0.05}.",
-        "failed_cases": "Cases that failed numerically (count). Example: 0.",
-        "unconverged_cases": "Cases not converged within the time cap (count). Example: 1.",
-        "cases": "Cases simulated (count). Example: 80.",
-        "wall_seconds": "Wall-clock time. Unit: s. Example: 2.8.",
-    })  # fmt: skip
-    document(MapResult, {
-        "summary": "Small summary of the map. Example: {'cases': 80, ...}.",
-        "npz_base64": "Compressed .npz archive (max_amplitude_deg, amplitude_difference_deg, "
-                      "coexistence; shape (axles, len(y), len(x)); x, y), base64. "
-                      "Example: 'UEsDBBQAAAAIA...'.",
-    })  # fmt: skip
+    document(
+        MapAxisOut,
+        {
+            "name": "Axis name: parameter edge name, 'mu' or 'speed_kmh'. Example: 'caster_deg'.",
+            "values": "Grid values in the axis' edge unit. Example: [0.5, 1.0, 1.5].",
+        },
+    )
+    document(
+        MapSummary,
+        {
+            "model": "Model mapped. Example: 'dual_axle_9dof'.",
+            "x": "x axis with its values. Example: {'name': 'caster_deg', 'values': [0.5, 1.0]}.",
+            "y": "y axis with its values. Example: {'name': 'mu', 'values': [0.4, 0.8]}.",
+            "axles": "Axles of the arrays' first dimension. Example: ['axle1', 'axle2'].",
+            "speeds_kmh": "Fixed speed(s) of every point (empty when an axis is the speed). "
+            "Unit: km/h. Example: [65.0].",
+            "excitations_deg": "Initial excitations of every point. Unit: deg. Example: "
+            "[2.0, 10.0].",
+            "max_amplitude_deg": "Axle -> largest amplitude over the map. Unit: deg. "
+            "Example: {'axle2': 8.7}.",
+            "coexistence_fraction": "Axle -> fraction of grid points with coexisting attractors "
+            "(0-1). Example: {'axle2': 0.05}.",
+            "failed_cases": "Cases that failed numerically (count). Example: 0.",
+            "unconverged_cases": "Cases not converged within the time cap (count). Example: 1.",
+            "cases": "Cases simulated (count). Example: 80.",
+            "wall_seconds": "Wall-clock time. Unit: s. Example: 2.8.",
+        },
+    )
+    document(
+        MapResult,
+        {
+            "summary": "Small summary of the map. Example: {'cases': 80, ...}.",
+            "npz_base64": "Compressed .npz archive (max_amplitude_deg, amplitude_difference_deg, "
+            "coexistence; shape (axles, len(y), len(x)); x, y), base64. "
+            "Example: 'UEsDBBQAAAAIA...'.",
+        },
+    )
 
 
 _document()

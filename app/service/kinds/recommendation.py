@@ -46,12 +46,20 @@ class OperatingRange(BaseModel):
     """Operating speed range [lo, hi] (km/h) the design must be free of shimmy in."""
 
     model_config = STRICT
-    lo: float = Field(gt=0.0, le=SPEED_MAX_KMH, description=(
-        f"Lowest operating speed. Unit: km/h, in (0, {SPEED_MAX_KMH:g}]. Example: 5."),
-        examples=[5.0])  # fmt: skip
-    hi: float = Field(gt=0.0, le=SPEED_MAX_KMH, description=(
-        f"Highest operating speed (> lo). Unit: km/h, in (0, {SPEED_MAX_KMH:g}]. Example: 100."),
-        examples=[100.0])  # fmt: skip
+    lo: float = Field(
+        gt=0.0,
+        le=SPEED_MAX_KMH,
+        description=(f"Lowest operating speed. Unit: km/h, in (0, {SPEED_MAX_KMH:g}]. Example: 5."),
+        examples=[5.0],
+    )
+    hi: float = Field(
+        gt=0.0,
+        le=SPEED_MAX_KMH,
+        description=(
+            f"Highest operating speed (> lo). Unit: km/h, in (0, {SPEED_MAX_KMH:g}]. Example: 100."
+        ),
+        examples=[100.0],
+    )
 
     @model_validator(mode="after")
     def _order(self) -> OperatingRange:
@@ -71,24 +79,50 @@ class OptimizerGoals(BaseModel):
         description=("Largest steady kingpin amplitude allowed. Unit: deg. Example: 1.0."),
         examples=[1.0],
     )
-    min_caster_deg: float = Field(0.75, ge=0.0, le=10.0, description=(
-        "Smallest caster an engineer accepts (hard bound). Unit: deg. Example: 0.75."),
-        examples=[0.75])  # fmt: skip
-    margin_required: float = Field(0.05, ge=0.0, le=100.0, description=(
-        "Required stability margin ε: every friction-excluded shimmy mode has Re λ <= −ε. "
-        "Unit: 1/s. Example: 0.05."), examples=[0.05])  # fmt: skip
-    margin_extend_kmh: float = Field(5.0, ge=0.0, le=100.0, description=(
-        "Operating range extension on both sides for the margin. Unit: km/h. Example: 5."),
-        examples=[5.0])  # fmt: skip
+    min_caster_deg: float = Field(
+        0.75,
+        ge=0.0,
+        le=10.0,
+        description=("Smallest caster an engineer accepts (hard bound). Unit: deg. Example: 0.75."),
+        examples=[0.75],
+    )
+    margin_required: float = Field(
+        0.05,
+        ge=0.0,
+        le=100.0,
+        description=(
+            "Required stability margin ε: every friction-excluded shimmy mode has Re λ <= −ε. "
+            "Unit: 1/s. Example: 0.05."
+        ),
+        examples=[0.05],
+    )
+    margin_extend_kmh: float = Field(
+        5.0,
+        ge=0.0,
+        le=100.0,
+        description=(
+            "Operating range extension on both sides for the margin. Unit: km/h. Example: 5."
+        ),
+        examples=[5.0],
+    )
     priorities: list[Literal["shimmy", "margin", "closeness"]] = Field(
-        default=["shimmy", "margin", "closeness"], min_length=3, max_length=3,
-        json_schema_extra={"uniqueItems": True}, description=(
+        default=["shimmy", "margin", "closeness"],
+        min_length=3,
+        max_length=3,
+        json_schema_extra={"uniqueItems": True},
+        description=(
             "Order of the goals; goals before 'closeness' are hard where the box allows. "
-            "Example: ['shimmy', 'margin', 'closeness']."),
-        examples=[["shimmy", "margin", "closeness"]])  # fmt: skip
-    n_samples: int = Field(32, ge=4, le=MAX_SAMPLES, description=(
-        f"Sobol designs sampled per case (count, 4 to {MAX_SAMPLES}). Example: 32."),
-        examples=[32])  # fmt: skip
+            "Example: ['shimmy', 'margin', 'closeness']."
+        ),
+        examples=[["shimmy", "margin", "closeness"]],
+    )
+    n_samples: int = Field(
+        32,
+        ge=4,
+        le=MAX_SAMPLES,
+        description=(f"Sobol designs sampled per case (count, 4 to {MAX_SAMPLES}). Example: 32."),
+        examples=[32],
+    )
 
 
 def _bounds_model(model) -> type[BaseModel]:
@@ -102,9 +136,7 @@ def _bounds_model(model) -> type[BaseModel]:
         u = "" if unit in ("-", "") else f" {unit}"
         fields[s.edge_name] = (
             Annotated[
-                list[
-                    Annotated[float, Field(ge=lo, le=hi, strict=True, allow_inf_nan=False)]
-                ],  # fmt: skip
+                list[Annotated[float, Field(ge=lo, le=hi, strict=True, allow_inf_nan=False)]],
                 Field(min_length=2, max_length=2),
             ]
             | None,
@@ -116,7 +148,7 @@ def _bounds_model(model) -> type[BaseModel]:
                     f"[{s.to_edge(s.default) * 0.5:g}, {s.to_edge(s.default) * 1.5:g}]."
                 ),
                 examples=[None],
-            ),  # fmt: skip
+            ),
         )
     return create_model(
         f"{camel(model.name)}DesignBounds",
@@ -149,7 +181,7 @@ def _fields(model) -> dict[str, Any]:
                     "Example: [0.3, 0.8]."
                 ),
                 examples=[[0.3, 0.8]],
-            ),  # fmt: skip
+            ),
         ),
         "bounds": (
             _bounds_model(model) | None,
@@ -161,14 +193,14 @@ def _fields(model) -> dict[str, Any]:
                 ),
                 examples=[{"caster_deg": [0.5, 4.0]}],
             ),
-        ),  # fmt: skip
+        ),
         "speeds_kmh": (
             OperatingRange,
             Field(
                 description=("Operating speed range. Unit: km/h. Example: {'lo': 5, 'hi': 100}."),
                 examples=[{"lo": 5.0, "hi": 100.0}],
             ),
-        ),  # fmt: skip
+        ),
         "options": (
             OptimizerGoals | None,
             Field(
@@ -180,7 +212,7 @@ def _fields(model) -> dict[str, Any]:
                 ),
                 examples=[{"amplitude_limit_deg": 1.0}],
             ),
-        ),  # fmt: skip
+        ),
         "seed": (
             int,
             Field(
@@ -194,7 +226,7 @@ def _fields(model) -> dict[str, Any]:
                 ),
                 examples=[0],
             ),
-        ),  # fmt: skip
+        ),
     }
 
 
@@ -215,9 +247,13 @@ def _args(req: Any) -> tuple[Any, Any, dict]:
     options = req.options.model_dump(exclude_unset=True) if req.options is not None else None
     if options and "priorities" in options:
         options["priorities"] = tuple(options["priorities"])
-    kw = {"mu_cases": list(req.mu_cases), "bounds": bounds or None,
-          "speeds_kmh": (req.speeds_kmh.lo, req.speeds_kmh.hi), "options": options,
-          "seed": req.seed}  # fmt: skip
+    kw = {
+        "mu_cases": list(req.mu_cases),
+        "bounds": bounds or None,
+        "speeds_kmh": (req.speeds_kmh.lo, req.speeds_kmh.hi),
+        "options": options,
+        "seed": req.seed,
+    }
     return model, ps, kw
 
 
@@ -275,7 +311,7 @@ def result_model(item: Any) -> Any:
                     "Example: [{status: 'ok', recommended: {caster_deg: 1.9, ...}, ...}]."
                 )
             ),
-        ),  # fmt: skip
+        ),
     )
 
 
@@ -283,8 +319,10 @@ def _item_type(fn: Any) -> Any:
     ret = typing.get_type_hints(fn).get("return")
     args = typing.get_args(ret)
     if ret is None or typing.get_origin(ret) is not list or not args:
-        raise TypeError("optimizer.recommend must be annotated '-> list[<dataclass>]' so the "
-                        "service can derive its response schema")  # fmt: skip
+        raise TypeError(
+            "optimizer.recommend must be annotated '-> list[<dataclass>]' so the "
+            "service can derive its response schema"
+        )
     return args[0]
 
 

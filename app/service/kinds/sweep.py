@@ -43,16 +43,28 @@ SweepRequest: Any = request_union(
 _ADAPTER: TypeAdapter = TypeAdapter(SweepRequest)
 
 
-def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck, *,
-        case_max_seconds: float = 0.0) -> dict:  # fmt: skip
+def run(
+    request: dict,
+    progress: ProgressCallback,
+    cancel_check: CancelCheck,
+    *,
+    case_max_seconds: float = 0.0,
+) -> dict:
     """Job function: validated request dict -> ``SweepReport.to_dict()``."""
     req = _ADAPTER.validate_python(request)
     model, ps, mu = resolve(req)
     kw: dict[str, Any] = {}
     if case_max_seconds > 0:
         kw["max_seconds"] = float(case_max_seconds)
-    rep = run_sweep(model, ps, speeds_of(req.speeds_kmh), req.excitations_deg, mu=mu,
-                    progress=cancellable(progress, cancel_check), **kw)  # fmt: skip
+    rep = run_sweep(
+        model,
+        ps,
+        speeds_of(req.speeds_kmh),
+        req.excitations_deg,
+        mu=mu,
+        progress=cancellable(progress, cancel_check),
+        **kw,
+    )
     return rep.to_dict()
 
 
@@ -65,23 +77,25 @@ def check(req: Any) -> None:
     resolve(req)
 
 
-KIND = register_kind(JobKind(
-    name="sweep",
-    request_model=SweepRequest,
-    run=run,
-    result_schema=SweepReport,
-    path="/v1/sweeps",
-    operation_id="create_sweep",
-    tag="sweeps",
-    summary="Run a speed sweep (amplitude vs speed per initial excitation)",
-    description=(
-        "The papers' speed-sweep protocol: for every speed (km/h) and initial kingpin "
-        "excitation (deg) the model runs to its steady state; the report gives the steady "
-        "amplitude per wheel (deg), protocol coexistence intervals per axle (km/h) and the "
-        f"max swing. Work cap: {MAX_CASES} cases (speeds × excitations) per request."
-    ),
-    cost=cost,
-    sync_max_cost=SYNC_MAX_CASES,
-    cost_unit="cases",
-    check=check,
-))  # fmt: skip
+KIND = register_kind(
+    JobKind(
+        name="sweep",
+        request_model=SweepRequest,
+        run=run,
+        result_schema=SweepReport,
+        path="/v1/sweeps",
+        operation_id="create_sweep",
+        tag="sweeps",
+        summary="Run a speed sweep (amplitude vs speed per initial excitation)",
+        description=(
+            "The papers' speed-sweep protocol: for every speed (km/h) and initial kingpin "
+            "excitation (deg) the model runs to its steady state; the report gives the steady "
+            "amplitude per wheel (deg), protocol coexistence intervals per axle (km/h) and the "
+            f"max swing. Work cap: {MAX_CASES} cases (speeds × excitations) per request."
+        ),
+        cost=cost,
+        sync_max_cost=SYNC_MAX_CASES,
+        cost_unit="cases",
+        check=check,
+    )
+)
