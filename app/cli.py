@@ -11,8 +11,8 @@ import importlib
 import json
 import sys
 
+from app.ranges import parse_range
 from dynamics import ParameterError, ShimmyError, get_model, list_models
-from dynamics.sweep import parse_range
 
 __all__ = ["main", "build_parser"]
 

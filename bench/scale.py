@@ -13,8 +13,8 @@ import time
 import numpy as np
 
 from dynamics import get_model
-from dynamics.executors import Chunk, DaskExecutor, ProcessExecutor, run_chunk
 from dynamics.maps import MapAxis, run_map
+from dynamics.runners import Chunk, DaskRunner, ProcessPoolRunner, run_chunk
 
 
 def _noop(chunk: Chunk) -> int:
@@ -30,11 +30,11 @@ def main() -> None:
     out: dict[str, float] = {}
     ref = None
     for workers in (1, 2):
-        ex = ProcessExecutor(workers)
+        ex = ProcessPoolRunner(workers)
         warm = Chunk(model.name, np.zeros((1, model.nx)), model.pvec(ps, 10.0)[None], {})
         ex.map(run_chunk, [warm] * workers)  # start workers and load the kernel, untimed
         t0 = time.perf_counter()
-        rep = run_map(model, ps, x, y, executor=ex, **args)
+        rep = run_map(model, ps, x, y, runner=ex, **args)
         el = time.perf_counter() - t0
         ex.close()
         out[f"local_{workers}_cases_per_s"] = rep.cases / el
@@ -49,10 +49,10 @@ def main() -> None:
         Client(lc) as client,
     ):
         client.run(os.environ.__setitem__, "SHIMMY_THREADS", "1")
-        ex = DaskExecutor(client=client)
-        run_map(model, ps, x, MapAxis("mu", [0.8]), executor=ex, **args)  # warm-up: load kernel
+        ex = DaskRunner(client=client)
+        run_map(model, ps, x, MapAxis("mu", [0.8]), runner=ex, **args)  # warm-up: load kernel
         t0 = time.perf_counter()
-        rep = run_map(model, ps, x, y, executor=ex, **args)
+        rep = run_map(model, ps, x, y, runner=ex, **args)
         el = time.perf_counter() - t0
         out["dask_2_cases_per_s"] = rep.cases / el
         out["dask_equals_local"] = bool(np.array_equal(rep.max_amplitude_deg, ref))

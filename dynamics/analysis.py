@@ -19,9 +19,9 @@ import numpy as np
 from . import continuation as cont
 from . import linear
 from .errors import ParameterError
-from .model import KMH, Model
+from .model import Model
 from .params import ParamSet
-from .sweep import edge_output
+from .units import KMH, edge_output
 
 __all__ = [
     "AnalysisReport",
@@ -191,7 +191,7 @@ def _split(model: Model, branch: cont.Branch, k: int) -> list[CycleBranchReport]
 def _equilibrium(model: Model, ps: ParamSet, speeds: np.ndarray, friction: str):
     sa = linear.spectral_abscissa(model, ps, speeds, friction=friction)
     stable = sa < 0
-    from .sweep import intervals_from_mask
+    from .metrics import intervals_from_mask
 
     kmh = (speeds / KMH).tolist()
     return EquilibriumCurve(friction, kmh, [float(s) for s in sa], intervals_from_mask(kmh, stable))

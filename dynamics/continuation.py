@@ -26,7 +26,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .errors import ParameterError
-from .model import KMH, Model
+from .model import Model
 from .orbits import (
     PeriodicOrbit,
     Shooter,
@@ -39,6 +39,7 @@ from .orbits import (
 )
 from .params import ParamSet
 from .simulate import simulate, trajectory
+from .units import KMH
 
 __all__ = [
     "BRANCH_COMPLETE",

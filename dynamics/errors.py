@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["ShimmyError", "ParameterError", "ModelNotFoundError", "CompileError"]
+__all__ = ["ShimmyError", "ParameterError", "ModelNotFoundError", "CompileError", "Cancelled"]
 
 
 class ShimmyError(Exception):
@@ -24,3 +24,8 @@ class ModelNotFoundError(ShimmyError, KeyError):
 
 class CompileError(ShimmyError, RuntimeError):
     """The C code generated for a model failed to compile."""
+
+
+class Cancelled(ShimmyError):
+    """The caller cancelled the work (a chunk runner, a job's progress callback); no partial
+    result is returned. The one cancellation signal of the project."""

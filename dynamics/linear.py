@@ -31,8 +31,9 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from .errors import ParameterError
-from .model import KMH, Model
+from .model import Model
 from .params import ParamSet
+from .units import KMH
 
 __all__ = [
     "HopfPoint",

@@ -2,7 +2,7 @@
 
 Axes are a parameter (edge name and unit, e.g. ``caster_deg``, ``k_t1``), ``mu`` (all wheels) or
 ``speed_kmh``. Every grid point runs the sweep protocol's excitations at the given speed(s); the
-cases are split into chunks that any :mod:`dynamics.executors` executor runs. Results are arrays,
+cases are split into chunks that any :mod:`dynamics.runners` chunk runner runs. Results are arrays,
 stored compactly (compressed ``.npz``), with a small JSON summary.
 """
 
@@ -18,10 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ParameterError
-from .executors import Executor, InlineExecutor, chunk_size, make_chunks, merge, run_chunk
-from .model import KMH, Model
+from .metrics import COEX_ABS_DEG, COEX_REL
+from .model import Model
 from .params import ParamSet
-from .sweep import COEX_ABS_DEG, COEX_REL, MAX_CASES
+from .runners import ChunkRunner, InlineRunner, chunk_size, make_chunks, merge, run_chunk
+from .sweep import MAX_CASES
+from .units import KMH
 
 __all__ = ["MapAxis", "MapReport", "run_map", "plot_map"]
 
@@ -109,7 +111,7 @@ def run_map(
     y: MapAxis,
     speeds_kmh: Sequence[float] = (),
     excitations_deg: Sequence[float] = (2.0, 10.0),
-    executor: Executor | None = None,
+    runner: ChunkRunner | None = None,
     progress=None,
     cancel=None,
     chunk_cases: int | None = None,
@@ -144,11 +146,11 @@ def run_map(
                     x0.append(model.excite(math.radians(a), psx))
                     p.append(pv)
     x0a, pa = np.array(x0), np.array(p)
-    executor = executor or InlineExecutor()
-    workers = getattr(executor, "workers", 2)
+    runner = runner or InlineRunner()
+    workers = getattr(runner, "workers", 2)
     size = chunk_cases or chunk_size(n, workers)
     chunks = make_chunks(model.name, x0a, pa, size, **options)
-    res = merge(executor.map(run_chunk, chunks, progress=progress, cancel=cancel))
+    res = merge(runner.map(run_chunk, chunks, progress=progress, cancel=cancel))
     amp_all = res.amplitude if model.amplitude_measure == "max_abs" else res.half_p2p
     shape = (len(y.values), len(x.values), n_speed, len(excs))
     amp = np.degrees(amp_all[:, : len(model.wheels)]).reshape(shape + (len(model.wheels),))

@@ -19,10 +19,7 @@ import numpy as np
 from .errors import ModelNotFoundError, ParameterError
 from .params import ParamSet, ParamSpec
 
-__all__ = ["Model", "REGISTRY", "register", "get_model", "list_models", "KMH"]
-
-#: km/h -> m/s factor.
-KMH = 1.0 / 3.6
+__all__ = ["Model", "REGISTRY", "register", "get_model", "list_models"]
 
 Equations = Callable[[ca.SX, Mapping[str, ca.SX], ca.SX], Sequence[ca.SX]]
 Outputs = Callable[[ca.SX, Mapping[str, ca.SX], ca.SX, Sequence[ca.SX]], Sequence[ca.SX]]

@@ -13,13 +13,9 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 from .errors import ParameterError
+from .units import EDGE_UNITS
 
 __all__ = ["ParamSpec", "ParamSet", "EDGE_UNITS", "param"]
-
-#: Edge units and their factor to SI: value_SI = value_edge * factor.
-EDGE_UNITS: dict[str, tuple[str, float]] = {
-    "deg": ("rad", math.pi / 180.0),
-}
 
 
 @dataclass(frozen=True)

@@ -17,25 +17,19 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .errors import ParameterError
-from .model import KMH, Model
+from .metrics import intervals_from_mask, protocol_coexistence
+from .model import Model
 from .params import ParamSet
 from .simulate import DT, case_grid, steady_state
+from .units import KMH, edge_output
 
 __all__ = [
     "SweepReport",
     "CaseFailure",
     "OutputAmplitude",
     "run_sweep",
-    "protocol_coexistence",
-    "intervals_from_mask",
-    "parse_range",
-    "edge_output",
 ]
 
-#: Two excitations end on different attractors when amplitudes differ by more than
-#: max(COEX_ABS_DEG, COEX_REL * larger amplitude).
-COEX_ABS_DEG = 0.05
-COEX_REL = 0.05
 #: Work cap of one sweep call (cases), protects a worker from an absurd grid.
 MAX_CASES = 20000
 #: Valid speeds (km/h) and initial excitations (deg) of a sweep.
@@ -93,67 +87,6 @@ class SweepReport:
 
     def to_dict(self) -> dict:
         return asdict(self)
-
-
-def parse_range(text: str, name: str = "speeds") -> list[float]:
-    """Parse "lo:hi:step" (inclusive), "lo:hi" (step 1) or "a,b,c" into a list of floats."""
-    try:
-        if ":" in text:
-            parts = [float(t) for t in text.split(":")]
-            if len(parts) == 2:
-                parts.append(1.0)
-            lo, hi, step = parts
-            if step <= 0 or hi < lo:
-                raise ValueError
-            n = int(math.floor((hi - lo) / step + 1e-9)) + 1
-            vals = [round(lo + k * step, 10) for k in range(n)]
-        else:
-            vals = [float(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise ParameterError(name, f"cannot parse {text!r}: use lo:hi:step or a,b,c") from None
-    if not vals or not all(math.isfinite(v) for v in vals):
-        raise ParameterError(name, f"no finite values in {text!r}")
-    return vals
-
-
-def intervals_from_mask(speeds: Sequence[float], mask: Sequence[bool]) -> list[list[float]]:
-    """Contiguous runs of True over a speed grid → [[first, last], ...] (grid values)."""
-    out: list[list[float]] = []
-    start = None
-    for i, m in enumerate(mask):
-        if m and start is None:
-            start = i
-        if (not m or i == len(mask) - 1) and start is not None:
-            end = i if m else i - 1
-            out.append([float(speeds[start]), float(speeds[end])])
-            start = None
-    return out
-
-
-def protocol_coexistence(amp_deg: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Per speed: do the excitations end on different attractors?
-
-    amp_deg: (n_speeds, n_exc, n_wheels) amplitudes (deg) of one axle; valid: same shape[:2].
-    Returns (n_speeds,) bool: some pair of valid excitations differs in some wheel by more than
-    max(COEX_ABS_DEG, COEX_REL × larger).
-    """
-    ns, ne, _ = amp_deg.shape
-    flag = np.zeros(ns, dtype=bool)
-    for a in range(ne):
-        for b in range(a + 1, ne):
-            both = valid[:, a] & valid[:, b]
-            big = np.maximum(amp_deg[:, a], amp_deg[:, b])
-            diff = np.abs(amp_deg[:, a] - amp_deg[:, b])
-            flag |= both & np.any(diff > np.maximum(COEX_ABS_DEG, COEX_REL * big), axis=1)
-    return flag
-
-
-_EDGE = {"rad": ("deg", 180.0 / math.pi), "rad/s": ("deg/s", 180.0 / math.pi)}
-
-
-def edge_output(unit: str) -> tuple[str, float]:
-    """Edge unit and factor for an output's SI unit (rad → deg, rad/s → deg/s, else as is)."""
-    return _EDGE.get(unit, (unit, 1.0))
 
 
 def run_sweep(

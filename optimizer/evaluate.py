@@ -15,10 +15,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from dynamics.model import KMH, Model
+from dynamics.metrics import intervals_from_mask, protocol_coexistence
+from dynamics.model import Model
 from dynamics.params import ParamSet
 from dynamics.simulate import steady_state
-from dynamics.sweep import intervals_from_mask, protocol_coexistence
+from dynamics.units import KMH
 
 from .space import DesignSpace
 

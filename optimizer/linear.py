@@ -23,8 +23,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from dynamics.model import KMH, Model
+from dynamics.model import Model
 from dynamics.params import ParamSet
+from dynamics.units import KMH
 
 from .space import DesignSpace
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from dynamics.model import KMH
+from dynamics.units import KMH
 
 from .linear import EigenPair, LinearDesign, eigpair_residual
 from .space import DesignSpace

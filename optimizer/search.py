@@ -29,8 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import qmc
 
-from dynamics.model import KMH, Model
+from dynamics.model import Model
 from dynamics.params import ParamSet
+from dynamics.units import KMH
 
 from .evaluate import Evaluator, Fidelity, NonlinearMetrics, speed_grid
 from .linear import MARGIN_TOL, LinearDesign

@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from dynamics.model import KMH, Model
+from dynamics.model import Model
 from dynamics.params import ParamSet
+from dynamics.units import KMH
 
 from .evaluate import NonlinearMetrics
 from .linear import MARGIN_TOL, OMEGA_MIN, EigenPair, LinearDesign

@@ -12,8 +12,9 @@ import math
 import numpy as np
 import pytest
 
+from app.ranges import parse_range
 from dynamics import KMH
-from dynamics.sweep import parse_range, run_sweep
+from dynamics.sweep import run_sweep
 from optimizer import DEFAULT_BOUNDS, RecommendOptions, recommend
 
 pytestmark = pytest.mark.slow

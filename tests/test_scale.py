@@ -8,24 +8,25 @@ import signal
 import numpy as np
 import pytest
 
-from dynamics.executors import Cancelled, DaskExecutor, InlineExecutor, ProcessExecutor
+from dynamics.errors import Cancelled
 from dynamics.maps import MapAxis, run_map
+from dynamics.runners import DaskRunner, InlineRunner, ProcessPoolRunner
 
 distributed = pytest.importorskip("distributed")
 
 OPTS = dict(t_min=9.0, t_max=30.0, t_extend=6.0)
 
 
-def _map(dual, executor, **kw):
+def _map(dual, runner, **kw):
     ps = dual.param_set()
     x = MapAxis("caster_deg", [1.5, 2.5, 3.5])
     y = MapAxis("mu", [0.6, 0.8])
-    return run_map(dual, ps, x, y, [60.0, 65.0], executor=executor, chunk_cases=2, **OPTS, **kw)
+    return run_map(dual, ps, x, y, [60.0, 65.0], runner=runner, chunk_cases=2, **OPTS, **kw)
 
 
 @pytest.fixture(scope="module")
 def reference(dual):
-    return _map(dual, InlineExecutor())
+    return _map(dual, InlineRunner())
 
 
 def _same(a, b):
@@ -41,7 +42,7 @@ def test_map_has_structure(reference):
 
 
 def test_local_pool_equals_inline(dual, reference):
-    ex = ProcessExecutor(2)
+    ex = ProcessPoolRunner(2)
     try:
         _same(_map(dual, ex), reference)
     finally:
@@ -63,7 +64,7 @@ def cluster():
 
 
 def test_dask_cluster_equals_local(dual, reference, cluster):
-    _same(_map(dual, DaskExecutor(client=cluster)), reference)
+    _same(_map(dual, DaskRunner(client=cluster)), reference)
 
 
 def test_worker_killed_mid_map_same_result(dual, reference, cluster):
@@ -76,7 +77,7 @@ def test_worker_killed_mid_map_same_result(dual, reference, cluster):
             os.kill(victim, signal.SIGKILL)
             state["killed"] = True
 
-    rep = _map(dual, DaskExecutor(client=cluster), progress=progress)
+    rep = _map(dual, DaskRunner(client=cluster), progress=progress)
     assert state["killed"]
     _same(rep, reference)
 
@@ -89,6 +90,6 @@ def test_cancel_stops_the_map(dual, cluster):
         return True
 
     with pytest.raises(Cancelled):
-        _map(dual, DaskExecutor(client=cluster), cancel=cancel)
+        _map(dual, DaskRunner(client=cluster), cancel=cancel)
     with pytest.raises(Cancelled):
-        _map(dual, InlineExecutor(), cancel=cancel)
+        _map(dual, InlineRunner(), cancel=cancel)

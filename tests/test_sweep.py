@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from app.cli import main
+from app.ranges import parse_range
 from dynamics import ParameterError
-from dynamics.sweep import intervals_from_mask, parse_range, protocol_coexistence, run_sweep
+from dynamics.metrics import intervals_from_mask, protocol_coexistence
+from dynamics.sweep import run_sweep
 
 
 def _cli_json(capsys, *args: str) -> dict:

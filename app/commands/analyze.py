@@ -7,8 +7,8 @@ import argparse
 import json
 import sys
 
+from app.ranges import parse_range
 from dynamics import get_model
-from dynamics.sweep import parse_range
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:

@@ -1,4 +1,4 @@
-"""``shimmy map``: a design-space map (e.g. caster × μ at a speed) on any executor."""
+"""``shimmy map``: a design-space map (e.g. caster × μ at a speed) on any chunk runner."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import argparse
 import json
 import sys
 
+from app.ranges import parse_range
 from dynamics import ParameterError, get_model
-from dynamics.sweep import parse_range
 
 
 def _axis(text: str, flag: str):
@@ -21,8 +21,8 @@ def _axis(text: str, flag: str):
 
 def cmd_map(args: argparse.Namespace) -> int:
     from app.cli import _mu, _overrides, _Progress
-    from dynamics.executors import get_executor
     from dynamics.maps import plot_map, run_map
+    from dynamics.runners import get_runner
 
     model = get_model(args.model)
     ps = model.with_adhesion(model.param_set(_overrides(args.set)), _mu(args.mu))
@@ -32,13 +32,13 @@ def cmd_map(args: argparse.Namespace) -> int:
             ps.resolve(ax.name)  # unknown names fail here, naming the axis parameter
     speeds = parse_range(args.speed, "speed") if args.speed else []
     excs = parse_range(args.excitations, "excitations")
-    executor = get_executor(args.executor, args.scheduler)
+    runner = get_runner(args.executor, args.scheduler)
     bar = _Progress("map", args.progress)
     try:
-        rep = run_map(model, ps, x, y, speeds, excs, executor=executor, progress=bar)
+        rep = run_map(model, ps, x, y, speeds, excs, runner=runner, progress=bar)
     finally:
         bar.close()
-        executor.close()
+        runner.close()
     if args.out:
         with open(args.out, "wb") as fh:
             fh.write(rep.to_npz())

@@ -22,12 +22,13 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
+from dynamics.errors import Cancelled
+
 __all__ = [
     "JobKind",
     "KindRegistry",
     "REGISTRY",
     "register_kind",
-    "JobCancelled",
     "ProgressCallback",
     "CancelCheck",
     "JOB_STATES",
@@ -44,17 +45,13 @@ JOB_STATES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
 TERMINAL_STATES = frozenset({"done", "failed", "cancelled", "interrupted"})
 
 
-class JobCancelled(Exception):  # noqa: N818  (a signal, not an error)
-    """Raised inside a job function (usually from its progress callback) to stop on cancel."""
-
-
 @dataclass(frozen=True)
 class JobKind:
     """One kind of computation offered by the service.
 
     name: kind name stored with each job ("sweep"). request_model: pydantic type of the body.
     run: ``run(request_dict, progress_cb, cancel_check) -> dict``; request_dict is the JSON form
-    of a validated request; the function raises :class:`JobCancelled` when cancel_check() turns
+    of a validated request; the function raises :class:`Cancelled` when cancel_check() turns
     True, :class:`dynamics.ShimmyError` for numerical failures. result_schema: type of the
     result dict. path/operation_id/tag/summary/description: the POST route.
     cost(request) -> work units (``cost_unit``) decides sync vs job; ``sync_max_cost`` is the
@@ -136,16 +133,16 @@ def register_kind(kind: JobKind, replace: bool = False) -> JobKind:
 def cancellable(progress: ProgressCallback, cancel_check: CancelCheck) -> ProgressCallback:
     """Progress callback for the numerics that also stops them on cancel.
 
-    Reports the fraction, then raises :class:`JobCancelled` if cancellation was requested;
+    Reports the fraction, then raises :class:`Cancelled` if cancellation was requested;
     the numerics call their progress callback between work units (sweep chunks), so this is
     where a job notices a cancel. Raises at once if the job was cancelled before it started.
     """
     if cancel_check():
-        raise JobCancelled
+        raise Cancelled
 
     def cb(fraction: float) -> None:
         progress(fraction)
         if cancel_check():
-            raise JobCancelled
+            raise Cancelled
 
     return cb

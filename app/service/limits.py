@@ -29,7 +29,7 @@ from typing import Any
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from .jobs import JobCancelled
+from dynamics.errors import Cancelled
 
 __all__ = ["BodyLimit", "SyncRunner", "SyncBusy", "SyncTimeout", "bind_options"]
 
@@ -154,7 +154,7 @@ class SyncRunner:
 
         def call() -> Any:
             if cancel_check():  # waited past the deadline: do not start
-                raise JobCancelled
+                raise Cancelled
             with self._lock:
                 self._running += 1
             try:
@@ -172,7 +172,7 @@ class SyncRunner:
         try:
             timeout = None if math.isinf(limit) else max(0.0, deadline - time.monotonic())
             return await asyncio.wait_for(asyncio.wrap_future(fut), timeout)
-        except (TimeoutError, JobCancelled):
+        except (TimeoutError, Cancelled):
             stop.set()
             with self._lock:
                 self.timed_out += 1

@@ -34,13 +34,9 @@ from pydantic import (
 )
 
 from dynamics import Model, ParamSet, get_model, list_models
-from dynamics.sweep import (  # bounds of run_sweep
-    EXCITATION_MAX_DEG,
-    MAX_CASES,
-    SPEED_MAX_KMH,
-    parse_range,
-)
+from dynamics.sweep import EXCITATION_MAX_DEG, MAX_CASES, SPEED_MAX_KMH  # bounds of run_sweep
 
+from ..ranges import parse_range
 from .jobs import JOB_STATES
 
 __all__ = [

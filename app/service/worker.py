@@ -21,9 +21,8 @@ import traceback
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 
-from dynamics.errors import ShimmyError
+from dynamics.errors import Cancelled, ShimmyError
 
-from .jobs import JobCancelled
 from .store import NonFiniteResult, encode_json
 
 __all__ = ["run_task", "worker_main"]
@@ -40,7 +39,7 @@ def run_task(
     """Run a job function; return its outcome as a plain (picklable) tuple."""
     try:
         result = fn(request, progress, cancel_check)
-    except JobCancelled:
+    except Cancelled:
         return ("cancelled",)
     except ShimmyError as exc:
         return ("failed", str(exc), type(exc).__name__)

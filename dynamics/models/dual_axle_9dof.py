@@ -14,10 +14,9 @@ from ..laws import magic_formula, stribeck_smoothed
 from ..model import Model, register
 from ..params import ParamSet, ParamSpec
 from ..params import param as _p
+from ..units import DEG
 
 __all__ = ["MODEL", "PARAMS"]
-
-DEG = math.pi / 180.0
 
 
 _INERTIA = (1e-3, 1e4)

@@ -62,6 +62,7 @@ from ..laws import hysteretic, magic_formula, stribeck_smoothed
 from ..model import Model, register
 from ..params import ParamSet, ParamSpec
 from ..params import param as _p
+from ..units import DEG
 
 __all__ = [
     "MODEL",
@@ -76,7 +77,7 @@ __all__ = [
     "serpentine_path",
 ]
 
-DEG = math.pi / 180.0
+
 #: Lift-off guard (N): no lateral force below this vertical load.
 FZ_MIN = 10.0
 #: Speed (m/s) below which the lateral tyre forces are switched off.

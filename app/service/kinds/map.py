@@ -1,6 +1,6 @@
 """Job kind "map": a design-space map (dynamics.maps.run_map), always a job.
 
-The map's chunks of ensemble cases run on :func:`dynamics.executors.get_executor`: in the job's
+The map's chunks of ensemble cases run on :func:`dynamics.runners.get_runner`: in the job's
 worker process by default, or on a Dask cluster when ``DASK_SCHEDULER_ADDRESS`` is set (nothing
 else changes). The result is compact: a small summary plus the arrays as a compressed ``.npz``
 archive, base64-encoded (``numpy.load(io.BytesIO(base64.b64decode(npz_base64)))``).
@@ -16,7 +16,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field, TypeAdapter, create_model, field_validator
 
-from dynamics.sweep import MAX_CASES, SPEED_MAX_KMH, parse_range
+from app.ranges import parse_range
+from dynamics.sweep import MAX_CASES, SPEED_MAX_KMH
 
 from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
 from ..schemas import STRICT, camel, excitations_field, request_union, resolve, speeds_of
@@ -165,15 +166,15 @@ def check(req: Any) -> None:
 
 def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) -> dict:
     """Job function: validated request dict -> MapResult as a dict."""
-    from dynamics.executors import InlineExecutor, get_executor
     from dynamics.maps import MapAxis, run_map
+    from dynamics.runners import InlineRunner, get_runner
 
     req = _ADAPTER.validate_python(request)
     check(req)
     model, ps, mu = resolve(req)
     ps = model.with_adhesion(ps, mu)
     # in the job's worker process the C kernel's threads use the cores; Dask when configured
-    executor = get_executor(None) if os.environ.get("DASK_SCHEDULER_ADDRESS") else InlineExecutor()
+    runner = get_runner(None) if os.environ.get("DASK_SCHEDULER_ADDRESS") else InlineRunner()
     try:
         x, y = MapAxis(req.x.name, req.x.values()), MapAxis(req.y.name, req.y.values())
         rep = run_map(
@@ -183,12 +184,12 @@ def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) ->
             y,
             speeds_of(req.speeds_kmh),
             req.excitations_deg,
-            executor=executor,
+            runner=runner,
             progress=cancellable(progress, cancel_check),
             cancel=cancel_check,
         )
     finally:
-        executor.close()
+        runner.close()
     return {"summary": rep.summary(), "npz_base64": base64.b64encode(rep.to_npz()).decode()}
 
 

@@ -1,4 +1,4 @@
-"""Chunk executors: where chunks of ensemble cases run.
+"""Chunk runners: where chunks of ensemble cases run.
 
 The same :class:`Chunk` objects go to an in-process runner (the C kernel's own threads), a local
 process pool (the embedded default for long studies), or a Dask distributed cluster
@@ -20,26 +20,22 @@ from typing import Protocol
 
 import numpy as np
 
-from .errors import ShimmyError
+from .errors import Cancelled, ShimmyError
 
 __all__ = [
     "Chunk",
     "ChunkResult",
     "Cancelled",
-    "Executor",
-    "InlineExecutor",
-    "ProcessExecutor",
-    "DaskExecutor",
-    "get_executor",
+    "ChunkRunner",
+    "InlineRunner",
+    "ProcessPoolRunner",
+    "DaskRunner",
+    "get_runner",
     "run_chunk",
     "make_chunks",
     "merge",
     "chunk_size",
 ]
-
-
-class Cancelled(ShimmyError):
-    """The caller cancelled the work; no partial result is returned."""
 
 
 @dataclass
@@ -103,7 +99,7 @@ Progress = Callable[[float], None]
 CancelCheck = Callable[[], bool]
 
 
-class Executor(Protocol):
+class ChunkRunner(Protocol):
     """Runs ``fn`` over items and returns the results in item order."""
 
     def map(
@@ -117,7 +113,7 @@ class Executor(Protocol):
     def close(self) -> None: ...
 
 
-class InlineExecutor:
+class InlineRunner:
     """Run in this process, one item after another (the C kernel uses all cores itself)."""
 
     def map(self, fn, items, progress=None, cancel=None):
@@ -139,7 +135,7 @@ def _single_thread_worker() -> None:
     os.environ["OMP_NUM_THREADS"] = "1"
 
 
-class ProcessExecutor:
+class ProcessPoolRunner:
     """Local process pool; each worker runs the C kernel single-threaded."""
 
     def __init__(self, workers: int | None = None) -> None:
@@ -176,7 +172,7 @@ class ProcessExecutor:
             self._pool = None
 
 
-class DaskExecutor:
+class DaskRunner:
     """Dask distributed: the same chunks as tasks; lost workers' tasks are re-run elsewhere.
 
     Give a scheduler address (``tcp://host:8786``) or an existing ``distributed.Client``.
@@ -216,17 +212,17 @@ class DaskExecutor:
             self.client.close()
 
 
-def get_executor(kind: str | None = None, scheduler: str | None = None) -> Executor:
-    """Executor by name: "inline", "local" (process pool), or Dask when a scheduler address is
+def get_runner(kind: str | None = None, scheduler: str | None = None) -> ChunkRunner:
+    """Chunk runner by name: "inline", "local" (process pool), or Dask when a scheduler address is
     given or ``DASK_SCHEDULER_ADDRESS`` is set."""
     address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
     if address:
-        return DaskExecutor(address)
+        return DaskRunner(address)
     if kind in (None, "local"):
-        return ProcessExecutor()
+        return ProcessPoolRunner()
     if kind == "inline":
-        return InlineExecutor()
-    raise ShimmyError(f"unknown executor {kind!r}: use inline, local or a Dask scheduler address")
+        return InlineRunner()
+    raise ShimmyError(f"unknown runner {kind!r}: use inline, local or a Dask scheduler address")
 
 
 def chunk_size(n_cases: int, workers: int, target_chunks_per_worker: int = 4) -> int:
