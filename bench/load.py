@@ -41,7 +41,7 @@ from pathlib import Path
 import httpx
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from app.service.testing import LiveServer  # noqa: E402
+from tests.support.server import LiveServer  # noqa: E402
 
 MODELS = ("dual_axle_9dof", "whole_vehicle_7dof")
 TERMINAL = {"done", "failed", "cancelled", "interrupted"}

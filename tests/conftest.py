@@ -1,10 +1,29 @@
-"""Shared fixtures. Numerics use the compiled simulator; SHIMMY_THREADS may limit threads."""
+"""Shared fixtures and the test tiers.
+
+Each directory is a tier with a marker of its own, so ``pytest -m dynamics`` or ``pytest
+tests/dynamics`` runs the numerics alone: ``dynamics``, ``optimizer``, ``service`` (in-process
+app), ``web`` (the form's server side) and ``system`` (subprocess servers, browser, PostgreSQL,
+clusters). Test doubles live in ``tests/support``. Numerics use the compiled simulator;
+SHIMMY_THREADS may limit its threads.
+"""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import pytest
 
 from dynamics import get_model
+
+TIERS = ("dynamics", "optimizer", "service", "web", "system")
+_ROOT = Path(__file__).resolve().parent
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        rel = Path(str(item.path)).resolve().relative_to(_ROOT)
+        if rel.parts and rel.parts[0] in TIERS:
+            item.add_marker(getattr(pytest.mark, rel.parts[0]))
 
 
 @pytest.fixture(scope="session")

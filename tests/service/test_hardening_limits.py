@@ -32,8 +32,8 @@ from app.service.executors import LocalProcessExecutor, ThreadExecutor  # noqa: 
 from app.service.jobs import JobKind, KindRegistry  # noqa: E402
 from app.service.kinds import sweep as sweep_kind  # noqa: E402
 from app.service.settings import ConfigError  # noqa: E402
-from app.service.testing import FakeResult, slow_job, stubborn_job  # noqa: E402
 from dynamics.sweep import MAX_CASES  # noqa: E402
+from tests.support.jobs import FakeResult, slow_job, stubborn_job  # noqa: E402
 
 DUAL = "dual_axle_9dof"
 TERMINAL = ("done", "failed", "cancelled", "interrupted")

@@ -18,8 +18,7 @@ from dynamics.orbits import (
     shoot,
 )
 from dynamics.simulate import simulate, steady_state, trajectory
-
-from .toy_models import planar_model
+from tests.support.toy_models import planar_model
 
 DEG = math.pi / 180.0
 V65 = 65 * KMH

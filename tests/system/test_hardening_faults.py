@@ -34,7 +34,7 @@ import httpx
 import pytest
 
 from app.service.store import JobStore
-from app.service.testing import LiveServer, worker_pids
+from tests.support.server import LiveServer, worker_pids
 
 DUAL = "dual_axle_9dof"
 SMALL = {"model": DUAL, "speeds_kmh": [40.0, 60.0], "excitations_deg": [2.0]}

@@ -17,8 +17,7 @@ from dynamics.continuation import (
 )
 from dynamics.orbits import find_orbit, shoot
 from dynamics.simulate import steady_state
-
-from .toy_models import planar_model
+from tests.support.toy_models import planar_model
 
 DEG = math.pi / 180.0
 

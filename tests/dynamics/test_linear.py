@@ -33,8 +33,7 @@ from dynamics.linear import (
 from dynamics.model import Model
 from dynamics.params import ParamSpec
 from dynamics.simulate import steady_state
-
-from .toy_models import planar_model
+from tests.support.toy_models import planar_model
 
 
 # --------------------------------------------------------------------------- helpers

@@ -26,7 +26,9 @@ from app.service.kinds import load as load_kinds  # noqa: E402
 from app.service.kinds import recommendation as rec_kind  # noqa: E402
 from app.service.kinds import sweep as sweep_kind  # noqa: E402
 from app.service.results import FIELD_DOCS, field_docs  # noqa: E402
-from app.service.testing import (  # noqa: E402
+from dynamics import get_model, list_models  # noqa: E402
+from dynamics.sweep import MAX_CASES, SweepReport, run_sweep  # noqa: E402
+from tests.support.jobs import (  # noqa: E402
     FakeRecommendation,
     FakeResult,
     crashing_job,
@@ -35,8 +37,6 @@ from app.service.testing import (  # noqa: E402
     slow_job,
     stubborn_job,
 )
-from dynamics import get_model, list_models  # noqa: E402
-from dynamics.sweep import MAX_CASES, SweepReport, run_sweep  # noqa: E402
 
 DUAL = "dual_axle_9dof"
 

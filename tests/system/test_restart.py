@@ -10,7 +10,7 @@ from pathlib import Path
 
 import httpx
 
-from app.service.testing import LiveServer
+from tests.support.server import LiveServer
 
 BIG = {
     "model": "dual_axle_9dof",

@@ -13,7 +13,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from app.service.testing import LiveServer
+from tests.support.server import LiveServer
 
 SPEEDS = {"lo": 30.0, "hi": 70.0, "step": 2.0}  # 21 speeds x 2 excitations = 42 cases
 EXCITATIONS = [2.0, 10.0]

@@ -34,8 +34,8 @@ from app.service import Settings, create_app  # noqa: E402
 from app.service.executors import LocalProcessExecutor, ThreadExecutor  # noqa: E402
 from app.service.jobs import JobKind, KindRegistry  # noqa: E402
 from app.service.kinds import sweep as sweep_kind  # noqa: E402
-from app.service.testing import FakeResult, options_job  # noqa: E402
 from dynamics import get_model, list_models  # noqa: E402
+from tests.support.jobs import FakeResult, options_job  # noqa: E402
 
 MODELS = list_models()
 EXAMPLES_OK = 60  # per model, synchronous; plus EXAMPLES_JOB through jobs

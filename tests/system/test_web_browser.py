@@ -19,7 +19,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from app.service.testing import LiveServer
+from tests.support.server import LiveServer
 
 pytestmark = pytest.mark.browser
 
@@ -34,7 +34,7 @@ ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-SHOTS = Path(__file__).resolve().parents[1] / "test-output" / "screenshots"
+SHOTS = Path(__file__).resolve().parents[2] / "test-output" / "screenshots"
 MODEL = "dual_axle_9dof"
 DESKTOP = {"width": 1280, "height": 800}
 

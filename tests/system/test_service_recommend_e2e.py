@@ -12,7 +12,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from app.service.testing import LiveServer
+from tests.support.server import LiveServer
 
 from .test_service_e2e import read_sse
 
