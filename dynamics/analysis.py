@@ -19,6 +19,7 @@ import numpy as np
 from . import continuation as cont
 from . import linear
 from .errors import ParameterError
+from .metrics import intervals_from_mask
 from .model import Model
 from .params import ParamSet
 from .units import KMH, edge_output
@@ -188,13 +189,11 @@ def _split(model: Model, branch: cont.Branch, k: int) -> list[CycleBranchReport]
     return out
 
 
-def _equilibrium(model: Model, ps: ParamSet, speeds: np.ndarray, friction: str):
-    sa = linear.spectral_abscissa(model, ps, speeds, friction=friction)
-    stable = sa < 0
-    from .metrics import intervals_from_mask
-
-    kmh = (speeds / KMH).tolist()
-    return EquilibriumCurve(friction, kmh, [float(s) for s in sa], intervals_from_mask(kmh, stable))
+def _curve(eq: linear.EquilibriumStability) -> EquilibriumCurve:
+    """The report's equilibrium curve (km/h, 1/s) of one friction treatment."""
+    kmh = (eq.speeds / KMH).tolist()
+    sa = [float(a) for a in eq.max_real]
+    return EquilibriumCurve(eq.friction, kmh, sa, intervals_from_mask(kmh, eq.max_real < 0))
 
 
 def run_analysis(
@@ -226,12 +225,12 @@ def run_analysis(
     lo, hi = speeds[0] * KMH, speeds[-1] * KMH
     step = progress or (lambda f: None)
 
-    v_hopf_lo = max(lo, 0.05)
-    hopf = []
-    for fr in ("excluded", "included"):
-        hopf += linear.find_hopf_points(model, ps, v_hopf_lo, hi, friction=fr)
-    grid = speeds * KMH
-    eq_curves = [_equilibrium(model, ps, grid, fr) for fr in ("included", "excluded")]
+    eqs = {
+        fr: linear.equilibrium_stability(model, ps, lo, hi, friction=fr, speeds_ms=speeds * KMH)
+        for fr in ("excluded", "included")
+    }
+    hopf = eqs["excluded"].hopf_points + eqs["included"].hopf_points
+    eq_curves = [_curve(eqs[fr]) for fr in ("included", "excluded")]
     step(0.1)
 
     rep = cont.stability_report(model, ps, max(lo, 0.05), hi, n_probe=n_probe)

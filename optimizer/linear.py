@@ -1,18 +1,17 @@
-"""Friction-excluded linearisation of straight running as a function of (design, speed).
+"""The linearisation of straight running as a function of (design, speed), for the optimizer.
 
-The Jacobian J(d, v) = ∂f/∂x at x = 0, with the friction parameters set to 0 and the design
-variables d (SI, (m,)) and the speed v (m/s) left symbolic, comes from the model's single CasADi
-definition. It serves three purposes:
+J(d, v) = ∂f/∂x at x = 0 with the design variables d (SI, (m,)) and the speed v (m/s) left
+symbolic, built on the one linear-stability core (:mod:`dynamics.linear`: the friction
+treatment, the Jacobian at x = 0, the eigen-pair equations and the margin's definition). It
+serves three purposes:
 
-* batched numeric spectra for many designs (numpy ``eigvals`` on stacked matrices);
-* the eigen-pair equations J w = (σ + iω) w of the IPOPT margin problem (:mod:`.margin_nlp`);
+* batched numeric spectra and margins for many designs (numpy ``eigvals`` on stacked matrices);
+* the eigen-pair equations of the IPOPT margin problem (:mod:`.margin_nlp`);
 * sensitivities by the implicit-function theorem on those same equations (exact CasADi
   derivatives of the residual; one linear solve per eigen-pair).
 
-Margin convention: the *shimmy modes* are the oscillatory eigenvalues (|Im λ| > OMEGA_MIN); the
-margin of a design over a speed grid is −max Re λ over those modes and speeds (1/s). A positive
-margin ε means every shimmy mode decays at least like e^(−εt): the friction-excluded Hopf speeds
-lie outside the checked speed range.
+The margin is :mod:`dynamics.linear`'s: −max Re λ over the shimmy modes (|Im λ| > OMEGA_MIN) and
+the checked speeds, friction excluded (1/s).
 """
 
 from __future__ import annotations
@@ -23,18 +22,20 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from dynamics.linear import (
+    OMEGA_MIN,
+    eigenpair_residual,
+    exclude_friction,
+    rest_jacobian_expr,
+    shimmy_abscissa,
+)
 from dynamics.model import Model
 from dynamics.params import ParamSet
 from dynamics.units import KMH
 
 from .space import DesignSpace
 
-__all__ = ["OMEGA_MIN", "MARGIN_TOL", "LinearDesign", "MarginEval", "EigenPair", "eigpair_residual"]
-
-#: Eigenvalues with |Im λ| below this (rad/s) are not shimmy modes (slip relaxation, drift).
-OMEGA_MIN = 0.5
-#: Absolute tolerance (1/s) of every margin comparison (IPOPT meets its constraints to ~1e-9).
-MARGIN_TOL = 1e-6
+__all__ = ["LinearDesign", "MarginEval", "EigenPair"]
 
 
 @dataclass
@@ -61,23 +62,6 @@ class EigenPair:
     w: np.ndarray
 
 
-def eigpair_residual(J, z, cr, ci):
-    """Real form of J w = (σ + iω) w and cᴴw = 1 for z = [Re w, Im w, σ, ω] (2nx + 2,).
-
-    J (nx, nx) SX; cr, ci (nx,): real and imaginary part of c, which fixes scale and phase of w
-    (c = w0/|w0|² for an initial guess w0); numbers or symbols. Returns the residual (2nx + 2,).
-    """
-    nx = J.shape[0]
-    wr, wi, s, om = z[:nx], z[nx : 2 * nx], z[2 * nx], z[2 * nx + 1]
-    cr, ci = ca.vec(cr), ca.vec(ci)
-    return ca.vertcat(
-        ca.mtimes(J, wr) - s * wr + om * wi,
-        ca.mtimes(J, wi) - s * wi - om * wr,
-        ca.dot(cr, wr) + ca.dot(ci, wi) - 1.0,
-        ca.dot(cr, wi) - ca.dot(ci, wr),
-    )
-
-
 class LinearDesign:
     """J(d, v) at x = 0 for one model, base parameter set (with its adhesion) and design space.
 
@@ -88,12 +72,10 @@ class LinearDesign:
         self, model: Model, ps: ParamSet, space: DesignSpace, friction: str = "excluded"
     ) -> None:
         self.model, self.space, self.friction = model, space, friction
-        x, pf, xdot, _ = model.symbols
         nx, m = model.nx, space.m
         base = model.pvec(ps, 0.0)
         if friction == "excluded":
-            for name in model.friction_params:
-                base[model.index(name)] = 0.0
+            base = exclude_friction(model, base)
         self.base = base
         d = ca.SX.sym("d", m)
         v = ca.SX.sym("v")
@@ -101,14 +83,12 @@ class LinearDesign:
         for i, name in enumerate(space.names):
             parts[model.index(name)] = d[i]
         parts[-1] = v
-        pexpr = ca.vertcat(*parts)
-        jac = ca.substitute(ca.jacobian(xdot, x), x, ca.DM.zeros(nx))
-        jd = ca.substitute(jac, pf, pexpr)
+        jd = rest_jacobian_expr(model, ca.vertcat(*parts))
         self.d_sym, self.v_sym, self.J_sym = d, v, jd
         self.J = ca.Function("J_dv", [d, v], [jd], ["d", "v"], ["J"])
         z = ca.SX.sym("z", 2 * nx + 2)
         c_r, c_i = ca.SX.sym("cr", nx), ca.SX.sym("ci", nx)
-        res = eigpair_residual(jd, z, c_r, c_i)
+        res = eigenpair_residual(jd, z, c_r, c_i)
         q = ca.vertcat(d, v)
         self._ift = ca.Function(
             "eig_ift", [z, d, v, c_r, c_i], [ca.jacobian(res, z), ca.jacobian(res, q)]
@@ -139,12 +119,10 @@ class LinearDesign:
         """Margins of designs (n, m) over speeds (k,) m/s; see :class:`MarginEval`."""
         speeds = np.atleast_1d(np.asarray(speeds_ms, dtype=float))
         lam = self.eigenvalues(designs, speeds)
-        osc = np.abs(lam.imag) > OMEGA_MIN
-        re = np.where(osc, lam.real, -np.inf)
-        absc = re.max(axis=2)
-        absc = np.where(np.isfinite(absc), absc, -1e3)  # no shimmy mode at all: very stable
+        absc = shimmy_abscissa(lam)  # (n, k)
         k = np.argmax(absc, axis=1)
         n = absc.shape[0]
+        re = np.where(np.abs(lam.imag) > OMEGA_MIN, lam.real, -np.inf)
         j = np.argmax(re[np.arange(n), k], axis=1)
         freq = np.abs(lam[np.arange(n), k, j].imag) / (2 * math.pi)
         return MarginEval(-absc[np.arange(n), k], speeds[k] / KMH, freq, absc)
@@ -179,7 +157,7 @@ class LinearDesign:
         """(dσ/dd (m,) per SI unit, dσ/dv (1/s per m/s)) of a simple eigenvalue σ + iω.
 
         Implicit-function theorem on G(z; d, v) = 0 (the eigen-pair equations of
-        :func:`eigpair_residual`): dz/dq = −G_z⁻¹ G_q with exact CasADi Jacobians.
+        :func:`dynamics.linear.eigenpair_residual`): dz/dq = −G_z⁻¹ G_q with exact CasADi Jacobians.
         """
         w = pair.w
         c = np.conj(w) / np.vdot(w, w)

@@ -26,9 +26,10 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from dynamics.linear import eigenpair_residual
 from dynamics.units import KMH
 
-from .linear import EigenPair, LinearDesign, eigpair_residual
+from .linear import EigenPair, LinearDesign
 from .space import DesignSpace
 
 __all__ = ["MarginSolution", "solve_margin", "margin_required_speeds"]
@@ -97,7 +98,7 @@ def _build(
     for z, pr in zip(zs, pairs):
         c = np.conj(pr.w) / np.vdot(pr.w, pr.w)
         Jk = ca.substitute(lin.J_sym, ca.vertcat(lin.d_sym, lin.v_sym), ca.vertcat(d, pr.speed))
-        g.append(eigpair_residual(Jk, z, ca.DM(c.real), ca.DM(c.imag)))
+        g.append(eigenpair_residual(Jk, z, ca.DM(c.real), ca.DM(c.imag)))
         lbg += [0.0] * (2 * nx + 2)
         ubg += [0.0] * (2 * nx + 2)
         sig = z[2 * nx]

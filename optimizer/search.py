@@ -29,12 +29,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import qmc
 
+from dynamics.linear import MARGIN_TOL
 from dynamics.model import Model
 from dynamics.params import ParamSet
 from dynamics.units import KMH
 
 from .evaluate import Evaluator, Fidelity, NonlinearMetrics, speed_grid
-from .linear import MARGIN_TOL, LinearDesign
+from .linear import LinearDesign
 from .margin_nlp import MarginSolution, margin_required_speeds, solve_margin
 from .options import RecommendOptions
 from .result import SolverRun

@@ -1,12 +1,10 @@
 """Re-verification reports of a design: full-model sweep metrics, Hopf points with sensitivities,
-the friction-excluded margin and (when the dynamics package provides it) the stability report
-with folds of cycles, fold-based coexistence and the trigger threshold.
+the friction-excluded margin and the stability report (folds of cycles, fold-based coexistence,
+trigger threshold).
 
-Colleagues' modules are used where present: :func:`dynamics.linear.find_hopf_points` for Hopf
-points and the stability report :func:`dynamics.analysis.run_analysis` (or, without it,
-:func:`dynamics.continuation.stability_report`) for folds, fold-based coexistence and the
-trigger threshold (:func:`stability_summary`). Without them, a grid scan of the batched spectrum
-gives the Hopf points and the fold fields are None.
+Hopf points come from :func:`dynamics.linear.find_hopf_points`, the margin from the one definition
+in :mod:`dynamics.linear` (through :class:`~optimizer.linear.LinearDesign`), the stability report
+from :func:`dynamics.analysis.run_analysis`.
 """
 
 from __future__ import annotations
@@ -15,14 +13,15 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
 
+from dynamics.analysis import run_analysis
+from dynamics.linear import MARGIN_TOL, OMEGA_MIN, find_hopf_points
 from dynamics.model import Model
 from dynamics.params import ParamSet
 from dynamics.units import KMH
 
 from .evaluate import NonlinearMetrics
-from .linear import MARGIN_TOL, OMEGA_MIN, EigenPair, LinearDesign
+from .linear import EigenPair, LinearDesign
 from .result import DesignReport, HopfInfo, MarginInfo
 from .space import DesignSpace
 
@@ -37,34 +36,6 @@ def _per_edge(space: DesignSpace, grad_si: np.ndarray) -> dict[str, float | None
     return out
 
 
-def _scan_hopf(lin: LinearDesign, d: np.ndarray, v_lo: float, v_hi: float) -> list[tuple]:
-    """Fallback: sign changes of the shimmy-mode abscissa on a grid, refined by Brent."""
-    vs = np.linspace(v_lo, v_hi, 201)
-    a = lin.margins(d, vs).abscissa[0]
-
-    def f(v: float) -> float:
-        return float(lin.margins(d, np.array([v])).abscissa[0, 0])
-
-    out = []
-    for k in range(vs.size - 1):
-        if a[k] * a[k + 1] < 0:
-            v = brentq(f, vs[k], vs[k + 1], xtol=1e-10)
-            pairs = lin.shimmy_modes(d, v, band=0.0, limit=1)
-            om = pairs[0].omega if pairs else 0.0
-            lost = a[k + 1] > a[k]
-            out.append(
-                (
-                    v,
-                    om,
-                    "stability_lost" if lost else "stability_regained",
-                    None,
-                    None,
-                    pairs[0].w if pairs else None,
-                )
-            )
-    return out
-
-
 def hopf_points(
     model: Model,
     ps_d: ParamSet,
@@ -76,25 +47,9 @@ def hopf_points(
     """Hopf points of x = 0 in [1, v_max_kmh] km/h with lin's friction setting, and
     d(speed_kmh)/d(design) from the implicit-function theorem: dv_H = −σ_d / σ_v."""
     v_lo, v_hi = 1.0 * KMH, v_max_kmh * KMH
-    raw: list[tuple] = []
-    try:
-        from dynamics.linear import find_hopf_points
-    except ImportError:  # colleague's module absent: own scan
-        raw = _scan_hopf(lin, d, v_lo, v_hi)
-    else:
-        for hp in find_hopf_points(model, ps_d, v_lo, v_hi, friction=lin.friction):
-            raw.append(
-                (
-                    hp.speed,
-                    hp.omega,
-                    hp.direction,
-                    hp.kind,
-                    hp.first_lyapunov,
-                    hp.eigenvector if hp.converged else None,
-                )
-            )
     out = []
-    for v, om, direction, kind, l1, w in raw:
+    for hp in find_hopf_points(model, ps_d, v_lo, v_hi, friction=lin.friction):
+        v, om, w = hp.speed, hp.omega, hp.eigenvector if hp.converged else None
         sens: dict[str, float | None] = {n: None for n in space.edge_names}
         if w is None:
             pairs = lin.shimmy_modes(d, v, band=0.0, limit=4)
@@ -107,7 +62,9 @@ def hopf_points(
                     sens = _per_edge(space, -g / gv / KMH)
             except np.linalg.LinAlgError:
                 pass
-        out.append(HopfInfo(v / KMH, om / (2 * math.pi), direction, kind, l1, sens))
+        out.append(
+            HopfInfo(v / KMH, om / (2 * math.pi), hp.direction, hp.kind, hp.first_lyapunov, sens)
+        )
     return out
 
 
@@ -154,48 +111,15 @@ def sensitivities(
     }
 
 
-def stability_summary(
-    model: Model, ps_d: ParamSet, lo_kmh: float, hi_kmh: float
-) -> dict[str, Any] | None:
-    """Folds-of-cycles stability report summarised, or None if the dynamics package has none.
-
-    Uses :func:`dynamics.analysis.run_analysis` (the project's stability report) when present,
-    else :func:`dynamics.continuation.stability_report`. Keys: ok, message, coexistence_kmh
-    ([[lo, hi]] km/h with more than one attractor), folds_kmh, threshold ({min_deg, at_speed_kmh,
-    speeds_kmh}: smallest trigger amplitude, max over wheels, or None), elapsed_s, source.
-    """
+def stability_summary(model: Model, ps_d: ParamSet, lo_kmh: float, hi_kmh: float) -> dict[str, Any]:
+    """The stability report (:func:`dynamics.analysis.run_analysis`) summarised. Keys: ok,
+    message, coexistence_kmh ([[lo, hi]] km/h with more than one attractor), folds_kmh,
+    threshold ({min_deg, at_speed_kmh, speeds_kmh}: smallest trigger amplitude, max over wheels,
+    or None), elapsed_s, source. A failed report is returned as data (ok False, its reason)."""
     try:
-        from dynamics.analysis import run_analysis
-    except ImportError:
-        run_analysis = None
-    try:
-        if run_analysis is not None:
-            return _from_analysis(run_analysis(model, ps_d, [lo_kmh, hi_kmh]), model)
-        from dynamics.continuation import stability_report
-    except ImportError:
-        return None
+        return _from_analysis(run_analysis(model, ps_d, [lo_kmh, hi_kmh]), model)
     except Exception as exc:  # noqa: BLE001 - a failed analysis is reported as data
         return _failed(exc)
-    try:
-        rep = stability_report(model, ps_d, lo_kmh * KMH, hi_kmh * KMH)
-    except Exception as exc:  # noqa: BLE001
-        return _failed(exc)
-    nw = len(model.wheels)
-    best = None
-    for v, a in rep.threshold.segments:
-        amp = np.degrees(np.max(a[:, :nw], axis=1))
-        k = int(np.argmin(amp))
-        if best is None or amp[k] < best[0]:
-            best = (float(amp[k]), float(v[k]), [float(v[0]), float(v[-1])])
-    return {
-        "ok": rep.status == 0,
-        "message": rep.message,
-        "coexistence_kmh": [[float(a), float(b)] for a, b in rep.coexistence_kmh],
-        "folds_kmh": [float(f) for f in rep.folds_kmh],
-        "threshold": _threshold(best),
-        "elapsed_s": float(rep.elapsed_s),
-        "source": "dynamics.continuation.stability_report",
-    }
 
 
 def _threshold(best: tuple | None) -> dict[str, Any] | None:
