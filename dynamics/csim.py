@@ -4,18 +4,25 @@ The model's CasADi right-hand side and output functions are emitted as C by CasA
 generator; a small hand-written driver (below) integrates many cases at once with classical RK4,
 in parallel over cases with OpenMP. The shared library is compiled once per model definition and
 cached on disk (key: hash of the generated source and compiler flags), so neither a CLI call nor a
-worker process recompiles it.
+worker process recompiles it. On a cold node the first process compiles under an exclusive file
+lock (``KEY.lock`` beside the library) while the others wait for it and then load the same file;
+every compilation appends a line to ``build.log`` in the cache folder.
 """
 
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import hashlib
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
@@ -24,7 +31,16 @@ import numpy as np
 
 from .errors import CompileError
 
-__all__ = ["CLibrary", "load_library", "cache_dir", "compile_external"]
+__all__ = [
+    "CLibrary",
+    "load_library",
+    "cache_dir",
+    "compile_external",
+    "model_source",
+    "source_hash",
+    "LOCK_TIMEOUT_S",
+    "BUILD_LOG",
+]
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -124,6 +140,11 @@ int shimmy_ensemble(int ncases, const double* x0, const double* p, double dt, lo
 """
 
 CFLAGS = ["-O3", "-march=native", "-fno-math-errno", "-fopenmp", "-shared", "-fPIC"]
+
+#: Longest wait (s) for another process's compilation of the same library before giving up.
+LOCK_TIMEOUT_S = 600.0
+#: File in the cache folder with one line per compilation (time, host, pid, library, seconds).
+BUILD_LOG = "build.log"
 
 
 def cache_dir() -> Path:
@@ -232,14 +253,32 @@ def _compiler() -> str:
     return cc
 
 
-@cache
-def _compile(source: str, tag: str, flags: tuple[str, ...] = tuple(CFLAGS)) -> Path:
-    cc = _compiler()
-    key = hashlib.sha256((source + " ".join(flags) + cc + sys.platform).encode()).hexdigest()[:20]
-    out = cache_dir() / f"{tag}-{key}.so"
-    if out.exists():
-        return out
-    with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+@contextmanager
+def _file_lock(path: Path, timeout: float = LOCK_TIMEOUT_S) -> Iterator[None]:
+    """Hold an exclusive advisory lock (``flock``) on ``path``; the kernel releases it when the
+    holder exits or dies, so a killed compiler never leaves the others waiting."""
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise CompileError(
+                        f"waited {timeout:.0f} s for another process compiling {path.stem}"
+                    ) from None
+                time.sleep(0.05)
+        yield
+    finally:
+        os.close(fd)
+
+
+def _build(cc: str, flags: tuple[str, ...], source: str, tag: str, out: Path) -> None:
+    """Compile ``source`` into ``out`` (atomic rename) and log it in the cache's build log."""
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(dir=out.parent) as tmp:
         src = Path(tmp) / f"{tag}.c"
         src.write_text(source)
         tmp_so = Path(tmp) / f"{tag}.so"
@@ -249,18 +288,48 @@ def _compile(source: str, tag: str, flags: tuple[str, ...] = tuple(CFLAGS)) -> P
         if proc.returncode != 0:
             raise CompileError(f"compiling {tag} failed:\n{proc.stderr[-2000:]}")
         os.replace(tmp_so, out)
+    line = (
+        f"{time.strftime('%Y-%m-%dT%H:%M:%S')} {socket.gethostname()} pid {os.getpid()}: "
+        f"compiled {out.name} in {time.perf_counter() - t0:.2f} s\n"
+    )
+    with open(out.parent / BUILD_LOG, "a") as fh:
+        fh.write(line)
+
+
+@cache
+def _compile(source: str, tag: str, flags: tuple[str, ...] = tuple(CFLAGS)) -> Path:
+    cc = _compiler()
+    key = hashlib.sha256((source + " ".join(flags) + cc + sys.platform).encode()).hexdigest()[:20]
+    out = cache_dir() / f"{tag}-{key}.so"
+    if out.exists():
+        return out
+    with _file_lock(out.with_suffix(".lock")):
+        if not out.exists():  # else another process compiled it while this one waited
+            _build(cc, flags, source, tag, out)
     return out
 
 
 _LIBS: dict[str, CLibrary] = {}
+_SOURCES: dict[str, str] = {}
+
+
+def model_source(model) -> str:
+    """Generated C source of a model's simulator (generated once per process)."""
+    if model.name not in _SOURCES:
+        _SOURCES[model.name] = generate_source(model, model.name)
+    return _SOURCES[model.name]
+
+
+def source_hash(model) -> str:
+    """Fingerprint of a model's equations: SHA-256 (16 hex digits) of its generated C source.
+    Two processes with the same fingerprint integrate the same equations."""
+    return hashlib.sha256(model_source(model).encode()).hexdigest()[:16]
 
 
 def load_library(model) -> CLibrary:
     """Compiled library of a :class:`~dynamics.model.Model` (compiled once, cached on disk)."""
     if model.name not in _LIBS:
-        tag = model.name
-        src = generate_source(model, tag)
-        path = _compile(src, tag)
+        path = _compile(model_source(model), model.name)
         _LIBS[model.name] = CLibrary(path, model.nx, model.np_full, model.ny)
     return _LIBS[model.name]
 

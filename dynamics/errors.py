@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
-__all__ = ["ShimmyError", "ParameterError", "ModelNotFoundError", "CompileError", "Cancelled"]
+__all__ = [
+    "ShimmyError",
+    "ParameterError",
+    "ModelNotFoundError",
+    "CompileError",
+    "Cancelled",
+    "ClusterError",
+    "VersionMismatchError",
+]
 
 
 class ShimmyError(Exception):
@@ -29,3 +37,13 @@ class CompileError(ShimmyError, RuntimeError):
 class Cancelled(ShimmyError):
     """The caller cancelled the work (a chunk runner, a job's progress callback); no partial
     result is returned. The one cancellation signal of the project."""
+
+
+class ClusterError(ShimmyError, ConnectionError):
+    """A Dask cluster cannot be used: its scheduler is unreachable or it has no workers."""
+
+
+class VersionMismatchError(ShimmyError):
+    """A worker runs other code than the client (another shimmy version, or other model
+    equations); its results would not be the client's, so the work is refused. The message names
+    the worker and both versions."""
