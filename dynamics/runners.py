@@ -4,23 +4,33 @@ The same :class:`Chunk` objects go to an in-process runner (the C kernel's own t
 process pool (the embedded default for long studies), or a Dask distributed cluster
 (``DASK_SCHEDULER_ADDRESS`` or an explicit address). Nothing else changes between them, and a
 case gives bit-identical numbers on each: every case is integrated sequentially by the same
-compiled kernel. Kernels are compiled once per machine (disk cache keyed by source hash) and
-loaded once per worker process, never per task.
+compiled kernel. Kernels are compiled once per machine (disk cache keyed by source hash, under a
+file lock so that the cold workers of a node compile once) and loaded once per worker process,
+never per task.
+
+On Dask a map first checks that every worker runs the client's code (:mod:`dynamics.identity`:
+project version and each model's equation fingerprint), and every task checks its worker again
+(workers may join later); a worker that does not is refused with a
+:class:`~dynamics.errors.VersionMismatchError` naming both versions. :func:`cluster_status` probes
+a scheduler without raising (for health reports); :func:`get_runner` states when a caller falls
+back to the local pool.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import uuid
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Protocol
 
 import numpy as np
 
-from .errors import Cancelled, ShimmyError
+from .errors import Cancelled, ClusterError, ShimmyError, VersionMismatchError
+from .identity import identity, identity_mismatch
 
 __all__ = [
     "Chunk",
@@ -30,6 +40,8 @@ __all__ = [
     "InlineRunner",
     "ProcessPoolRunner",
     "DaskRunner",
+    "ClusterStatus",
+    "cluster_status",
     "get_runner",
     "run_chunk",
     "make_chunks",
@@ -116,6 +128,9 @@ class ChunkRunner(Protocol):
 class InlineRunner:
     """Run in this process, one item after another (the C kernel uses all cores itself)."""
 
+    #: Set by :func:`get_runner` when this runner stands in for an unusable Dask cluster.
+    fallback: ClusterStatus | None = None
+
     def map(self, fn, items, progress=None, cancel=None):
         out = []
         for k, item in enumerate(items):
@@ -137,6 +152,9 @@ def _single_thread_worker() -> None:
 
 class ProcessPoolRunner:
     """Local process pool; each worker runs the C kernel single-threaded."""
+
+    #: Set by :func:`get_runner` when this runner stands in for an unusable Dask cluster.
+    fallback: ClusterStatus | None = None
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or os.cpu_count() or 1
@@ -172,25 +190,75 @@ class ProcessPoolRunner:
             self._pool = None
 
 
+def _worker_address() -> str:
+    try:
+        from distributed import get_worker
+
+        return get_worker().address
+    except (ImportError, ValueError):
+        return "(not a Dask worker)"
+
+
+def _guarded(item, fn: Callable, expect: dict):
+    """Task body on Dask: run ``fn(item)`` only if this worker runs the client's code."""
+    diff = identity_mismatch(expect, identity(expect["models"]))
+    if diff:
+        raise VersionMismatchError(f"worker {_worker_address()} {diff}")
+    return fn(item)
+
+
 class DaskRunner:
     """Dask distributed: the same chunks as tasks; lost workers' tasks are re-run elsewhere.
 
-    Give a scheduler address (``tcp://host:8786``) or an existing ``distributed.Client``.
+    Give a scheduler address (``tcp://host:8786``) or an existing ``distributed.Client``; an
+    unreachable scheduler raises :class:`ClusterError` after ``timeout`` seconds. Workers whose
+    code differs from this client's raise :class:`VersionMismatchError` (see module doc).
     """
 
-    def __init__(self, address: str | None = None, client=None, retries: int = 3) -> None:
+    def __init__(
+        self, address: str | None = None, client=None, retries: int = 3, timeout: float = 30.0
+    ) -> None:
         from distributed import Client
 
         self._own = client is None
-        self.client = client if client is not None else Client(address)
+        if client is None:
+            try:
+                client = Client(address, timeout=timeout, set_as_default=False)
+            except (OSError, TimeoutError) as exc:
+                raise ClusterError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
+        self.client = client
         self.retries = retries
+
+    @property
+    def workers(self) -> int:
+        """Worker threads in the cluster now (at least 1), for chunk sizing."""
+        return max(1, sum(self.client.nthreads().values()))
+
+    def check_workers(self, expect: dict) -> None:
+        """Raise :class:`VersionMismatchError` naming every connected worker whose
+        :func:`~dynamics.identity.identity` differs from ``expect`` (the client's)."""
+        got = self.client.run(identity, list(expect["models"]), on_error="return")
+        bad = []
+        for addr, ident in sorted(got.items()):
+            if isinstance(ident, dict):
+                diff = identity_mismatch(expect, ident)
+            else:  # e.g. a shimmy too old to have identity(): the call fails on the worker
+                diff = f"cannot report its shimmy version ({type(ident).__name__}: {ident})"
+            if diff:
+                bad.append(f"worker {addr} {diff}")
+        if bad:
+            raise VersionMismatchError("; ".join(bad))
 
     def map(self, fn, items, progress=None, cancel=None):
         from distributed import as_completed
 
+        expect = identity(it.model for it in items if isinstance(it, Chunk))
+        self.check_workers(expect)
         tag = uuid.uuid4().hex[:8]
         keys = [f"shimmy-{tag}-{k}" for k in range(len(items))]
-        futs = self.client.map(fn, items, key=keys, retries=self.retries, pure=False)
+        futs = self.client.map(
+            _guarded, items, fn=fn, expect=expect, key=keys, retries=self.retries, pure=False
+        )
         index = {f.key: k for k, f in enumerate(futs)}
         out: list = [None] * len(items)
         done_n = 0
@@ -212,17 +280,74 @@ class DaskRunner:
             self.client.close()
 
 
-def get_runner(kind: str | None = None, scheduler: str | None = None) -> ChunkRunner:
+@dataclass(frozen=True)
+class ClusterStatus:
+    """Health of a Dask cluster. state: "ok", "unreachable", "no-workers" or "mismatch";
+    workers: connected worker processes; message: the reason, for people."""
+
+    state: str
+    workers: int
+    message: str
+    address: str
+
+    def as_dict(self) -> dict:
+        """JSON-able form (for a health endpoint)."""
+        return asdict(self)
+
+
+def cluster_status(address: str, timeout: float = 5.0) -> ClusterStatus:
+    """Probe the scheduler at ``address`` (about ``timeout`` s at most); never raises. "ok": it
+    answers, has workers, and all of them run this process's code for every registered model."""
+    from distributed import Client
+
+    from .model import list_models
+
+    try:
+        client = Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        return ClusterStatus("unreachable", 0, f"scheduler {address}: {exc}", address)
+    try:
+        n = len(client.nthreads())
+        if n == 0:
+            return ClusterStatus("no-workers", 0, f"scheduler {address} has no workers", address)
+        DaskRunner(client=client).check_workers(identity(list_models()))
+        return ClusterStatus("ok", n, f"{n} workers at {address}", address)
+    except VersionMismatchError as exc:
+        return ClusterStatus("mismatch", n, str(exc), address)
+    except (OSError, TimeoutError) as exc:
+        return ClusterStatus("unreachable", 0, f"scheduler {address}: {exc}", address)
+    finally:
+        client.close()
+
+
+def get_runner(
+    kind: str | None = None, scheduler: str | None = None, fallback: bool = False
+) -> ChunkRunner:
     """Chunk runner by name: "inline", "local" (process pool), or Dask when a scheduler address is
-    given or ``DASK_SCHEDULER_ADDRESS`` is set."""
+    given or ``DASK_SCHEDULER_ADDRESS`` is set.
+
+    Fallback policy. ``fallback=False`` (the CLI: the user named the cluster): the cluster is
+    used as it is; an unreachable scheduler raises :class:`ClusterError`, mismatched workers
+    raise :class:`VersionMismatchError` when a map starts. ``fallback=True`` (a service): the
+    cluster is probed with :func:`cluster_status` and used only when it is "ok"; otherwise the
+    local runner of ``kind`` is returned, a warning is logged, and the runner's ``fallback``
+    attribute holds the :class:`ClusterStatus` that says why. The numbers are the same either
+    way. A cluster that loses workers during a map is not abandoned: Dask re-runs their chunks.
+    """
+    if kind not in (None, "local", "inline"):
+        raise ShimmyError(f"unknown runner {kind!r}: use inline, local or a Dask scheduler address")
     address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    status = None
     if address:
-        return DaskRunner(address)
-    if kind in (None, "local"):
-        return ProcessPoolRunner()
-    if kind == "inline":
-        return InlineRunner()
-    raise ShimmyError(f"unknown runner {kind!r}: use inline, local or a Dask scheduler address")
+        if not fallback:
+            return DaskRunner(address)
+        status = cluster_status(address)
+        if status.state == "ok":
+            return DaskRunner(address)
+        logging.getLogger(__name__).warning("Dask cluster not used: %s", status.message)
+    runner = InlineRunner() if kind == "inline" else ProcessPoolRunner()
+    runner.fallback = status
+    return runner
 
 
 def chunk_size(n_cases: int, workers: int, target_chunks_per_worker: int = 4) -> int:
