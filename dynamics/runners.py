@@ -263,8 +263,9 @@ class DaskRunner:
         out: list = [None] * len(items)
         done_n = 0
         try:
-            for f in as_completed(futs):
+            for f in as_completed(futs, loop=self.client.loop):
                 out[index[f.key]] = f.result()
+                f.release()  # fetched: a worker lost later need not recompute it
                 done_n += 1
                 if progress is not None:
                     progress(done_n / len(items))

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import httpx
 
-__all__ = ["LiveServer", "free_port", "child_pids", "worker_pids"]
+__all__ = ["LiveServer", "free_port", "child_pids", "worker_pids", "processes_with"]
 
 
 def free_port() -> int:
@@ -133,3 +133,17 @@ class LiveServer:
 
     def __exit__(self, *exc) -> None:
         self.stop()
+
+
+def processes_with(marker: str) -> list[int]:
+    """Pids of processes whose environment carries ``marker`` (the server and its workers)."""
+    found = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if marker.encode() in (d / "environ").read_bytes():
+                found.append(int(d.name))
+        except OSError:
+            continue
+    return found

@@ -6,11 +6,10 @@ from __future__ import annotations
 import os
 import time
 import uuid
-from pathlib import Path
 
 import httpx
 
-from tests.support.server import LiveServer
+from tests.support.server import LiveServer, processes_with
 
 BIG = {
     "model": "dual_axle_9dof",
@@ -28,20 +27,6 @@ def wait(c: httpx.Client, job_id: str, pred, timeout: float = 120.0) -> dict:
             return st
         time.sleep(0.05)
     raise AssertionError(f"timeout waiting for job {job_id}: {st}")
-
-
-def processes_with(marker: str) -> list[int]:
-    """Pids of processes whose environment carries ``marker`` (the server and its workers)."""
-    found = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            if marker.encode() in (d / "environ").read_bytes():
-                found.append(int(d.name))
-        except OSError:
-            continue
-    return found
 
 
 def finished(st: dict) -> bool:
