@@ -254,9 +254,11 @@ def _compiler() -> str:
 
 
 @contextmanager
-def _file_lock(path: Path, timeout: float = LOCK_TIMEOUT_S) -> Iterator[None]:
-    """Hold an exclusive advisory lock (``flock``) on ``path``; the kernel releases it when the
-    holder exits or dies, so a killed compiler never leaves the others waiting."""
+def _file_lock(path: Path, timeout: float | None = None) -> Iterator[None]:
+    """Hold an exclusive advisory lock (``flock``) on ``path`` (waiting ``timeout`` s at most,
+    default :data:`LOCK_TIMEOUT_S`); the kernel releases it when the holder exits or dies, so a
+    killed compiler never leaves the others waiting."""
+    timeout = LOCK_TIMEOUT_S if timeout is None else timeout
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         deadline = time.monotonic() + timeout

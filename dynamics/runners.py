@@ -211,19 +211,26 @@ class DaskRunner:
     """Dask distributed: the same chunks as tasks; lost workers' tasks are re-run elsewhere.
 
     Give a scheduler address (``tcp://host:8786``) or an existing ``distributed.Client``; an
-    unreachable scheduler raises :class:`ClusterError` after ``timeout`` seconds. Workers whose
+    unreachable scheduler raises :class:`ClusterError` after ``timeout`` seconds (default: Dask's
+    ``distributed.comm.timeouts.connect``). Workers whose
     code differs from this client's raise :class:`VersionMismatchError` (see module doc).
     """
 
     def __init__(
-        self, address: str | None = None, client=None, retries: int = 3, timeout: float = 30.0
+        self,
+        address: str | None = None,
+        client=None,
+        retries: int = 3,
+        timeout: float | None = None,
     ) -> None:
         from distributed import Client
 
         self._own = client is None
         if client is None:
+            # timeout None: Dask's distributed.comm.timeouts.connect (30 s by default)
+            kw = {} if timeout is None else {"timeout": timeout}
             try:
-                client = Client(address, timeout=timeout, set_as_default=False)
+                client = Client(address, set_as_default=False, **kw)
             except (OSError, TimeoutError) as exc:
                 raise ClusterError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
         self.client = client
