@@ -269,7 +269,7 @@ def _file_lock(path: Path, timeout: float | None = None) -> Iterator[None]:
             except BlockingIOError:
                 if time.monotonic() > deadline:
                     raise CompileError(
-                        f"waited {timeout:.0f} s for another process compiling {path.stem}"
+                        f"waited {timeout:g} s for another process compiling {path.stem}"
                     ) from None
                 time.sleep(0.05)
         yield
