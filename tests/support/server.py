@@ -9,6 +9,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,19 +25,23 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def _proc_read(name: str) -> Iterator[tuple[int, bytes]]:
+    """(pid, contents of /proc/PID/NAME) for every process that can be read (Linux)."""
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                yield int(d.name), (d / name).read_bytes()
+            except OSError:
+                continue
+
+
 def child_pids(pid: int) -> list[int]:
     """Pids of the direct children of process ``pid`` (Linux /proc)."""
     out = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            stat = (d / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat.rsplit(")", 1)[-1].split()
+    for child, stat in _proc_read("stat"):
+        fields = stat.decode().rsplit(")", 1)[-1].split()
         if len(fields) > 1 and int(fields[1]) == pid:
-            out.append(int(d.name))
+            out.append(child)
     return sorted(out)
 
 
@@ -137,13 +142,4 @@ class LiveServer:
 
 def processes_with(marker: str) -> list[int]:
     """Pids of processes whose environment carries ``marker`` (the server and its workers)."""
-    found = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            if marker.encode() in (d / "environ").read_bytes():
-                found.append(int(d.name))
-        except OSError:
-            continue
-    return found
+    return [pid for pid, env in _proc_read("environ") if marker.encode() in env]
