@@ -21,6 +21,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import time
 import uuid
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -212,8 +213,11 @@ class DaskRunner:
 
     Give a scheduler address (``tcp://host:8786``) or an existing ``distributed.Client``; an
     unreachable scheduler raises :class:`ClusterError` after ``timeout`` seconds (default: Dask's
-    ``distributed.comm.timeouts.connect``). Workers whose
-    code differs from this client's raise :class:`VersionMismatchError` (see module doc).
+    ``distributed.comm.timeouts.connect``). Workers whose code differs from this client's raise
+    :class:`VersionMismatchError` (see module doc). If the scheduler itself is lost mid-map (a
+    restart), the chunks not yet fetched are submitted again once a scheduler with workers
+    answers at the same address, up to ``restarts`` times, each within ``restart_timeout``
+    seconds; else :class:`ClusterError`. Fetched chunks are kept: chunks are pure.
     """
 
     def __init__(
@@ -222,6 +226,8 @@ class DaskRunner:
         client=None,
         retries: int = 3,
         timeout: float | None = None,
+        restarts: int = 3,
+        restart_timeout: float = 120.0,
     ) -> None:
         from distributed import Client
 
@@ -234,7 +240,10 @@ class DaskRunner:
             except (OSError, TimeoutError) as exc:
                 raise ClusterError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
         self.client = client
+        self.address = address or client.scheduler.address
         self.retries = retries
+        self.restarts = restarts
+        self.restart_timeout = restart_timeout
 
     @property
     def workers(self) -> int:
@@ -257,31 +266,77 @@ class DaskRunner:
             raise VersionMismatchError("; ".join(bad))
 
     def map(self, fn, items, progress=None, cancel=None):
-        from distributed import as_completed
+        from distributed.client import FutureCancelledError
 
         expect = identity(it.model for it in items if isinstance(it, Chunk))
         self.check_workers(expect)
-        tag = uuid.uuid4().hex[:8]
-        keys = [f"shimmy-{tag}-{k}" for k in range(len(items))]
-        futs = self.client.map(
-            _guarded, items, fn=fn, expect=expect, key=keys, retries=self.retries, pure=False
-        )
-        index = {f.key: k for k, f in enumerate(futs)}
         out: list = [None] * len(items)
-        done_n = 0
+        todo = set(range(len(items)))
+        lost = 0
+        while todo:
+            try:
+                self._collect(fn, items, todo, expect, out, progress, cancel)
+            except FutureCancelledError as exc:
+                done = f"{len(items) - len(todo)} of {len(items)} chunks done"
+                if exc.reason != "scheduler-connection-lost":
+                    raise ClusterError(f"Dask cancelled {exc.key} ({exc.reason}); {done}") from exc
+                lost += 1
+                if lost > self.restarts:
+                    raise ClusterError(f"lost the Dask scheduler {lost} times; {done}") from exc
+                logging.getLogger(__name__).warning("lost the Dask scheduler mid-map; %s", done)
+                self._await_scheduler(done)
+                self.check_workers(expect)  # the workers that came back may run other code
+        return out
+
+    def _collect(self, fn, items, todo: set, expect, out: list, progress, cancel) -> None:
+        """Submit the chunks ``todo``, fill ``out`` as they arrive, remove them from ``todo``."""
+        from distributed import as_completed
+
+        tag = uuid.uuid4().hex[:8]
+        idx = sorted(todo)
+        futs = self.client.map(
+            _guarded,
+            [items[k] for k in idx],
+            fn=fn,
+            expect=expect,
+            key=[f"shimmy-{tag}-{k}" for k in idx],
+            retries=self.retries,
+            pure=False,
+        )
+        index = {f.key: k for f, k in zip(futs, idx)}
         try:
             for f in as_completed(futs, loop=self.client.loop):
-                out[index[f.key]] = f.result()
+                k = index[f.key]
+                out[k] = f.result()
                 f.release()  # fetched: a worker lost later need not recompute it
-                done_n += 1
+                todo.discard(k)
                 if progress is not None:
-                    progress(done_n / len(items))
+                    progress((len(out) - len(todo)) / len(out))
                 if cancel is not None and cancel():
                     raise Cancelled("cancelled")
         except Cancelled:
             self.client.cancel(futs)
             raise
-        return out
+
+    def _await_scheduler(self, done: str) -> None:
+        """Wait until a scheduler with workers answers at this runner's address again."""
+        from distributed import Client
+
+        deadline = time.monotonic() + self.restart_timeout
+        while time.monotonic() < deadline:
+            status = self.client.status
+            if status == "running" and self.client.nthreads():
+                return
+            if status in ("closing", "closed") and self._own:  # the client gave up: a new one
+                try:
+                    self.client = Client(self.address, set_as_default=False, timeout=5)
+                except (OSError, TimeoutError):
+                    pass
+            time.sleep(0.2)
+        raise ClusterError(
+            f"lost the Dask scheduler mid-map ({done}); no scheduler with workers answered at "
+            f"{self.address} within {self.restart_timeout:g} s"
+        )
 
     def close(self) -> None:
         if self._own:

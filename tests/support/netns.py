@@ -161,11 +161,19 @@ class NetnsCluster:
             timeout=timeout,
         )
 
-    def start_scheduler(self) -> subprocess.Popen:
+    def start_scheduler(self, log: str = "scheduler") -> subprocess.Popen:
         """README, multi-node step 2: ``.venv/bin/dask scheduler --port 8786``."""
-        return self.start(
-            "sched", [str(_BIN / "dask"), "scheduler", "--port", str(SCHED_PORT)], "scheduler"
-        )
+        argv = [str(_BIN / "dask"), "scheduler", "--port", str(SCHED_PORT)]
+        self.scheduler = self.start("sched", argv, log)
+        return self.scheduler
+
+    def wait_gone(self, host: str, timeout: float = 30.0) -> None:
+        """Wait until nothing runs in the host's namespace any more."""
+        deadline = time.monotonic() + timeout
+        while self.pids(host):
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"processes still running on {host}: {self.pids(host)}")
+            time.sleep(0.1)
 
     def start_workers(self, host: str, nworkers: str = "auto", **env: str) -> subprocess.Popen:
         """README, multi-node step 3: ``SHIMMY_THREADS=1 .venv/bin/dask worker

@@ -4,8 +4,8 @@ own on a private bridge (tests/support/netns.py), each node with its own cold ke
 The scheduler and workers start with the README's commands; ``shimmy map`` runs on the scheduler
 host against ``tcp://10.231.0.1:8786``. Checked: the map equals the local process pool's bit for
 bit; each cold node compiles the kernel once although two workers start on it; a node that
-disappears mid-map (link down, processes killed) costs time, not numbers; nothing the test made
-(namespace or process) outlives it. Skips, saying why, where namespaces cannot be created.
+disappears mid-map (link down, processes killed) and a scheduler restarted mid-map cost time, not
+numbers; nothing the test made (namespace or process) outlives it. Skips, saying why, where namespaces cannot be created.
 """
 
 from __future__ import annotations
@@ -126,6 +126,32 @@ def test_map_equals_local_pool_and_cold_nodes_compile_once(cluster, local_map, t
         assert len([b for b in builds if "dual_axle_9dof" in b]) == 1, builds
 
 
+def test_scheduler_restart_mid_map_same_numbers(cluster, local_map, tmp_path):
+    # the test plays the hosts' supervisor (systemd, Kubernetes): a new scheduler at the same
+    # address, and the workers (which stop when their scheduler goes) started again
+    state: dict = {}
+
+    def on_progress(pct: int) -> None:
+        if "killed_at" not in state and 0 < pct < 100:
+            state["killed_at"] = pct
+            cluster.scheduler.kill()
+            cluster.scheduler.wait()
+            cluster.start_scheduler("scheduler-2")
+            for node in ("node1", "node2"):
+                cluster.wait_gone(node)
+                cluster.start_workers(node)
+
+    rc, log = _cluster_map(cluster, tmp_path / "net.npz", on_progress)
+    assert rc == 0, log[-3000:]
+    assert 0 < state["killed_at"] < 100
+    assert "lost the Dask scheduler mid-map" in log
+    _same_bits(tmp_path / "net.npz", local_map)
+    cluster.workers = cluster.wait_workers(4)
+    for node in ("node1", "node2"):  # restarted workers found the node's kernel: no recompile
+        builds = (cluster.cache_dir(node) / "build.log").read_text().splitlines()
+        assert len(builds) == 1, builds
+
+
 def test_node_lost_mid_map_same_numbers(cluster, local_map, tmp_path):
     state: dict = {}
 
@@ -139,7 +165,7 @@ def test_node_lost_mid_map_same_numbers(cluster, local_map, tmp_path):
     assert rc == 0, log[-3000:]
     assert 0 < state["removed_at"] < 100
     assert cluster.pids("node2") == []
-    sched_log = (cluster.logs / "scheduler.log").read_text()
+    sched_log = (cluster.logs / "scheduler-2.log").read_text()
     assert f"Remove worker addr: tcp://{cluster.addr['node2']}" in sched_log
     _same_bits(tmp_path / "net.npz", local_map)
 
