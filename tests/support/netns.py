@@ -9,7 +9,8 @@ Layout (``tag`` is random per cluster, so concurrent runs never collide)::
 
 No namespace has a default route and the host's own network stack is not touched (no address,
 route or interface is added to it), so every packet stays on the bridge the cluster made. The
-scheduler and workers are started with the README's commands, prefixed by ``ip netns exec NS``.
+scheduler and workers are started with the README's commands (read from README.md, multi-node
+steps 2 and 3), prefixed by ``ip netns exec NS``.
 Every process carries ``SHIMMY_NETNS_TAG=TAG`` in its environment; :meth:`NetnsCluster.close`
 kills what runs in the namespaces, deletes them and reports anything left behind.
 """
@@ -17,7 +18,9 @@ kills what runs in the namespaces, deletes them and reports anything left behind
 from __future__ import annotations
 
 import os
+import re
 import secrets
+import shlex
 import shutil
 import signal
 import subprocess
@@ -27,12 +30,25 @@ from pathlib import Path
 
 from tests.support.server import processes_with
 
-__all__ = ["NetnsCluster", "netns_unavailable", "REPO", "SUBNET"]
+__all__ = ["NetnsCluster", "netns_unavailable", "readme_commands", "REPO", "SUBNET"]
 
 REPO = Path(__file__).resolve().parents[2]
 SUBNET = "10.231.0"
-SCHED_PORT = 8786
-_BIN = Path(sys.executable).parent
+
+
+def readme_commands() -> tuple[list[str], list[str]]:
+    """The scheduler and worker commands of the README's multi-node steps 2 and 3, as argv
+    lists (the worker's may start with ``NAME=VALUE`` environment settings)."""
+    text = (REPO / "README.md").read_text()
+    sched = re.search(r"Start a scheduler on one node: `([^`]+)`", text)
+    worker = re.search(r"Start workers, one single-threaded process per core[^`]*`([^`]+)`", text)
+    if not (sched and worker):
+        raise RuntimeError("README.md: multi-node steps 2 and 3 not found")
+    return shlex.split(sched.group(1)), shlex.split(worker.group(1))
+
+
+SCHEDULER_CMD, WORKER_CMD = readme_commands()
+SCHED_PORT = int(SCHEDULER_CMD[SCHEDULER_CMD.index("--port") + 1])
 
 
 def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -162,9 +178,8 @@ class NetnsCluster:
         )
 
     def start_scheduler(self, log: str = "scheduler") -> subprocess.Popen:
-        """README, multi-node step 2: ``.venv/bin/dask scheduler --port 8786``."""
-        argv = [str(_BIN / "dask"), "scheduler", "--port", str(SCHED_PORT)]
-        self.scheduler = self.start("sched", argv, log)
+        """README, multi-node step 2, on the scheduler host."""
+        self.scheduler = self.start("sched", SCHEDULER_CMD, log)
         return self.scheduler
 
     def wait_gone(self, host: str, timeout: float = 30.0) -> None:
@@ -175,12 +190,14 @@ class NetnsCluster:
                 raise RuntimeError(f"processes still running on {host}: {self.pids(host)}")
             time.sleep(0.1)
 
-    def start_workers(self, host: str, nworkers: str = "auto", **env: str) -> subprocess.Popen:
-        """README, multi-node step 3: ``SHIMMY_THREADS=1 .venv/bin/dask worker
-        tcp://SCHEDULER:8786 --nworkers auto --nthreads 1``."""
-        argv = [str(_BIN / "dask"), "worker", self.scheduler_address]
-        argv += ["--nworkers", nworkers, "--nthreads", "1"]
-        return self.start(host, argv, f"workers-{host}", SHIMMY_THREADS="1", **env)
+    def start_workers(self, host: str, nworkers: str | None = None) -> subprocess.Popen:
+        """README, multi-node step 3 on ``host`` (SCHEDULER: this cluster's scheduler);
+        ``nworkers`` replaces the README's ``--nworkers`` value when given."""
+        env = dict(a.split("=", 1) for a in WORKER_CMD if re.match(r"^[A-Z_]+=", a))
+        argv = [a.replace("SCHEDULER", self.addr["sched"]) for a in WORKER_CMD[len(env) :]]
+        if nworkers is not None:
+            argv[argv.index("--nworkers") + 1] = nworkers
+        return self.start(host, argv, f"workers-{host}", **env)
 
     def wait_workers(self, n: int, timeout: float = 60.0) -> list[str]:
         """Wait (from the scheduler host) until exactly ``n`` workers are connected; their
