@@ -4,9 +4,35 @@ Entry points: :func:`create_app` (``create_app(settings=None, executor=None, kin
 :class:`Settings`, the executor interface in :mod:`app.service.executors` and the job kind
 registry in :mod:`app.service.jobs`. ``shimmy serve`` (app/commands/serve.py) runs it with uvicorn.
 HTTP and pydantic live here only; :mod:`dynamics` and :mod:`optimizer` know nothing of them.
+
+Layout: :mod:`.app` (create_app), :mod:`.routes` (one router per resource), :mod:`.deps` (what
+the handlers share, through ``Depends``), :mod:`.handlers` (exception handlers),
+:mod:`.responses` (documented error answers, job status bodies), :mod:`.openapi` (the
+document), :mod:`.schemas` (pydantic models), :mod:`.field_docs` (descriptions and units of the
+result dataclasses), :mod:`.settings`, and the job machinery (:mod:`.jobs`, :mod:`.kinds`,
+:mod:`.manager`, :mod:`.executors`, :mod:`.worker`, :mod:`.store`, :mod:`.limits`,
+:mod:`.preflight`). The names below are imported on first use, so that
+``python -m app.service.settings`` does not load the app.
 """
 
-from .app import create_app
-from .settings import Settings
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .app import create_app
+    from .settings import Settings
 
 __all__ = ["create_app", "Settings"]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "create_app":
+        from .app import create_app
+
+        return create_app
+    if name == "Settings":
+        from .settings import Settings
+
+        return Settings
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
