@@ -270,7 +270,7 @@ def test_job_store_errors_are_503_with_the_reason(tmp_path, monkeypatch):
     with client(tmp_path) as c:
         job = c.post("/v1/test-slow", json={"steps": 1, "dt": 0.0}).json()
         wait_state(c, job["id"])
-        store = c.app.state.shimmy.store
+        store = c.app.state.service.store
 
         def full(*a, **kw):
             raise sa.exc.OperationalError("INSERT ...", {}, Exception("database or disk is full"))

@@ -21,11 +21,11 @@ from fastapi.testclient import TestClient  # noqa: E402
 
 from app.service import Settings, create_app  # noqa: E402
 from app.service.executors import LocalProcessExecutor, ThreadExecutor  # noqa: E402
+from app.service.field_docs import FIELD_DOCS, field_docs  # noqa: E402
 from app.service.jobs import REGISTRY, JobKind, KindRegistry  # noqa: E402
 from app.service.kinds import load as load_kinds  # noqa: E402
 from app.service.kinds import recommendation as rec_kind  # noqa: E402
 from app.service.kinds import sweep as sweep_kind  # noqa: E402
-from app.service.results import FIELD_DOCS, field_docs  # noqa: E402
 from dynamics import get_model, list_models  # noqa: E402
 from dynamics.sweep import MAX_CASES, SweepReport, run_sweep  # noqa: E402
 from tests.support.jobs import (  # noqa: E402

@@ -20,7 +20,16 @@ from app.ranges import parse_range
 from dynamics.sweep import MAX_CASES, SPEED_MAX_KMH
 
 from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
-from ..schemas import STRICT, camel, excitations_field, request_union, resolve, speeds_of
+from ..schemas import (
+    KMH_UNIT,
+    STRICT,
+    camel,
+    excitations_field,
+    request_union,
+    resolve,
+    speeds_of,
+    unit_extra,
+)
 
 __all__ = ["MapRequest", "MapResult", "MapSummary", "run", "cost", "KIND"]
 
@@ -119,6 +128,7 @@ def _fields(model) -> dict[str, Any]:
                     "Example: [65]."
                 ),
                 examples=[[65.0]],
+                json_schema_extra=unit_extra(KMH_UNIT),
             ),
         ),
         "excitations_deg": excitations_field(),
@@ -218,7 +228,7 @@ KIND = register_kind(
 
 
 def _document() -> None:
-    from ..results import document
+    from ..field_docs import document
 
     document(
         MapAxisOut,
@@ -234,18 +244,25 @@ def _document() -> None:
             "x": "x axis with its values. Example: {'name': 'caster_deg', 'values': [0.5, 1.0]}.",
             "y": "y axis with its values. Example: {'name': 'mu', 'values': [0.4, 0.8]}.",
             "axles": "Axles of the arrays' first dimension. Example: ['axle1', 'axle2'].",
-            "speeds_kmh": "Fixed speed(s) of every point (empty when an axis is the speed). "
-            "Unit: km/h. Example: [65.0].",
-            "excitations_deg": "Initial excitations of every point. Unit: deg. Example: "
-            "[2.0, 10.0].",
-            "max_amplitude_deg": "Axle -> largest amplitude over the map. Unit: deg. "
-            "Example: {'axle2': 8.7}.",
+            "speeds_kmh": (
+                "km/h",
+                "Fixed speed(s) of every point (empty when an axis is the speed). "
+                "Unit: {unit}. Example: [65.0].",
+            ),
+            "excitations_deg": (
+                "deg",
+                "Initial excitations of every point. Unit: {unit}. Example: [2.0, 10.0].",
+            ),
+            "max_amplitude_deg": (
+                "deg",
+                "Axle -> largest amplitude over the map. Unit: {unit}. Example: {'axle2': 8.7}.",
+            ),
             "coexistence_fraction": "Axle -> fraction of grid points with coexisting attractors "
             "(0-1). Example: {'axle2': 0.05}.",
             "failed_cases": "Cases that failed numerically (count). Example: 0.",
             "unconverged_cases": "Cases not converged within the time cap (count). Example: 1.",
             "cases": "Cases simulated (count). Example: 80.",
-            "wall_seconds": "Wall-clock time. Unit: s. Example: 2.8.",
+            "wall_seconds": ("s", "Wall-clock time. Unit: {unit}. Example: 2.8."),
         },
     )
     document(

@@ -20,8 +20,20 @@ from pydantic import BaseModel, Field, TypeAdapter, create_model, model_validato
 from dynamics import get_model
 from dynamics.errors import ParameterError
 
+from ..field_docs import dataclasses_of, declare_units
 from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
-from ..schemas import OUT, SPEED_MAX_KMH, STRICT, camel, request_union, resolve
+from ..schemas import (
+    DEG_UNIT,
+    KMH_UNIT,
+    OUT,
+    SPEED_MAX_KMH,
+    STRICT,
+    camel,
+    edge_unit,
+    request_union,
+    resolve,
+    unit_extra,
+)
 
 __all__ = ["RecommendationRequest", "run", "check", "make_kind", "find_recommend"]
 
@@ -50,6 +62,7 @@ class OperatingRange(BaseModel):
         gt=0.0,
         le=SPEED_MAX_KMH,
         description=(f"Lowest operating speed. Unit: km/h, in (0, {SPEED_MAX_KMH:g}]. Example: 5."),
+        json_schema_extra=unit_extra(KMH_UNIT),
         examples=[5.0],
     )
     hi: float = Field(
@@ -58,6 +71,7 @@ class OperatingRange(BaseModel):
         description=(
             f"Highest operating speed (> lo). Unit: km/h, in (0, {SPEED_MAX_KMH:g}]. Example: 100."
         ),
+        json_schema_extra=unit_extra(KMH_UNIT),
         examples=[100.0],
     )
 
@@ -77,6 +91,7 @@ class OptimizerGoals(BaseModel):
         gt=0.0,
         le=45.0,
         description=("Largest steady kingpin amplitude allowed. Unit: deg. Example: 1.0."),
+        json_schema_extra=unit_extra(DEG_UNIT),
         examples=[1.0],
     )
     min_caster_deg: float = Field(
@@ -84,6 +99,7 @@ class OptimizerGoals(BaseModel):
         ge=0.0,
         le=10.0,
         description=("Smallest caster an engineer accepts (hard bound). Unit: deg. Example: 0.75."),
+        json_schema_extra=unit_extra(DEG_UNIT),
         examples=[0.75],
     )
     margin_required: float = Field(
@@ -94,6 +110,7 @@ class OptimizerGoals(BaseModel):
             "Required stability margin ε: every friction-excluded shimmy mode has Re λ <= −ε. "
             "Unit: 1/s. Example: 0.05."
         ),
+        json_schema_extra=unit_extra("1/s"),
         examples=[0.05],
     )
     margin_extend_kmh: float = Field(
@@ -103,6 +120,7 @@ class OptimizerGoals(BaseModel):
         description=(
             "Operating range extension on both sides for the margin. Unit: km/h. Example: 5."
         ),
+        json_schema_extra=unit_extra(KMH_UNIT),
         examples=[5.0],
     )
     priorities: list[Literal["shimmy", "margin", "closeness"]] = Field(
@@ -131,9 +149,9 @@ def _bounds_model(model) -> type[BaseModel]:
     for s in model.params:
         if s.name in skip:
             continue
-        unit = s.edge_unit or s.unit
+        unit = edge_unit(s.edge_unit or s.unit)
         lo, hi = s.to_edge(s.lo), s.to_edge(s.hi)
-        u = "" if unit in ("-", "") else f" {unit}"
+        u = f" {unit}" if unit else ""
         fields[s.edge_name] = (
             Annotated[
                 list[Annotated[float, Field(ge=lo, le=hi, strict=True, allow_inf_nan=False)]],
@@ -144,10 +162,11 @@ def _bounds_model(model) -> type[BaseModel]:
                 default=None,
                 description=(
                     f"Search interval [lo, hi] of {s.edge_name} ({s.description}). Unit: "
-                    f"{unit if u else 'dimensionless'}, within [{lo:g}, {hi:g}]{u}. Example: "
+                    f"{unit or 'dimensionless'}, within [{lo:g}, {hi:g}]{u}. Example: "
                     f"[{s.to_edge(s.default) * 0.5:g}, {s.to_edge(s.default) * 1.5:g}]."
                 ),
                 examples=[None],
+                json_schema_extra=unit_extra(unit),
             ),
         )
     return create_model(
@@ -326,8 +345,51 @@ def _item_type(fn: Any) -> Any:
     return args[0]
 
 
+#: Units of the optimizer's result fields (optimizer/result.py states them in its docstrings),
+#: by dataclass name; fields of mixed units (design values, sensitivities) have none.
+RESULT_UNITS: dict[str, dict[str, str]] = {
+    "Recommendation": {"speeds_kmh": KMH_UNIT, "wall_seconds": "s"},
+    "HopfInfo": {"speed_kmh": KMH_UNIT, "frequency_hz": "Hz"},
+    "MarginInfo": {
+        "achieved": "1/s",
+        "required": "1/s",
+        "worst_speed_kmh": KMH_UNIT,
+        "worst_frequency_hz": "Hz",
+        "speeds_kmh": KMH_UNIT,
+    },
+    "DesignReport": {
+        "max_swing_deg": DEG_UNIT,
+        "max_amplitude_deg": DEG_UNIT,
+        "protocol_coexistence_kmh": KMH_UNIT,
+        "coexistence_length_kmh": KMH_UNIT,
+        "over_limit_length_kmh": KMH_UNIT,
+        "fold_coexistence_kmh": KMH_UNIT,
+    },
+    "LocalCheck": {"speeds_kmh": KMH_UNIT},
+    "MarginFirst": {"achieved": "1/s"},
+    "SolverRun": {"wall_seconds": "s"},
+    "SampleRecord": {
+        "amplitude_deg": DEG_UNIT,
+        "coexistence_length_kmh": KMH_UNIT,
+        "over_limit_length_kmh": KMH_UNIT,
+        "violation_kmh": KMH_UNIT,
+        "margin": "1/s",
+    },
+    "ParetoPoint": {"amplitude_deg": DEG_UNIT, "coexistence_length_kmh": KMH_UNIT},
+    "HopfMarginResult": {
+        "achieved": "1/s",
+        "required": "1/s",
+        "best_achievable": "1/s",
+        "speeds_kmh": KMH_UNIT,
+    },
+}
+
+
 def make_kind(run=run, item_schema: Any = None) -> JobKind:
     """The recommendation kind (tests pass a fake run function and item type)."""
+    for cls in dataclasses_of([item_schema]):
+        if cls.__name__ in RESULT_UNITS:
+            declare_units(cls, RESULT_UNITS[cls.__name__])
     return JobKind(
         name="recommendation",
         request_model=RecommendationRequest,

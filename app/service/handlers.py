@@ -1,0 +1,150 @@
+"""Exception handlers: every error answers JSON ``{"detail": ...}`` with its status, never a
+bare 500.
+
+* 422: pydantic's validation errors (cleaned: each names its field) and :class:`FieldProblem`
+  (the service's own semantic checks);
+* 404 :class:`NotFound`, 409 :class:`Conflict`, 503 + Retry-After :class:`Busy` (job queue
+  full) and :class:`SyncBusy` (synchronous slots full), 504 :class:`SyncTimeout`;
+* 503 + Retry-After for a job store error (with its first line as the reason);
+* Starlette's HTTP errors as JSON, 405 with ``Allow`` listing every method of the path.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import sqlalchemy as sa
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
+
+from dynamics import ParameterError, list_models
+
+from .limits import SyncBusy, SyncTimeout
+from .manager import Busy, Conflict, NotFound
+
+__all__ = ["FieldProblem", "param_problem", "install_exception_handlers"]
+
+log = logging.getLogger("shimmy.service")
+
+
+class FieldProblem(Exception):  # noqa: N818
+    """A 422 raised by the service itself (semantic checks after pydantic)."""
+
+    def __init__(self, loc: list, msg: str, type_: str) -> None:
+        super().__init__(msg)
+        self.loc, self.msg, self.type = loc, msg, type_
+
+
+def param_problem(exc: ParameterError, model_fields: set[str]) -> FieldProblem:
+    """The 422 of a :class:`ParameterError`: a request field, else a parameter override."""
+    field = exc.field
+    if field in model_fields or "." in field:
+        loc = ["body", *field.split(".")]
+    else:
+        loc = ["body", "parameters", field]
+    return FieldProblem(loc, exc.reason, "parameter")
+
+
+def _field_name(loc: list) -> str:
+    where = ("body", "query", "path", "header")
+    parts = [str(p) for p in (loc[1:] if loc and loc[0] in where else loc)]
+    return ".".join(parts) or (str(loc[0]) if loc else "")
+
+
+def _entry(loc: list, msg: str, type_: str) -> dict:
+    return {"loc": loc, "field": _field_name(loc), "msg": msg, "type": type_}
+
+
+def _clean_errors(errors: list[dict], model_names: set[str]) -> list[dict]:
+    out = []
+    for e in errors:
+        loc = list(e.get("loc", ()))
+        # drop the discriminator tag pydantic puts after "body" (the model name)
+        if len(loc) > 1 and loc[0] == "body" and loc[1] in model_names:
+            loc = [loc[0], *loc[2:]]
+        if e.get("type") in ("union_tag_not_found", "union_tag_invalid") and "ctx" in e:
+            disc = str(e["ctx"].get("discriminator", "")).strip("'")
+            if disc:
+                loc = [*loc, disc]
+        out.append(_entry(loc, str(e.get("msg", "")), str(e.get("type", ""))))
+    return out
+
+
+def _allowed_methods(request: Request) -> list[str]:
+    methods: set[str] = set()
+    for route in request.app.router.routes:
+        match, _ = route.matches(request.scope)
+        if match != Match.NONE and getattr(route, "methods", None):
+            methods |= set(route.methods)
+    return sorted(methods)
+
+
+def _detail(status: int, text: str, retry_after: int | None = None) -> JSONResponse:
+    headers = {"Retry-After": str(retry_after)} if retry_after is not None else None
+    return JSONResponse(status_code=status, content={"detail": text}, headers=headers)
+
+
+async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
+    detail = _clean_errors(list(exc.errors()), set(list_models()))
+    return JSONResponse(status_code=422, content={"detail": detail})
+
+
+async def _problem(request: Request, exc: FieldProblem) -> JSONResponse:
+    return JSONResponse(status_code=422, content={"detail": [_entry(exc.loc, exc.msg, exc.type)]})
+
+
+async def _not_found(request: Request, exc: NotFound) -> JSONResponse:
+    return _detail(404, str(exc))
+
+
+async def _conflict(request: Request, exc: Conflict) -> JSONResponse:
+    return _detail(409, str(exc))
+
+
+async def _busy(request: Request, exc: Busy) -> JSONResponse:
+    return _detail(503, str(exc), retry_after=30)
+
+
+async def _sync_busy(request: Request, exc: SyncBusy) -> JSONResponse:
+    return _detail(503, str(exc), retry_after=2)
+
+
+async def _sync_timeout(request: Request, exc: SyncTimeout) -> JSONResponse:
+    return _detail(504, str(exc))
+
+
+async def _store_error(request: Request, exc: sa.exc.SQLAlchemyError) -> JSONResponse:
+    reason = str(getattr(exc, "orig", None) or exc).splitlines()[0][:300]
+    log.error("job store error on %s %s: %s", request.method, request.url.path, reason)
+    return _detail(503, f"the job store is unavailable: {reason}", retry_after=10)
+
+
+async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+    headers = dict(getattr(exc, "headers", None) or {})
+    if exc.status_code == 405:  # Allow: every method of the path, not only one route's
+        headers["Allow"] = ", ".join(_allowed_methods(request))
+    return JSONResponse(
+        status_code=exc.status_code, content={"detail": str(exc.detail)}, headers=headers or None
+    )
+
+
+HANDLERS = {
+    RequestValidationError: _validation,
+    FieldProblem: _problem,
+    NotFound: _not_found,
+    Conflict: _conflict,
+    Busy: _busy,
+    SyncBusy: _sync_busy,
+    SyncTimeout: _sync_timeout,
+    sa.exc.SQLAlchemyError: _store_error,
+    StarletteHTTPException: _http,
+}
+
+
+def install_exception_handlers(app: FastAPI) -> None:
+    """Register the handlers above on ``app``."""
+    for exc_class, handler in HANDLERS.items():
+        app.add_exception_handler(exc_class, handler)

@@ -1,0 +1,81 @@
+"""The OpenAPI document of the service: title, description, tags, and what is added after
+FastAPI generated it (the result dataclasses' field docs and units, JSON error bodies on the
+event stream route)."""
+
+from __future__ import annotations
+
+from fastapi import FastAPI
+from fastapi.openapi.utils import get_openapi
+
+from .field_docs import apply_field_docs
+from .jobs import KindRegistry
+from .schemas import MAX_CASES
+
+__all__ = ["TITLE", "TAGS", "description", "install_openapi"]
+
+TITLE = "Shimmy design service"
+
+TAGS = [
+    {"name": "models", "description": "Models, their parameters (units, ranges) and presets."},
+    {"name": "sweeps", "description": "Speed sweeps (amplitude vs speed)."},
+    {"name": "analyses", "description": "Stability reports (bifurcation analysis)."},
+    {"name": "recommendations", "description": "Design recommendations (optimizer)."},
+    {"name": "jobs", "description": "Long computations: status, progress, results."},
+    {"name": "health", "description": "Liveness and readiness."},
+]
+
+
+def description(kinds: KindRegistry, sync_limits: dict[str, int]) -> str:
+    """The API description: units at the edge, and per kind synchronous or job."""
+    lines = "\n".join(
+        f"* `{k.path}` ({k.name}): "
+        + (
+            "always a job (202)."
+            if k.always_job
+            else f"synchronous (200) up to {sync_limits[k.name]} {k.cost_unit}, else a job (202)."
+        )
+        for k in kinds
+    )
+    return (
+        "Shimmy (steering oscillation) analysis and steering design for vehicle engineers."
+        "\n\nUnits at the edge: speeds in km/h, angles in degrees (parameters with an angle "
+        "unit carry the suffix `_deg`, e.g. `caster_deg`), everything else SI. Parameter "
+        "names, units, defaults and ranges: `GET /v1/models`.\n\nSynchronous or job:\n"
+        f"{lines}\n\nAny request with the header `Prefer: respond-async` is queued as a "
+        "job. A job answers `202 Accepted` with `Location: /v1/jobs/{id}`; follow it with "
+        "`GET /v1/jobs/{id}/events` (server-sent events, resumable with `Last-Event-ID`) "
+        "and fetch `GET /v1/jobs/{id}/result`. Jobs survive server restarts; a job that was "
+        "running when the server stopped is `interrupted` and can be run again with "
+        f"`POST /v1/jobs/{{id}}/resubmit`. Work cap: {MAX_CASES} cases per request."
+    )
+
+
+def _json_errors(schema: dict) -> None:
+    """Error bodies are JSON on every route, also on the event stream route."""
+    for ops in schema.get("paths", {}).values():
+        for op in ops.values():
+            for code, resp in op.get("responses", {}).items():
+                content = resp.get("content", {})
+                if code[:1] in "45" and "text/event-stream" in content:
+                    content["application/json"] = content.pop("text/event-stream")
+
+
+def install_openapi(app: FastAPI, kinds: KindRegistry) -> None:
+    """Replace ``app.openapi`` by the generator of the document above (cached per app)."""
+
+    def openapi() -> dict:
+        if app.openapi_schema is None:
+            schema = get_openapi(
+                title=app.title,
+                version=app.version,
+                description=app.description,
+                routes=app.routes,
+                tags=app.openapi_tags,
+                separate_input_output_schemas=False,
+            )
+            apply_field_docs(schema, [k.result_schema for k in kinds])
+            _json_errors(schema)
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]

@@ -1,0 +1,169 @@
+"""The POST route of every job kind (``/v1/sweeps``, ``/v1/analyses``, ...), generated from the
+kind registry.
+
+A kind with a cost estimate answers synchronously (200 with the result) up to its sync/async
+line and queues a job (202) above it or on ``Prefer: respond-async``; a kind without one is
+always a job. Each generated endpoint only declares its body type (the kind's request model)
+and hands over to :func:`sync_or_job` / :func:`submit_job`, which get the shared objects
+through ``Depends``. (No ``from __future__ import annotations`` here: the endpoint signatures
+refer to the kinds' request types.)
+"""
+
+from typing import Annotated, Any
+
+import numpy as np
+from fastapi import APIRouter, Body, Header
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse
+
+from dynamics import ParameterError, ShimmyError
+
+from ..deps import ManagerDep, Service, ServiceDep
+from ..handlers import FieldProblem, param_problem
+from ..jobs import JobKind, KindRegistry
+from ..limits import bind_options
+from ..manager import JobManager
+from ..responses import E400, E413, E422, E503, E503_JOBS, E504, LOCATION, accepted
+from ..schemas import JobStatus, dump_request
+from ..store import NonFiniteResult, encode_json
+
+__all__ = ["kind_router", "sync_or_job", "submit_job"]
+
+Prefer = Annotated[
+    str | None,
+    Header(
+        description=(
+            "RFC 7240 preferences; `respond-async` queues a job whatever the size. "
+            "Example: respond-async."
+        )
+    ),
+]
+
+
+def checked(kind: JobKind, body: Any) -> dict:
+    """The kind's semantic check (422 naming the field), then the request's JSON form."""
+    if kind.check is not None:
+        try:
+            kind.check(body)
+        except ParameterError as exc:
+            raise param_problem(exc, set(type(body).model_fields)) from None
+    return dump_request(body)
+
+
+def _computation_failed(exc: Exception) -> FieldProblem:
+    return FieldProblem(["body"], f"computation failed: {exc}", "computation_failed")
+
+
+def compute(run: Any, request: dict, fields: set[str], cancel_check: Any) -> Any:
+    """The synchronous computation (in a SyncRunner thread); failures answer 422."""
+    try:
+        result = run(request, lambda f: None, cancel_check)
+        encode_json(result)  # NaN/inf never reach a response
+        return result
+    except ParameterError as exc:
+        raise param_problem(exc, fields) from None
+    except (NonFiniteResult, ShimmyError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise _computation_failed(exc) from None
+
+
+async def sync_or_job(kind: JobKind, body: Any, prefer: str | None, service: Service) -> Any:
+    """200 with the result when the request costs at most the kind's sync/async line (and no
+    ``respond-async`` is preferred), else 202 with the queued job."""
+    request = checked(kind, body)
+    wants_async = prefer is not None and "respond-async" in prefer.lower()
+    limit = service.sync_limits[kind.name]
+    if kind.cost is not None and kind.cost(body) <= limit and not wants_async:
+        run = bind_options(kind.run, service.run_options)
+        fields = set(type(body).model_fields)
+        return await service.sync.run(lambda cancel: compute(run, request, fields, cancel))
+    return accepted(await run_in_threadpool(service.manager.submit, kind.name, request))
+
+
+def submit_job(kind: JobKind, body: Any, manager: JobManager) -> JSONResponse:
+    """202 with the queued job."""
+    return accepted(manager.submit(kind.name, checked(kind, body)))
+
+
+def _always_job_route(router: APIRouter, kind: JobKind) -> None:
+    RequestModel = kind.request_model
+    body_desc = f"The {kind.name} request; see the schema for units and ranges."
+
+    def submit(
+        body: Annotated[RequestModel, Body(description=body_desc)], manager: ManagerDep
+    ) -> JSONResponse:
+        return submit_job(kind, body, manager)
+
+    router.add_api_route(
+        kind.path,
+        submit,
+        methods=["POST"],
+        name=kind.operation_id,
+        tags=[kind.tag],
+        summary=kind.summary,
+        description=kind.description
+        + "\n\nAlways a job: 202 Accepted, `Location: /v1/jobs/{id}`, body: the job status.",
+        status_code=202,
+        response_model=JobStatus,
+        responses={
+            202: {"headers": LOCATION, "description": "Job queued."},
+            400: E400,
+            413: E413,
+            422: E422,
+            503: E503_JOBS,
+        },
+    )
+
+
+def _sync_or_job_route(router: APIRouter, kind: JobKind, limit: int) -> None:
+    RequestModel = kind.request_model
+    body_desc = f"The {kind.name} request; see the schema for units and ranges."
+
+    async def submit(
+        body: Annotated[RequestModel, Body(description=body_desc)],
+        service: ServiceDep,
+        prefer: Prefer = None,
+    ) -> Any:
+        return await sync_or_job(kind, body, prefer, service)
+
+    router.add_api_route(
+        kind.path,
+        submit,
+        methods=["POST"],
+        name=kind.operation_id,
+        tags=[kind.tag],
+        summary=kind.summary,
+        description=kind.description
+        + f"\n\n**Synchronous or job:** requests of at most {limit} {kind.cost_unit} are "
+        "answered synchronously: 200 with the result. Larger ones, or any request with "
+        "`Prefer: respond-async`, are queued as a job: 202 Accepted, `Location: /v1/jobs/{id}`, "
+        "body: the job status; the result is then at `GET /v1/jobs/{id}/result`. A synchronous "
+        "answer takes at most the server's sync_timeout_s (see `GET /v1/models`, limits): past "
+        "it, 504; when every synchronous slot is busy and the waiting line is full, 503 with "
+        "Retry-After.",
+        status_code=200,
+        response_model=kind.result_schema,
+        responses={
+            200: {"description": f"The {kind.name} result (small requests)."},
+            202: {
+                "model": JobStatus,
+                "headers": LOCATION,
+                "description": "Queued as a job (large requests or Prefer: respond-async).",
+            },
+            400: E400,
+            413: E413,
+            422: E422,
+            503: E503,
+            504: E504,
+        },
+    )
+
+
+def kind_router(kinds: KindRegistry, sync_limits: dict[str, int]) -> APIRouter:
+    """One POST route per kind; ``sync_limits`` (kind -> line) goes into the route docs."""
+    router = APIRouter()
+    for kind in kinds:
+        if kind.always_job:
+            _always_job_route(router, kind)
+        else:
+            _sync_or_job_route(router, kind, sync_limits[kind.name])
+    return router

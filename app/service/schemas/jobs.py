@@ -1,0 +1,203 @@
+"""Job envelopes of the HTTP edge: status, links, pages, progress events, and the result union
+(one ``<Kind>JobResult`` per registered kind, discriminated by ``kind``)."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, Field, create_model
+
+from ..jobs import JOB_STATES, KindRegistry
+from .common import OUT, camel
+
+__all__ = [
+    "JobStateLit",
+    "JobError",
+    "JobLinks",
+    "JobStatus",
+    "JobPage",
+    "JobEvent",
+    "job_result_type",
+]
+
+JobStateLit = Literal[JOB_STATES]  # type: ignore[valid-type]  # the one list, in jobs.py
+
+
+class JobError(BaseModel):
+    """Why a job did not produce a result."""
+
+    model_config = OUT
+    type: str = Field(
+        description=(
+            "Error class: a numerics error (e.g. 'ParameterError', 'CompileError'), 'WorkerDied', "
+            "'Cancelled', 'Interrupted', 'InvalidResult'. Example: 'Interrupted'."
+        ),
+        examples=["Interrupted"],
+    )
+    reason: str = Field(
+        description="The reason, for people. Example: 'the server stopped while "
+        "the job was running'.",
+        examples=["cancelled by request"],
+    )
+
+
+class JobLinks(BaseModel):
+    """Where to go next (relative URLs)."""
+
+    model_config = OUT
+    self: str = Field(
+        description="This job's status. Example: /v1/jobs/{id}.",
+        examples=["/v1/jobs/3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b"],
+    )
+    result: str = Field(
+        description="The result, once state is done. Example: /v1/jobs/{id}/result.",
+        examples=["/v1/jobs/3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b/result"],
+    )
+    events: str = Field(
+        description="Server-sent progress events. Example: /v1/jobs/{id}/events.",
+        examples=["/v1/jobs/3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b/events"],
+    )
+    resubmit: str = Field(
+        description="POST here to run an interrupted, failed or cancelled job "
+        "again. Example: /v1/jobs/{id}/resubmit.",
+        examples=["/v1/jobs/3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b/resubmit"],
+    )
+
+
+_ID_EX = "3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b"
+_T_EX = "2025-01-31T12:00:00Z"
+
+
+class JobStatus(BaseModel):
+    """State of a job (also the body of every 202 Accepted)."""
+
+    model_config = OUT
+    id: str = Field(description=f"Job id, 32 hex digits. Example: {_ID_EX}.", examples=[_ID_EX])
+    kind: str = Field(
+        description="Job kind: sweep, analysis or recommendation. Example: sweep.",
+        examples=["sweep"],
+    )
+    state: JobStateLit = Field(
+        description=(
+            "queued (waiting for a worker), running, done (result available), failed (see error), "
+            "cancelled, interrupted (the server stopped while it ran; POST .../resubmit). "
+            "Example: running."
+        ),
+        examples=["running"],
+    )
+    progress: float = Field(
+        ge=0.0,
+        le=1.0,
+        description="Fraction of the work done, 0 to 1 (dimensionless). Example: 0.35.",
+        examples=[0.35],
+    )
+    cancel_requested: bool = Field(
+        description="A cancel was requested (the job stops at its next check). Example: false.",
+        examples=[False],
+    )
+    created_at: datetime = Field(
+        description=f"Submission time (UTC, ISO 8601). Example: {_T_EX}.", examples=[_T_EX]
+    )
+    started_at: datetime | None = Field(
+        description=f"When a worker started it (UTC), or null. Example: {_T_EX}.", examples=[_T_EX]
+    )
+    finished_at: datetime | None = Field(
+        description="When it reached done/failed/cancelled/"
+        f"interrupted (UTC), or null. Example: {_T_EX}.",
+        examples=[_T_EX],
+    )
+    updated_at: datetime = Field(
+        description=f"Last change (UTC). Example: {_T_EX}.", examples=[_T_EX]
+    )
+    error: JobError | None = Field(
+        description="Why it failed, was cancelled or interrupted; "
+        "null otherwise. Example: {type: Interrupted, reason: ...}."
+    )
+    resubmitted_from: str | None = Field(
+        description=f"Id of the job this one re-runs, or null. Example: {_ID_EX}.", examples=[None]
+    )
+    resubmitted_as: str | None = Field(
+        description=f"Id of the job that re-runs this one, or null. Example: {_ID_EX}.",
+        examples=[None],
+    )
+    links: JobLinks = Field(description="Related URLs. Example: {self: /v1/jobs/{id}, ...}.")
+
+
+class JobPage(BaseModel):
+    """One page of jobs, newest first."""
+
+    model_config = OUT
+    items: list[JobStatus] = Field(
+        description="The jobs of this page, newest first. Example: [{id: ..., state: done, ...}]."
+    )
+    total: int = Field(
+        ge=0, description="Jobs matching the filters (count). Example: 42.", examples=[42]
+    )
+    limit: int = Field(ge=1, description="Page size asked for (count). Example: 20.", examples=[20])
+    offset: int = Field(
+        ge=0, description="Index of the first item (count). Example: 0.", examples=[0]
+    )
+    next_offset: int | None = Field(
+        description="Offset of the next page, null on the last page. Example: 20.", examples=[20]
+    )
+
+
+class JobEvent(BaseModel):
+    """Data of one server-sent event (``event:`` is the type, ``id:`` the sequence number)."""
+
+    model_config = OUT
+    seq: int = Field(
+        ge=1,
+        description="Per-job sequence number, also the SSE id; resume with "
+        "Last-Event-ID. Example: 7.",
+        examples=[7],
+    )
+    job_id: str = Field(description=f"Job id. Example: {_ID_EX}.", examples=[_ID_EX])
+    type: Literal["state", "progress"] = Field(
+        description="state (a state change) or progress. Example: progress.", examples=["progress"]
+    )
+    state: JobStateLit = Field(
+        description="Job state after this event. Example: running.", examples=["running"]
+    )
+    progress: float = Field(
+        ge=0.0,
+        le=1.0,
+        description="Fraction done, 0 to 1 (dimensionless). Example: 0.5.",
+        examples=[0.5],
+    )
+    message: str | None = Field(
+        description="Reason of a failed/cancelled/interrupted state, "
+        "else null. Example: 'cancelled by request'.",
+        examples=[None],
+    )
+    at: datetime = Field(
+        description=f"Time of the event (UTC). Example: {_T_EX}.", examples=[_T_EX]
+    )
+
+
+def job_result_type(kinds: KindRegistry) -> Any:
+    """Type of ``GET /v1/jobs/{id}/result``: a union over the kinds, discriminated by kind."""
+    variants = [
+        create_model(
+            f"{camel(k.name)}JobResult",
+            __config__=OUT,
+            __doc__=f"Result of a finished {k.name} job, with the request it answers.",
+            kind=(
+                Literal[k.name],
+                Field(description=f"Job kind. Example: {k.name!r}.", examples=[k.name]),
+            ),
+            job_id=(
+                str,
+                Field(
+                    description="Job id (32 hex digits). Example: 3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b."
+                ),
+            ),
+            request=(k.request_model, Field(description="The request the job ran.")),
+            result=(k.result_schema, Field(description=f"The {k.name} result.")),
+        )
+        for k in kinds
+    ]
+    if len(variants) == 1:
+        return variants[0]
+    return Annotated[Union[tuple(variants)], Field(discriminator="kind")]  # noqa: UP007
