@@ -1,8 +1,10 @@
 """Routes of the web form: ``GET /`` (the page) and ``GET /static/{path}`` (local assets).
 
 The page is rendered from the body of the service's own ``GET /v1/models`` (requested
-in-process through the ASGI app, so the form shows exactly what the API publishes) and from the
-request schemas of ``app.openapi()``. Everything the page loads is served here: no CDN.
+in-process through the ASGI app, so the form shows exactly what the API publishes), from the
+request schemas of ``app.openapi()``, and from the app's routes (the paths the browser script
+calls) and :data:`app.service.jobs.TERMINAL_STATES`. Everything the page loads is served here:
+no CDN.
 """
 
 from __future__ import annotations
@@ -12,14 +14,17 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import httpx
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, FastAPI, Query, Request
 from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.templating import Jinja2Templates
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from app.service.deps import ServiceDep
+from app.service.jobs import JOB_STATES, TERMINAL_STATES, KindRegistry
+
 from .forms import build_page
 
-__all__ = ["router", "STATIC_DIR", "TEMPLATE_DIR", "CSP"]
+__all__ = ["router", "STATIC_DIR", "TEMPLATE_DIR", "CSP", "script_api"]
 
 APP_DIR = Path(__file__).resolve().parent.parent
 STATIC_DIR = APP_DIR / "static"
@@ -53,16 +58,37 @@ async def catalogue(request: Request) -> dict[str, Any]:
     return body
 
 
+def script_api(app: FastAPI, kinds: KindRegistry) -> dict[str, Any]:
+    """What the browser script calls, from the app's own routes: kind -> POST path, the job
+    routes (``{job_id}`` standing for the id), the form's path, and the terminal job states."""
+
+    def job(route: str) -> str:
+        return app.url_path_for(route, job_id="{job_id}")
+
+    return {
+        "kinds": {k.name: app.url_path_for(k.operation_id) for k in kinds},
+        "jobs": {
+            "status": job("get_job"),
+            "result": job("get_job_result"),
+            "events": job("stream_job_events"),
+            "cancel": job("cancel_job"),
+        },
+        "form": app.url_path_for("web_form"),
+        "terminal_states": [s for s in JOB_STATES if s in TERMINAL_STATES],
+    }
+
+
 @router.get("/", response_class=HTMLResponse, name="web_form")
 async def index(
     request: Request,
+    service: ServiceDep,
     model: Annotated[str | None, Query(max_length=100)] = None,
     job: Annotated[str | None, Query(max_length=64)] = None,
 ) -> HTMLResponse:
     """The engineers' form. ``?job=ID`` loads that job (its result once finished)."""
-    page = build_page(await catalogue(request), request.app.openapi(), model)
+    api = script_api(request.app, service.kinds)
+    page = build_page(await catalogue(request), request.app.openapi(), api, model)
     page["job"] = job if job and job.isalnum() else None
-    page["script_models"] = {m.name: m.script_data() for m in page["models"]}
     resp = templates.TemplateResponse(request, "index.html", page)
     resp.headers["Content-Security-Policy"] = CSP
     resp.headers["X-Content-Type-Options"] = "nosniff"

@@ -12,7 +12,8 @@ from fastapi.testclient import TestClient
 from app.service import create_app
 from app.service.executors import ThreadExecutor
 from app.service.settings import Settings
-from app.web.forms import GROUPS, num
+from app.web.fields import num
+from app.web.model_view import GROUPS
 from app.web.routes import STATIC_DIR
 
 

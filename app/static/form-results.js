@@ -1,0 +1,115 @@
+/* Results: plots and captions, the before/after comparison sweeps, downloads. */
+import * as P from "./plots.js";
+import { $, $$, API, LABEL, MODELS, TERMINAL, jobPath, state } from "./form-state.js";
+import { showErrors } from "./form-messages.js";
+import { model } from "./form-model.js";
+
+// ------------------------------------------------------------------ results
+export function show(kind, res) {
+  state.results[kind] = res;
+  const art = document.getElementById("result-" + kind);
+  art.hidden = false;
+  $("#empty").hidden = true;
+  delete art.dataset.rendered;
+  $$(".plot", art).forEach((div) => { delete div.dataset.traces; });
+  const m = MODELS[(res.request && res.request.model) || state.model] || model();
+  try {
+    if (kind === "sweep") {
+      $("#rs-caption").textContent = P.sweepCaption(res);
+      P.draw($("#plot-sweep"), P.sweepFigure(res, m));
+    } else if (kind === "analysis") {
+      $("#ra-caption").textContent = P.analysisCaption(res);
+      P.draw($("#plot-analysis"), P.analysisFigure(res, m));
+    } else if (kind === "recommendation") {
+      $("#rr-caption").textContent = P.recommendationCaption(res);
+      P.recommendationTable($("#rec-table"), res, m);
+      const sel = $("#compare-case");
+      sel.replaceChildren(...((res.result && res.result.recommendations) || []).map((r, i) => {
+        const o = document.createElement("option");
+        o.value = String(i);
+        o.textContent = "Case " + (i + 1) + ": " + P.muLabel(r.mu);
+        return o;
+      }));
+      const cmp = $("#plot-compare");
+      if (cmp.data && window.Plotly) window.Plotly.purge(cmp);
+      cmp.hidden = true;
+      delete cmp.dataset.traces;
+      $("#compare-status").textContent = "";
+      P.draw($("#plot-recommendation"), P.recommendationFigure(res, m));
+    }
+  } catch (e) {
+    showErrors("Could not draw the " + LABEL[kind].toLowerCase() + ": " + e.message);
+  }
+  $$(".plot", art).forEach((div) => { if (div.data) div.dataset.traces = String(div.data.length); });
+  art.dataset.jobId = res.job_id || "";
+  art.dataset.rendered = String(Date.now());
+  if (art.scrollIntoView) art.scrollIntoView({ block: "nearest" });
+}
+// ------------------------------------------------------------------ before/after sweeps
+export const sleep = (ms) => new Promise((res) => setTimeout(res, ms));
+/** A sweep's report: answered directly, or followed as a job until done. */
+export async function sweepResult(body, onProgress) {
+  const r = await fetch(API.kinds.sweep, { method: "POST", headers: { "Content-Type": "application/json", Accept: "application/json" }, body: JSON.stringify(body) });
+  if (r.status === 200) return r.json();
+  let d = null;
+  try { d = await r.json(); } catch (e) { d = null; }
+  if (r.status !== 202) {
+    const why = d && Array.isArray(d.detail) ? d.detail.map((x) => x.field + ": " + x.msg).join("; ") : (d && d.detail) || r.statusText;
+    throw new Error("HTTP " + r.status + ": " + why);
+  }
+  for (;;) {
+    await sleep(600);
+    const st = await (await fetch(jobPath("status", d.id), { headers: { Accept: "application/json" } })).json();
+    onProgress(st.progress);
+    if (st.state === "done") return (await (await fetch(jobPath("result", d.id), { headers: { Accept: "application/json" } })).json()).result;
+    if (TERMINAL.includes(st.state)) throw new Error("the sweep job was " + st.state + (st.error ? ": " + st.error.reason : ""));
+  }
+}
+export async function compare() {
+  const res = state.results.recommendation;
+  if (!res) return;
+  const btn = $("#compare-run");
+  const out = $("#compare-status");
+  const r = res.result.recommendations[+$("#compare-case").value || 0];
+  const req = res.request || {};
+  const lo = r.speeds_kmh[0], hi = r.speeds_kmh[r.speeds_kmh.length - 1];
+  const step = Math.max(0.5, Math.round(((hi - lo) / 24) * 2) / 2);
+  const exc = (r.before && r.before.sweep && r.before.sweep.excitations_deg) || [2, 10];
+  const base = { model: r.model || req.model, preset: req.preset || null, mu: r.mu, speeds_kmh: { lo, hi, step }, excitations_deg: exc };
+  const params = req.parameters || {};
+  btn.disabled = true;
+  try {
+    const pct = (f) => Math.round((f || 0) * 100) + " %";
+    out.textContent = "Sweeping the nominal design…";
+    const before = await sweepResult(Object.assign({}, base, { parameters: Object.assign({}, params, r.nominal) }),
+      (f) => { out.textContent = "Sweeping the nominal design: " + pct(f); });
+    out.textContent = "Sweeping the recommended design…";
+    const after = await sweepResult(Object.assign({}, base, { parameters: Object.assign({}, params, r.recommended) }),
+      (f) => { out.textContent = "Sweeping the recommended design: " + pct(f); });
+    const div = $("#plot-compare");
+    div.hidden = false;
+    P.draw(div, P.compareFigure(before, after, MODELS[base.model], r.mu));
+    div.dataset.traces = String(div.data.length);
+    out.textContent = "Compared " + P.muLabel(r.mu) + ": " + before.cases + " + " + after.cases + " cases, step " + step + " km/h.";
+  } catch (e) {
+    out.textContent = "Comparison failed: " + e.message;
+  } finally {
+    btn.disabled = false;
+  }
+}
+
+export function download(kind, format) {
+  const res = state.results[kind];
+  if (!res) return;
+  const m = MODELS[(res.request && res.request.model) || state.model];
+  const text = format === "json" ? JSON.stringify(res, null, 2) + "\n" : P.CSV[kind](res, m);
+  const blob = new Blob([text], { type: format === "json" ? "application/json" : "text/csv" });
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(blob);
+  const stamp = res.job_id || new Date().toISOString().replace(/[:.]/g, "-");
+  a.download = "shimmy-" + kind + "-" + stamp + "." + format;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+}

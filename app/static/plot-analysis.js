@@ -1,0 +1,138 @@
+/* The stability report's figure and caption. */
+import {
+  STABLE, UNSTABLE, axleLabel, num, muLabel, axleGroups, rows, yname, ykey, baseLayout, axisStyle, shade, intervalsText,
+} from "./plot-base.js";
+
+// ------------------------------------------------------------------ analysis
+export function axleAmp(amps, ws) {
+  let best = null;
+  for (const w of ws) {
+    const v = amps ? amps[w] : null;
+    if (v !== null && v !== undefined && (best === null || v > best)) best = v;
+  }
+  return best;
+}
+/** Cycle branches (stable solid, unstable dashed) per axle with folds and Hopf points; the
+ *  trigger threshold vs speed in the last row. */
+export function analysisFigure(res, model) {
+  const r = res.result;
+  const wheels = (model && model.wheels) || [];
+  let present = wheels.filter((w) => (r.cycle_branches || []).some((b) => b.points.some((p) => p.amplitude_deg && w in p.amplitude_deg)));
+  if (!present.length) present = wheels;
+  const groups = axleGroups(model, present);
+  const nrows = groups.length + 1;
+  const doms = rows(nrows, 0.09, groups.map(() => 1.3).concat([1]));
+  const data = [];
+  const shapes = [];
+  const annotations = [];
+  const height = 90 + 230 * groups.length + 190;
+  const layout = baseLayout({ height });
+  const shown = new Set();
+  const once = (key) => { if (shown.has(key)) return false; shown.add(key); return true; };
+  const eq = (r.equilibrium || []).find((e) => e.friction === "included") || (r.equilibrium || [])[0];
+  const [vlo, vhi] = r.speed_range_kmh || [0, 0];
+  groups.forEach(([axle, ws], k) => {
+    const ya = yname(k);
+    // straight running (amplitude 0): stable solid, unstable dashed
+    if (eq) {
+      const st = eq.stable_kmh || [];
+      const xs = [], ys = [];
+      st.forEach(([a, b]) => { xs.push(a, b, null); ys.push(0, 0, null); });
+      data.push({
+        type: "scatter", mode: "lines", x: xs, y: ys, xaxis: "x", yaxis: ya,
+        name: "straight running, stable", legendgroup: "eq-stable", showlegend: once("eq-stable"),
+        line: { color: STABLE, width: 3 }, hovertemplate: "straight running stable<br>%{x:.4g} km/h<extra></extra>",
+      });
+      const ux = [], uy = [];
+      let cur = vlo;
+      st.concat([[vhi, vhi]]).forEach(([a, b]) => { if (a > cur) { ux.push(cur, a, null); uy.push(0, 0, null); } cur = Math.max(cur, b); });
+      if (ux.length) {
+        data.push({
+          type: "scatter", mode: "lines", x: ux, y: uy, xaxis: "x", yaxis: ya,
+          name: "straight running, unstable", legendgroup: "eq-unstable", showlegend: once("eq-unstable"),
+          line: { color: UNSTABLE, width: 3, dash: "dash" }, hovertemplate: "straight running unstable<br>%{x:.4g} km/h<extra></extra>",
+        });
+      }
+    }
+    const ends = [];
+    (r.cycle_branches || []).forEach((b) => {
+      const xs = b.points.map((p) => p.speed_kmh);
+      const ys = b.points.map((p) => axleAmp(p.amplitude_deg, ws));
+      if (b.points.length) {
+        ends.push([xs[0], ys[0]], [xs[xs.length - 1], ys[ys.length - 1]]);
+      }
+      const key = b.stable ? "stable" : "unstable";
+      data.push({
+        type: "scatter", mode: "lines", x: xs, y: ys, xaxis: "x", yaxis: ya,
+        name: b.stable ? "stable limit cycles" : "unstable limit cycles", legendgroup: key, showlegend: once(key),
+        line: { color: b.stable ? STABLE : UNSTABLE, dash: b.stable ? "solid" : "dash", width: 2.2 },
+        hovertemplate: (b.stable ? "stable" : "unstable") + " cycle (branch " + b.branch + ")<br>%{x:.4g} km/h: %{y:.4g}°<extra></extra>",
+      });
+    });
+    // folds of cycles and other special points, at the nearest branch end (the junction)
+    const specials = (r.special_points || []).length ? r.special_points
+      : (r.folds_kmh || []).map((v) => ({ kind: "LPC", speed_kmh: v }));
+    const byKind = {};
+    specials.forEach((s) => {
+      let best = null;
+      ends.forEach(([x, y]) => { if (y !== null && (best === null || Math.abs(x - s.speed_kmh) < Math.abs(best[0] - s.speed_kmh))) best = [x, y]; });
+      (byKind[s.kind] = byKind[s.kind] || []).push([s.speed_kmh, best ? best[1] : 0]);
+    });
+    Object.entries(byKind).forEach(([kind, pts]) => {
+      const fold = kind === "LPC";
+      data.push({
+        type: "scatter", mode: "markers", x: pts.map((p) => p[0]), y: pts.map((p) => p[1]), xaxis: "x", yaxis: ya,
+        name: fold ? "fold of cycles (LPC)" : kind, legendgroup: "sp-" + kind, showlegend: once("sp-" + kind),
+        marker: { symbol: fold ? "square" : "triangle-up", size: 10, color: "#111", line: { color: "#fff", width: 1 } },
+        hovertemplate: (fold ? "fold" : kind) + " at %{x:.4g} km/h<extra></extra>",
+      });
+    });
+    // Hopf points of straight running (amplitude 0)
+    ["excluded", "included"].forEach((fr) => {
+      const hp = (r.hopf_points || []).filter((h) => h.friction === fr && h.speed_kmh >= vlo && h.speed_kmh <= vhi);
+      if (!hp.length) return;
+      data.push({
+        type: "scatter", mode: "markers", x: hp.map((h) => h.speed_kmh), y: hp.map(() => 0), xaxis: "x", yaxis: ya,
+        name: "Hopf, friction " + fr, legendgroup: "hopf-" + fr, showlegend: once("hopf-" + fr),
+        customdata: hp.map((h) => [h.frequency_hz, h.direction.replace(/_/g, " "), h.kind || "?"]),
+        marker: { symbol: fr === "excluded" ? "diamond" : "diamond-open", size: 11, color: "#2b8a3e", line: { width: 1.5, color: "#2b8a3e" } },
+        hovertemplate: "Hopf (friction " + fr + ") %{x:.4g} km/h<br>%{customdata[0]:.3g} Hz, %{customdata[1]}, %{customdata[2]}<extra></extra>",
+        cliponaxis: false,
+      });
+    });
+    shapes.push(...shade(r.coexistence_kmh, ya, 0));
+    layout[ykey(k)] = axisStyle({ domain: doms[k], title: { text: "amplitude (deg)" }, rangemode: "tozero", anchor: "x" });
+    annotations.push({
+      xref: "paper", yref: ya + " domain", x: 0, y: 1.02, xanchor: "left", yanchor: "bottom", showarrow: false,
+      text: "<b>" + axleLabel(axle) + "</b>  largest wheel  ·  coexistence " + intervalsText(r.coexistence_kmh),
+    });
+  });
+  // trigger threshold: smallest disturbance that starts shimmy (saddle-cycle amplitude)
+  const kt = groups.length;
+  const thr = r.trigger_threshold_deg || [];
+  groups.forEach(([axle, ws], g) => {
+    data.push({
+      type: "scatter", mode: "lines", x: thr.map((t) => t.speed_kmh), y: thr.map((t) => axleAmp(Object.fromEntries(ws.map((w) => [w, t[w + "_deg"]])), ws)),
+      xaxis: "x", yaxis: yname(kt), name: "trigger threshold, " + axleLabel(axle), legendgroup: "thr-" + axle,
+      line: { color: ["#862e9c", "#0b7285", "#5c940d", "#c2255c"][g % 4], width: 2 },
+      hovertemplate: "trigger, " + axleLabel(axle) + "<br>%{x:.4g} km/h: %{y:.4g}°<extra></extra>",
+    });
+  });
+  layout[ykey(kt)] = axisStyle({ domain: doms[kt], title: { text: "threshold (deg)" }, rangemode: "tozero", anchor: "x" });
+  annotations.push({
+    xref: "paper", yref: yname(kt) + " domain", x: 0, y: 1.02, xanchor: "left", yanchor: "bottom", showarrow: false,
+    text: "<b>Trigger threshold</b>" + (thr.length ? "" : " (none in range)"),
+  });
+  layout.xaxis = axisStyle({ title: { text: "speed (km/h)" }, anchor: yname(kt), range: [vlo, vhi] });
+  layout.shapes = shapes;
+  layout.annotations = annotations;
+  return { data, layout };
+}
+export function analysisCaption(res) {
+  const r = res.result;
+  const h = (r.hopf_points || []).filter((p) => p.friction === "excluded").map((p) => num(p.speed_kmh, 4));
+  return muLabel(r.mu) + ", " + num(r.speed_range_kmh[0], 4) + "–" + num(r.speed_range_kmh[1], 4) + " km/h. Folds at " +
+    ((r.folds_kmh || []).map((v) => num(v, 4)).join(", ") || "none") + " km/h; Hopf (friction excluded) at " +
+    (h.join(", ") || "none") + " km/h. Stable solid, unstable dashed; amplitude of the largest wheel per axle; shaded: coexistence. " +
+    "Trigger threshold: smallest kingpin disturbance that starts shimmy. Status " + r.status + (r.message ? ": " + r.message : "") + ".";
+}
