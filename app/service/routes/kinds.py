@@ -84,24 +84,37 @@ def submit_job(kind: JobKind, body: Any, manager: JobManager) -> JSONResponse:
     return accepted(manager.submit(kind.name, checked(kind, body)))
 
 
-def _always_job_route(router: APIRouter, kind: JobKind) -> None:
-    RequestModel = kind.request_model
-    body_desc = f"The {kind.name} request; see the schema for units and ranges."
+def _body(kind: JobKind) -> Any:
+    """The endpoint's body parameter type: the kind's request model."""
+    desc = f"The {kind.name} request; see the schema for units and ranges."
+    return Annotated[kind.request_model, Body(description=desc)]
 
-    def submit(
-        body: Annotated[RequestModel, Body(description=body_desc)], manager: ManagerDep
-    ) -> JSONResponse:
-        return submit_job(kind, body, manager)
 
+def _add_route(router: APIRouter, kind: JobKind, endpoint: Any, how: str, **kw: Any) -> None:
+    """The kind's POST route; ``how`` (sync or job) is appended to the kind's description."""
     router.add_api_route(
         kind.path,
-        submit,
+        endpoint,
         methods=["POST"],
         name=kind.operation_id,
         tags=[kind.tag],
         summary=kind.summary,
-        description=kind.description
-        + "\n\nAlways a job: 202 Accepted, `Location: /v1/jobs/{id}`, body: the job status.",
+        description=kind.description + "\n\n" + how,
+        **kw,
+    )
+
+
+def _always_job_route(router: APIRouter, kind: JobKind) -> None:
+    KindBody = _body(kind)
+
+    def submit(body: KindBody, manager: ManagerDep) -> JSONResponse:
+        return submit_job(kind, body, manager)
+
+    _add_route(
+        router,
+        kind,
+        submit,
+        "Always a job: 202 Accepted, `Location: /v1/jobs/{id}`, body: the job status.",
         status_code=202,
         response_model=JobStatus,
         responses={
@@ -115,25 +128,16 @@ def _always_job_route(router: APIRouter, kind: JobKind) -> None:
 
 
 def _sync_or_job_route(router: APIRouter, kind: JobKind, limit: int) -> None:
-    RequestModel = kind.request_model
-    body_desc = f"The {kind.name} request; see the schema for units and ranges."
+    KindBody = _body(kind)
 
-    async def submit(
-        body: Annotated[RequestModel, Body(description=body_desc)],
-        service: ServiceDep,
-        prefer: Prefer = None,
-    ) -> Any:
+    async def submit(body: KindBody, service: ServiceDep, prefer: Prefer = None) -> Any:
         return await sync_or_job(kind, body, prefer, service)
 
-    router.add_api_route(
-        kind.path,
+    _add_route(
+        router,
+        kind,
         submit,
-        methods=["POST"],
-        name=kind.operation_id,
-        tags=[kind.tag],
-        summary=kind.summary,
-        description=kind.description
-        + f"\n\n**Synchronous or job:** requests of at most {limit} {kind.cost_unit} are "
+        f"**Synchronous or job:** requests of at most {limit} {kind.cost_unit} are "
         "answered synchronously: 200 with the result. Larger ones, or any request with "
         "`Prefer: respond-async`, are queued as a job: 202 Accepted, `Location: /v1/jobs/{id}`, "
         "body: the job status; the result is then at `GET /v1/jobs/{id}/result`. A synchronous "

@@ -11,83 +11,12 @@ field descriptions and units are in :mod:`app.service.field_docs`. The public na
 submodules are re-exported here.
 """
 
-from .catalogue import Limits, ModelInfo, ModelList, ParameterInfo
-from .common import (
-    DEG_UNIT,
-    KMH_UNIT,
-    OUT,
-    STRICT,
-    X_UNIT,
-    ErrorResponse,
-    FieldError,
-    ValidationErrorResponse,
-    camel,
-    edge_unit,
-    unit_extra,
-)
-from .health import ExecutorInfo, Health, SyncInfo
-from .jobs import JobError, JobEvent, JobLinks, JobPage, JobStateLit, JobStatus, job_result_type
-from .requests import (
-    EXCITATION_MAX_DEG,
-    MAX_CASES,
-    MAX_EXCITATIONS,
-    MIN_STEP_KMH,
-    SPEED_MAX_KMH,
-    SpeedRange,
-    cases_cap,
-    common_fields,
-    count_speeds,
-    dump_request,
-    excitations_field,
-    mu_type,
-    parameters_model,
-    request_union,
-    resolve,
-    speeds_field,
-    speeds_of,
-)
+# Re-exports: the public names of the submodules (each module's __all__).
+from . import catalogue, common, health, jobs, requests
+from .catalogue import *  # noqa: F403
+from .common import *  # noqa: F403
+from .health import *  # noqa: F403
+from .jobs import *  # noqa: F403
+from .requests import *  # noqa: F403
 
-__all__ = [
-    "MAX_CASES",
-    "SPEED_MAX_KMH",
-    "EXCITATION_MAX_DEG",
-    "MAX_EXCITATIONS",
-    "MIN_STEP_KMH",
-    "SpeedRange",
-    "parameters_model",
-    "request_union",
-    "common_fields",
-    "speeds_field",
-    "excitations_field",
-    "speeds_of",
-    "count_speeds",
-    "cases_cap",
-    "mu_type",
-    "resolve",
-    "dump_request",
-    "STRICT",
-    "OUT",
-    "X_UNIT",
-    "KMH_UNIT",
-    "DEG_UNIT",
-    "camel",
-    "edge_unit",
-    "unit_extra",
-    "ErrorResponse",
-    "FieldError",
-    "ValidationErrorResponse",
-    "JobStateLit",
-    "JobError",
-    "JobLinks",
-    "JobStatus",
-    "JobPage",
-    "JobEvent",
-    "job_result_type",
-    "ParameterInfo",
-    "ModelInfo",
-    "ModelList",
-    "Limits",
-    "ExecutorInfo",
-    "SyncInfo",
-    "Health",
-]
+__all__ = [*requests.__all__, *common.__all__, *jobs.__all__, *catalogue.__all__, *health.__all__]
