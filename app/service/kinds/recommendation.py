@@ -218,6 +218,7 @@ def _fields(model) -> dict[str, Any]:
             Field(
                 description=("Operating speed range. Unit: km/h. Example: {'lo': 5, 'hi': 100}."),
                 examples=[{"lo": 5.0, "hi": 100.0}],
+                json_schema_extra=unit_extra(KMH_UNIT),
             ),
         ),
         "options": (
