@@ -1,7 +1,7 @@
 /* Shimmy design form: validation, requests, jobs and results (ES modules, no build step).
  *
  * Every input carries the API's own constraints as data-* attributes (rendered from
- * GET /v1/models and the OpenAPI request schemas): data-field (the API's field name, as in a
+ * the model catalogue and the OpenAPI request schemas): data-field (the API's field name, as in a
  * 422 answer), data-min / data-max (+ data-exclusive-*), data-integer, data-default, data-unit.
  * Nothing is sent while a field is invalid; a 422 from the server is shown next to its field.
  * Route paths and the terminal job states come from the page (#shimmy-api), rendered from the

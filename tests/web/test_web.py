@@ -3,6 +3,7 @@ request schemas, stays out of the OpenAPI document, and serves every asset itsel
 
 from __future__ import annotations
 
+import json
 import re
 from html.parser import HTMLParser
 
@@ -182,3 +183,43 @@ def test_job_link_and_model_query(client):
     assert '<option value="whole_vehicle_7dof" selected>' in r.text
     bad = client.get("/", params={"job": "<script>"})
     assert bad.status_code == 200 and "<script>alert" not in bad.text and '"job": null' in bad.text
+
+
+def test_units_of_the_run_controls_are_the_schema_units(client):
+    comp = client.get("/openapi.json").json()["components"]["schemas"]
+    page = parse(client.get("/").text)
+    goals = comp["OptimizerGoals"]["properties"]
+    for key, prop in goals.items():
+        if f"goal-{key}" in page.inputs and prop.get("type") in ("number", "integer"):
+            assert page.inputs[f"goal-{key}"]["data-unit"] == prop.get("x-unit", ""), key
+    assert page.inputs["goal-margin_required"]["data-unit"] == "1/s"  # no unit in its name
+    speed = comp["SpeedRange"]["properties"]["step"]["x-unit"]
+    assert page.inputs["speed-step"]["data-unit"] == speed == "km/h"
+    exc = comp["DualAxle9dofSweepRequest"]["properties"]["excitations_deg"]["x-unit"]
+    assert page.inputs["excitations"]["data-unit"] == exc == "deg"
+
+
+def test_the_script_gets_routes_and_job_states_from_the_page(client):
+    html = client.get("/").text
+    m = re.search(r'<script type="application/json" id="shimmy-api">(.*?)</script>', html, re.S)
+    api = json.loads(m.group(1))
+    doc = client.get("/openapi.json").json()["paths"]
+    for kind in ("sweep", "analysis", "recommendation"):
+        assert "post" in doc[api["kinds"][kind]], kind
+    for route, method in (
+        ("status", "get"),
+        ("result", "get"),
+        ("events", "get"),
+        ("cancel", "delete"),
+    ):
+        assert method in doc[api["jobs"][route]], route
+    job = "3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b"
+    assert client.get(api["jobs"]["status"].replace("{job_id}", job)).status_code == 404
+    assert client.get(api["form"]).status_code == 200
+    states = doc["/v1/jobs"]["get"]["parameters"][2]["schema"]["anyOf"][0]["enum"]
+    assert set(api["terminal_states"]) < set(states) and "running" not in api["terminal_states"]
+    # the scripts carry no copies of their own: no API paths, no list of terminal states
+    for p in STATIC_DIR.glob("*.js"):
+        text = p.read_text()
+        assert "/v1/" not in text, p.name
+        assert not re.search(r'"done",\s*"failed"', text), p.name
