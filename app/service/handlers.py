@@ -17,8 +17,9 @@ import sqlalchemy as sa
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from fastapi.routing import iter_route_contexts
 from starlette.exceptions import HTTPException as StarletteHTTPException
-from starlette.routing import Match
+from starlette.routing import compile_path
 
 from dynamics import ParameterError, list_models
 
@@ -74,10 +75,11 @@ def _clean_errors(errors: list[dict], model_names: set[str]) -> list[dict]:
 
 
 def _allowed_methods(request: Request) -> list[str]:
+    """Every method of the request's path, over all routes (included routers' too)."""
     methods: set[str] = set()
-    for route in request.app.router.routes:
-        match, _ = route.matches(request.scope)
-        if match != Match.NONE and getattr(route, "methods", None):
+    for route in iter_route_contexts(request.app.routes):
+        regex, _, _ = compile_path(route.path)
+        if regex.match(request.scope["path"]) and getattr(route, "methods", None):
             methods |= set(route.methods)
     return sorted(methods)
 

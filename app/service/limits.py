@@ -107,9 +107,10 @@ class SyncTimeout(Exception):  # noqa: N818
 
 
 class SyncRunner:
-    """Bounded synchronous computations; see the module docstring."""
+    """Bounded synchronous computations; see the module docstring. slots, queue and timeout_s
+    (s; 0: none) come from the settings (SHIMMY_SYNC_SLOTS, _QUEUE, _TIMEOUT_S)."""
 
-    def __init__(self, slots: int = 2, queue: int = 32, timeout_s: float = 30.0) -> None:
+    def __init__(self, slots: int, queue: int, timeout_s: float) -> None:
         self.slots = max(1, int(slots))
         self.queue = max(0, int(queue))
         self.timeout_s = float(timeout_s)

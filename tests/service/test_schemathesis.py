@@ -17,6 +17,7 @@ from collections import Counter
 import pytest
 
 schemathesis = pytest.importorskip("schemathesis")
+from fastapi.routing import iter_route_contexts  # noqa: E402
 from hypothesis import HealthCheck, seed, settings  # noqa: E402
 
 from app.service import Settings, create_app  # noqa: E402
@@ -80,14 +81,14 @@ def report_cases(request):
 def test_schema_covers_every_route():
     """The fuzzed schema has every API operation of the app (nothing hidden from fuzzing)."""
     ops = {o.ok().label for o in schema.get_all_operations()}
-    routes = {
+    routes = {  # included routers' routes too (FastAPI keeps them behind the router)
         f"{m} {r.path}"
-        for r in app.routes
+        for r in iter_route_contexts(app.routes)
         if getattr(r, "include_in_schema", False)
         for m in r.methods
         if m != "HEAD"
     }
-    assert routes and routes <= ops, routes - ops
+    assert len(routes) >= 13 and routes <= ops, routes - ops
 
 
 @schema.parametrize()

@@ -523,3 +523,12 @@ def test_result_field_docs_match_the_dataclasses():
         assert set(docs) == names, cls
         assert all("Example" in d for d in field_docs(cls).values()), cls
     assert SweepReport in FIELD_DOCS
+
+
+def test_405_names_every_method_of_the_path(tmp_path):
+    with client(tmp_path) as c:
+        r = c.put("/v1/jobs/" + "0" * 32)
+        assert r.status_code == 405 and r.json()["detail"]
+        assert r.headers["allow"] == "DELETE, GET"  # two routes, one path
+        assert c.put("/v1/sweeps").headers["allow"] == "POST"
+        assert c.post("/healthz").headers["allow"] == "GET"

@@ -17,6 +17,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 
 from dynamics import ParameterError, ShimmyError
+from dynamics.errors import Cancelled
 
 from ..deps import ManagerDep, Service, ServiceDep
 from ..handlers import FieldProblem, param_problem
@@ -55,13 +56,16 @@ def _computation_failed(exc: Exception) -> FieldProblem:
 
 
 def compute(run: Any, request: dict, fields: set[str], cancel_check: Any) -> Any:
-    """The synchronous computation (in a SyncRunner thread); failures answer 422."""
+    """The synchronous computation (in a SyncRunner thread); numerical failures answer 422,
+    a computation stopped at the sync deadline (:class:`Cancelled`) goes back to the runner."""
     try:
         result = run(request, lambda f: None, cancel_check)
         encode_json(result)  # NaN/inf never reach a response
         return result
     except ParameterError as exc:
         raise param_problem(exc, fields) from None
+    except Cancelled:  # stopped at its deadline: the SyncRunner answers 504, not a failure
+        raise
     except (NonFiniteResult, ShimmyError, ArithmeticError, np.linalg.LinAlgError) as exc:
         raise _computation_failed(exc) from None
 
