@@ -35,6 +35,7 @@ from ..responses import (
     job_status,
 )
 from ..schemas import JobEvent, JobPage, JobStatus, job_result_type
+from ..store import JobStore
 
 __all__ = ["router", "registry_router"]
 
@@ -74,7 +75,7 @@ After = Annotated[
 
 
 def job_page(
-    store: StoreDep, limit: int, offset: int, state: str | None, kind: str | None
+    store: JobStore, limit: int, offset: int, state: str | None, kind: str | None
 ) -> JobPage:
     """One page of jobs, newest first, filtered by state and kind."""
     recs, total = store.list(limit, offset, state, kind)
