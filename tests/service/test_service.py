@@ -21,11 +21,11 @@ from fastapi.testclient import TestClient  # noqa: E402
 
 from app.service import Settings, create_app  # noqa: E402
 from app.service.executors import LocalProcessExecutor, ThreadExecutor  # noqa: E402
+from app.service.field_docs import FIELD_DOCS, field_docs  # noqa: E402
 from app.service.jobs import REGISTRY, JobKind, KindRegistry  # noqa: E402
 from app.service.kinds import load as load_kinds  # noqa: E402
 from app.service.kinds import recommendation as rec_kind  # noqa: E402
 from app.service.kinds import sweep as sweep_kind  # noqa: E402
-from app.service.results import FIELD_DOCS, field_docs  # noqa: E402
 from dynamics import get_model, list_models  # noqa: E402
 from dynamics.sweep import MAX_CASES, SweepReport, run_sweep  # noqa: E402
 from tests.support.jobs import (  # noqa: E402
@@ -523,3 +523,12 @@ def test_result_field_docs_match_the_dataclasses():
         assert set(docs) == names, cls
         assert all("Example" in d for d in field_docs(cls).values()), cls
     assert SweepReport in FIELD_DOCS
+
+
+def test_405_names_every_method_of_the_path(tmp_path):
+    with client(tmp_path) as c:
+        r = c.put("/v1/jobs/" + "0" * 32)
+        assert r.status_code == 405 and r.json()["detail"]
+        assert r.headers["allow"] == "DELETE, GET"  # two routes, one path
+        assert c.put("/v1/sweeps").headers["allow"] == "POST"
+        assert c.post("/healthz").headers["allow"] == "GET"

@@ -1,0 +1,22 @@
+"""Pydantic models of the HTTP edge, by what they describe.
+
+* :mod:`.common`: model configs, component names, units as schema data (``x-unit``), errors;
+* :mod:`.requests`: request bodies generated from the models' parameter specs;
+* :mod:`.jobs`: job status, pages, events and the job result union;
+* :mod:`.catalogue`: the model catalogue and the work limits (``GET /v1/models``);
+* :mod:`.health`: liveness and readiness (``GET /healthz``).
+
+Result models are derived from the result dataclasses of the numerics (``SweepReport``); their
+field descriptions and units are in :mod:`app.service.field_docs`. The public names of the
+submodules are re-exported here.
+"""
+
+# Re-exports: the public names of the submodules (each module's __all__).
+from . import catalogue, common, health, jobs, requests
+from .catalogue import *  # noqa: F403
+from .common import *  # noqa: F403
+from .health import *  # noqa: F403
+from .jobs import *  # noqa: F403
+from .requests import *  # noqa: F403
+
+__all__ = [*requests.__all__, *common.__all__, *jobs.__all__, *catalogue.__all__, *health.__all__]
