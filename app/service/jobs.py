@@ -57,7 +57,9 @@ class JobKind:
     cost(request) -> work units (``cost_unit``) decides sync vs job; ``sync_max_cost`` is the
     default threshold (requests of cost <= it are answered synchronously with 200; 0 or
     ``cost=None``: always a job). check(request): semantic validation before anything runs
-    (raise :class:`dynamics.ParameterError`, answered 422 naming the field).
+    (raise :class:`dynamics.ParameterError`, answered 422 naming the field). run_options: the
+    server's run options (``case_max_seconds``, ...) that ``run`` takes as keyword-only
+    arguments; the service binds exactly these.
     """
 
     name: str
@@ -73,6 +75,7 @@ class JobKind:
     sync_max_cost: int = 0
     cost_unit: str = "cases"
     check: Callable[[Any], None] | None = None
+    run_options: tuple[str, ...] = ()
 
     @property
     def always_job(self) -> bool:

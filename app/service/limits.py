@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import asyncio
 import functools
-import inspect
 import json
 import math
 import threading
@@ -200,16 +199,8 @@ class SyncRunner:
             pool.shutdown(wait=False, cancel_futures=True)
 
 
-@functools.cache
-def _accepted(fn: Callable) -> frozenset[str]:
-    try:
-        params = inspect.signature(fn).parameters
-    except (TypeError, ValueError):
-        return frozenset()
-    return frozenset(n for n, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY)
-
-
-def bind_options(fn: Callable, options: dict[str, Any]) -> Callable:
-    """fn with the keyword-only options it accepts bound (a picklable functools.partial)."""
-    kw = {k: v for k, v in options.items() if k in _accepted(fn)}
+def bind_options(fn: Callable, names: tuple[str, ...], options: dict[str, Any]) -> Callable:
+    """fn with the run options it declares (``JobKind.run_options``) bound: a picklable
+    functools.partial, or fn itself when it declares none."""
+    kw = {k: options[k] for k in names if k in options}
     return functools.partial(fn, **kw) if kw else fn

@@ -69,8 +69,8 @@ class Notifier:
 class JobManager:
     """Submits, cancels and resubmits jobs; records what executors report.
 
-    run_options: keyword-only options bound to each kind's job function where its signature
-    accepts them (``case_max_seconds``: the per-case wall-time cap of the simulator).
+    run_options: keyword-only options bound to each kind's job function where the kind declares
+    them in ``JobKind.run_options`` (``case_max_seconds``: the simulator's per-case time cap).
     """
 
     def __init__(
@@ -126,7 +126,7 @@ class JobManager:
                 rec.id, f"job kind {rec.kind!r} is not available in this server", "UnknownKind"
             )
             return
-        fn = bind_options(kind.run, self.run_options)
+        fn = bind_options(kind.run, kind.run_options, self.run_options)
         self.executor.submit(Task(rec.id, rec.kind, fn, rec.request))
 
     def submit(

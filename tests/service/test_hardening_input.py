@@ -366,6 +366,7 @@ def test_the_per_case_wall_time_cap_reaches_the_numerics(tmp_path, monkeypatch):
         name="opts",
         request_model=Empty,
         run=options_job,
+        run_options=("case_max_seconds",),
         result_schema=FakeResult,
         path="/v1/test-opts",
         operation_id="create_opts",

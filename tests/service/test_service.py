@@ -3,14 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib
-import importlib.util
 import json
 import math
 import re
-import sys
 import time
-import types
 from contextlib import contextmanager
 
 import pytest
@@ -23,7 +19,6 @@ from app.service import Settings, create_app  # noqa: E402
 from app.service.executors import LocalProcessExecutor, ThreadExecutor  # noqa: E402
 from app.service.field_docs import FIELD_DOCS, field_docs  # noqa: E402
 from app.service.jobs import REGISTRY, JobKind, KindRegistry  # noqa: E402
-from app.service.kinds import load as load_kinds  # noqa: E402
 from app.service.kinds import recommendation as rec_kind  # noqa: E402
 from app.service.kinds import sweep as sweep_kind  # noqa: E402
 from dynamics import get_model, list_models  # noqa: E402
@@ -33,6 +28,7 @@ from tests.support.jobs import (  # noqa: E402
     FakeResult,
     crashing_job,
     failing_job,
+    fake_analysis_job,
     fake_recommend_job,
     slow_job,
     stubborn_job,
@@ -226,8 +222,7 @@ def test_recommendation_checks_mu_cases_and_bounds(tmp_path):
             json={**body, "mu_cases": [0.8], "speeds_kmh": {"lo": 50, "hi": 40}},
         )
     assert r.status_code == 422
-    if rec_kind._module is not None:  # the optimizer validates case lengths
-        assert r.json()["detail"][0]["field"] == "mu_cases.0"
+    assert r.json()["detail"][0]["field"] == "mu_cases.0"
     assert r2.status_code == 422 and r2.json()["detail"][0]["field"] == "speeds_kmh"
 
 
@@ -305,8 +300,9 @@ def test_numerical_failure_is_a_failed_job_with_reason_not_a_500(tmp_path):
     assert res.status_code == 409 and "continuation did not converge" in res.json()["detail"]
 
 
-def test_analysis_kind_registers_itself_when_dynamics_analysis_exists(tmp_path, monkeypatch):
-    """The guarded import: a (fake) dynamics.analysis makes POST /v1/analyses appear."""
+def test_a_kind_built_on_another_run_function_serves_its_route_and_schema(tmp_path):
+    """make_kind takes the numerics as arguments: a fake run function and result type give
+    POST /v1/analyses with that result schema, synchronous and as a job."""
     from app.service.kinds import analysis as analysis_kind
 
     @dataclasses.dataclass
@@ -317,44 +313,23 @@ def test_analysis_kind_registers_itself_when_dynamics_analysis_exists(tmp_path, 
         hopf_speeds_kmh: list[float]
         n_speeds: int
 
-        def to_dict(self):
-            return dataclasses.asdict(self)
-
-    def run_analysis(model, ps, speeds_kmh, mu=None, fold_params=(), progress=None):
-        for k in range(3):
-            progress((k + 1) / 3)
-        return StabilityReport(model.name, [speeds_kmh[0]], len(speeds_kmh))
-
-    run_analysis.__annotations__["return"] = StabilityReport
-    fake = types.ModuleType("dynamics.analysis")
-    fake.StabilityReport = StabilityReport
-    fake.run_analysis = run_analysis
-    real = REGISTRY.get("analysis")
-    REGISTRY.unregister("analysis")
-    monkeypatch.setitem(sys.modules, "dynamics.analysis", fake)
-    try:
-        importlib.reload(analysis_kind)
-        assert "analysis" in REGISTRY and REGISTRY["analysis"].result_schema is StabilityReport
-        with client(tmp_path, kinds=load_kinds()) as c:
-            ok = c.post("/v1/analyses", json={"model": DUAL, "speeds_kmh": [40.0, 50.0]})
-            job = c.post(
-                "/v1/analyses",
-                json={"model": DUAL, "speeds_kmh": [40.0, 50, 60], "fold_params": ["caster_deg"]},
-            )
-            st = wait_state(c, job.json()["id"])
-            res = c.get(f"/v1/jobs/{st['id']}/result").json()
-            spec = c.get("/openapi.json").json()
-        assert ok.status_code == 200 and ok.json()["hopf_speeds_kmh"] == [40.0]
-        assert job.status_code == 202 and st["state"] == "done"
-        assert res["result"] == {"model": DUAL, "hopf_speeds_kmh": [40.0], "n_speeds": 3}
-        assert spec["paths"]["/v1/analyses"]["post"]["operationId"] == "create_analysis"
-    finally:
-        REGISTRY.unregister("analysis")
-        monkeypatch.undo()
-        importlib.reload(analysis_kind)
-        if real is not None and "analysis" not in REGISTRY:
-            REGISTRY.register(real)
-    assert ("analysis" in REGISTRY) == (importlib.util.find_spec("dynamics.analysis") is not None)
+    reg = KindRegistry(
+        [REGISTRY["sweep"], analysis_kind.make_kind(fake_analysis_job, StabilityReport)]
+    )
+    with client(tmp_path, kinds=reg) as c:
+        ok = c.post("/v1/analyses", json={"model": DUAL, "speeds_kmh": [40.0, 50.0]})
+        job = c.post(
+            "/v1/analyses",
+            json={"model": DUAL, "speeds_kmh": [40.0, 50, 60], "fold_params": ["caster_deg"]},
+        )
+        st = wait_state(c, job.json()["id"])
+        res = c.get(f"/v1/jobs/{st['id']}/result").json()
+        spec = c.get("/openapi.json").json()
+    assert ok.status_code == 200 and ok.json()["hopf_speeds_kmh"] == [40.0]
+    assert job.status_code == 202 and st["state"] == "done"
+    assert res["result"] == {"model": DUAL, "hopf_speeds_kmh": [40.0], "n_speeds": 3}
+    assert spec["paths"]["/v1/analyses"]["post"]["operationId"] == "create_analysis"
+    assert "StabilityReport" in spec["components"]["schemas"]
 
 
 # ----------------------------------------------------------------------------- events

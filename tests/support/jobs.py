@@ -77,3 +77,16 @@ def fake_recommend_job(request: dict, progress, cancel_check) -> dict:
         mu = [float(case)] if isinstance(case, (int, float)) else [float(c) for c in case]
         out.append({"mu": mu, "status": "ok", "recommended": {"caster_deg": 1.5}})
     return {"recommendations": out}
+
+
+def fake_analysis_job(request: dict, progress, cancel_check) -> dict:
+    """A stability report in three progress steps: the first speed as its only 'Hopf speed'."""
+    cb = cancellable(progress, cancel_check)
+    for k in range(3):
+        cb((k + 1) / 3)
+    speeds = request["speeds_kmh"]
+    return {
+        "model": request["model"],
+        "hopf_speeds_kmh": [float(speeds[0])],
+        "n_speeds": len(speeds),
+    }

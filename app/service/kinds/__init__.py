@@ -1,9 +1,9 @@
 """Built-in job kinds. Each module registers its kind in :data:`app.service.jobs.REGISTRY`
-when the numerics it wraps exist (guarded import of the exact module, like app/cli.py):
+when imported:
 
-* :mod:`.sweep` — ``dynamics.sweep.run_sweep`` (always present),
-* :mod:`.analysis` — ``dynamics.analysis.run_analysis`` (registers once that module exists),
-* :mod:`.recommendation` — ``optimizer.recommend`` (registers once it exists),
+* :mod:`.sweep` — ``dynamics.sweep.run_sweep``,
+* :mod:`.analysis` — ``dynamics.analysis.run_analysis``,
+* :mod:`.recommendation` — ``optimizer.recommend``,
 * :mod:`.map` — ``dynamics.maps.run_map`` (design-space maps, always a job).
 """
 

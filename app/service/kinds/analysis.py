@@ -1,29 +1,20 @@
 """Job kind "analysis": the stability report (dynamics.analysis.run_analysis).
 
-Registers itself once ``dynamics.analysis`` exists (guarded import of that exact module).
-API: ``run_analysis(model, ps, speeds_kmh, mu=None, fold_params=(), progress=None) ->
-AnalysisReport`` (a dataclass with ``to_dict()``); the result schema is the dataclass named by
-its return annotation. Cost: continuations (1 + one per fold curve); reports without fold
-curves answer synchronously.
+Wraps ``run_analysis(model, ps, speeds_kmh, mu=None, fold_params=(), progress=None) ->
+AnalysisReport`` (a dataclass with ``to_dict()``, the result schema). Cost: continuations
+(1 + one per fold curve); reports without fold curves answer synchronously.
 """
 
 from __future__ import annotations
 
-import importlib
-import typing
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, TypeAdapter, field_validator
 
+from dynamics.analysis import AnalysisReport, run_analysis
+
 from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
 from ..schemas import count_speeds, request_union, resolve, speeds_field, speeds_of
-
-try:
-    _analysis: Any = importlib.import_module("dynamics.analysis")
-except ModuleNotFoundError as exc:
-    if exc.name != "dynamics.analysis":
-        raise
-    _analysis = None
 
 __all__ = ["AnalysisRequest", "run", "cost", "check", "make_kind", "SYNC_MAX_CONTINUATIONS"]
 
@@ -77,8 +68,6 @@ _ADAPTER: TypeAdapter = TypeAdapter(AnalysisRequest)
 
 def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) -> dict:
     """Job function: validated request dict -> ``AnalysisReport.to_dict()``."""
-    from dynamics.analysis import run_analysis
-
     req = _ADAPTER.validate_python(request)
     model, ps, mu = resolve(req)
     kw: dict[str, Any] = {"mu": mu, "progress": cancellable(progress, cancel_check)}
@@ -97,18 +86,7 @@ def check(req: Any) -> None:
     resolve(req)
 
 
-def result_schema_of(module: Any) -> Any:
-    """The report dataclass: the return annotation of run_analysis (AnalysisReport)."""
-    try:
-        schema = typing.get_type_hints(module.run_analysis).get("return")
-    except NameError:
-        schema = None
-    if schema is None:
-        schema = getattr(module, "StabilityReport", None) or module.AnalysisReport
-    return schema
-
-
-def make_kind(run=run, result_schema: Any = None) -> JobKind:
+def make_kind(run=run, result_schema: Any = AnalysisReport) -> JobKind:
     """The analysis kind (tests pass a fake run function and result schema)."""
     return JobKind(
         name="analysis",
@@ -131,4 +109,4 @@ def make_kind(run=run, result_schema: Any = None) -> JobKind:
     )
 
 
-KIND = register_kind(make_kind(run, result_schema_of(_analysis))) if _analysis else None
+KIND = register_kind(make_kind())

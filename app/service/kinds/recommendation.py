@@ -1,24 +1,21 @@
 """Job kind "recommendation": design recommendations from the optimizer (always a job).
 
-Registers itself once ``optimizer.recommend`` exists (guarded import of that exact module).
-Wraps ``recommend(model, ps, mu_cases, bounds=None, speeds_kmh=(lo, hi), options=None,
-progress=None, seed=0) -> list[Recommendation]``; only the keyword arguments its signature
-accepts are passed. The result is ``{"recommendations": [Recommendation.to_dict(), ...]}``; its
-schema is derived from the function's return annotation (``list[Recommendation]``).
+Wraps ``optimizer.recommend(model, ps, mu_cases, bounds=None, speeds_kmh=(lo, hi), options=None,
+progress=None, seed=0) -> list[Recommendation]``. The result is ``{"recommendations":
+[Recommendation.to_dict(), ...]}``.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import importlib
-import inspect
-import typing
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field, TypeAdapter, create_model, model_validator
 
 from dynamics import get_model
 from dynamics.errors import ParameterError
+from optimizer import Recommendation, recommend
+from optimizer.options import make_options
+from optimizer.space import build_space, mu_case
 
 from ..field_docs import dataclasses_of, declare_units
 from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
@@ -35,23 +32,10 @@ from ..schemas import (
     unit_extra,
 )
 
-__all__ = ["RecommendationRequest", "run", "check", "make_kind", "find_recommend"]
+__all__ = ["RecommendationRequest", "run", "check", "make_kind"]
 
 MAX_MU_CASES = 16
 MAX_SAMPLES = 512
-
-try:
-    _module: Any = importlib.import_module("optimizer.recommend")
-except ModuleNotFoundError as exc:
-    if exc.name != "optimizer.recommend":
-        raise
-    _module = None
-
-
-def find_recommend() -> Any:
-    """``optimizer.recommend.recommend``, or None while the optimizer does not exist."""
-    fn = getattr(_module, "recommend", None) if _module is not None else None
-    return fn if callable(fn) else None
 
 
 class OperatingRange(BaseModel):
@@ -279,29 +263,15 @@ def _args(req: Any) -> tuple[Any, Any, dict]:
 
 def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) -> dict:
     """Job function: validated request dict -> {"recommendations": [...]}."""
-    recommend = find_recommend()
-    if recommend is None:
-        raise RuntimeError("optimizer.recommend is not available")
     req = _ADAPTER.validate_python(request)
     model, ps, kw = _args(req)
     kw["progress"] = cancellable(progress, cancel_check)
-    accepted = inspect.signature(recommend).parameters
-    recs = recommend(model, ps, **{k: v for k, v in kw.items() if k in accepted})
-    return {
-        "recommendations": [
-            r.to_dict() if hasattr(r, "to_dict") else dataclasses.asdict(r) for r in recs
-        ]
-    }
+    return {"recommendations": [r.to_dict() for r in recommend(model, ps, **kw)]}
 
 
 def check(req: Any) -> None:
     """Validate what the schema cannot (mu case lengths, design box) before queueing."""
     model, ps, kw = _args(req)
-    try:
-        from optimizer.options import make_options
-        from optimizer.space import build_space, mu_case
-    except ModuleNotFoundError:
-        return
     for i, case in enumerate(req.mu_cases):
         try:
             mu_case(get_model(req.model), case)
@@ -333,17 +303,6 @@ def result_model(item: Any) -> Any:
             ),
         ),
     )
-
-
-def _item_type(fn: Any) -> Any:
-    ret = typing.get_type_hints(fn).get("return")
-    args = typing.get_args(ret)
-    if ret is None or typing.get_origin(ret) is not list or not args:
-        raise TypeError(
-            "optimizer.recommend must be annotated '-> list[<dataclass>]' so the "
-            "service can derive its response schema"
-        )
-    return args[0]
 
 
 #: Units of the optimizer's result fields (optimizer/result.py states them in its docstrings),
@@ -386,7 +345,7 @@ RESULT_UNITS: dict[str, dict[str, str]] = {
 }
 
 
-def make_kind(run=run, item_schema: Any = None) -> JobKind:
+def make_kind(run=run, item_schema: Any = Recommendation) -> JobKind:
     """The recommendation kind (tests pass a fake run function and item type)."""
     for cls in dataclasses_of([item_schema]):
         if cls.__name__ in RESULT_UNITS:
@@ -410,5 +369,4 @@ def make_kind(run=run, item_schema: Any = None) -> JobKind:
     )
 
 
-_recommend = find_recommend()
-KIND = register_kind(make_kind(run, _item_type(_recommend))) if _recommend else None
+KIND = register_kind(make_kind())

@@ -82,6 +82,7 @@ KIND = register_kind(
         name="sweep",
         request_model=SweepRequest,
         run=run,
+        run_options=("case_max_seconds",),
         result_schema=SweepReport,
         path="/v1/sweeps",
         operation_id="create_sweep",

@@ -77,7 +77,7 @@ async def sync_or_job(kind: JobKind, body: Any, prefer: str | None, service: Ser
     wants_async = prefer is not None and "respond-async" in prefer.lower()
     limit = service.sync_limits[kind.name]
     if kind.cost is not None and kind.cost(body) <= limit and not wants_async:
-        run = bind_options(kind.run, service.run_options)
+        run = bind_options(kind.run, kind.run_options, service.run_options)
         fields = set(type(body).model_fields)
         return await service.sync.run(lambda cancel: compute(run, request, fields, cancel))
     return accepted(await run_in_threadpool(service.manager.submit, kind.name, request))
