@@ -8,6 +8,7 @@ seed. Every result carries ``status``/``message``; failures are never exceptions
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 
@@ -53,44 +54,31 @@ def shoot(
     """
     p = model.pvec(ps, speed)
     x0 = np.asarray(x0, dtype=float)
+    fail = partial(failed_orbit, model, speed)  # (T, x, status, message, iterations, residual)
     if x0.shape != (model.nx,) or not np.all(np.isfinite(x0)):
-        return failed_orbit(
-            model, speed, period_s, x0, ORBIT_BAD_SEED, "bad seed: x0 not finite/shape"
-        )
+        return fail(period_s, x0, ORBIT_BAD_SEED, "bad seed: x0 not finite/shape")
     if not (math.isfinite(period_s) and period_s > 0):
-        return failed_orbit(model, speed, 0.0, x0, ORBIT_BAD_SEED, "bad seed: period must be > 0")
+        return fail(0.0, x0, ORBIT_BAD_SEED, "bad seed: period must be > 0")
     sh = get_shooter(model)
     m = sh.segments_for(period_s)
     if scale is None:
         _, Xs, _ = sh.trajectory(x0, period_s, p, m)
         if not np.all(np.isfinite(Xs)):
-            return failed_orbit(
-                model,
-                speed,
-                period_s,
-                x0,
-                ORBIT_BAD_SEED,
-                "bad seed: integration of the seed is non-finite",
-            )
+            msg = "bad seed: integration of the seed is non-finite"
+            return fail(period_s, x0, ORBIT_BAD_SEED, msg)
         scale = orbit_scale(Xs)
     sys_ = ShootingSystem(sh, scale, period_s)
     W = sys_.W
     nx = model.nx
     nrm = sys_.anchor(W * x0, p, x=x0)
     if not nrm > equilibrium_tol:
-        return failed_orbit(
-            model,
-            speed,
-            period_s,
-            x0,
-            ORBIT_BAD_SEED,
-            "bad seed: the seed is an equilibrium (vector field ≈ 0)",
-        )
+        msg = "bad seed: the seed is an equilibrium (vector field ≈ 0)"
+        return fail(period_s, x0, ORBIT_BAD_SEED, msg)
     xi, T = sys_.xi_ref.copy(), float(period_s)
     r = sys_.residual(xi, T, p)
     rn = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else math.inf
     if not math.isfinite(rn):
-        return failed_orbit(model, speed, T, x0, ORBIT_BAD_SEED, "bad seed: integration non-finite")
+        return fail(T, x0, ORBIT_BAD_SEED, "bad seed: integration non-finite")
     M = None
     it = 0
     last_step = math.inf
@@ -99,16 +87,8 @@ def shoot(
         try:
             du = -np.linalg.solve(A, r)
         except np.linalg.LinAlgError:
-            return failed_orbit(
-                model,
-                speed,
-                T,
-                xi / W,
-                ORBIT_DIVERGED,
-                f"singular shooting Jacobian at iteration {it}",
-                it,
-                rn,
-            )
+            msg = f"singular shooting Jacobian at iteration {it}"
+            return fail(T, xi / W, ORBIT_DIVERGED, msg, it, rn)
         lam = 1.0
         for _ in range(8):
             T_new = T + lam * du[nx]
@@ -119,16 +99,8 @@ def shoot(
                     break
             lam *= 0.5
         else:
-            return failed_orbit(
-                model,
-                speed,
-                T,
-                xi / W,
-                ORBIT_DIVERGED,
-                f"Newton step rejected at iteration {it} (residual {rn:.2e})",
-                it,
-                rn,
-            )
+            msg = f"Newton step rejected at iteration {it} (residual {rn:.2e})"
+            return fail(T, xi / W, ORBIT_DIVERGED, msg, it, rn)
         xi, T, r, rn = xi + lam * du[:nx], T_new, r_new, rn_new
         last_step = lam * float(np.max(np.abs(du)))
         if rn < tol:
@@ -139,44 +111,18 @@ def shoot(
                     continue
             break
     else:
-        return failed_orbit(
-            model,
-            speed,
-            T,
-            xi / W,
-            ORBIT_MAX_ITER,
-            f"no convergence in {max_iter} iterations (residual {rn:.2e})",
-            it,
-            rn,
-        )
+        msg = f"no convergence in {max_iter} iterations (residual {rn:.2e})"
+        return fail(T, xi / W, ORBIT_MAX_ITER, msg, it, rn)
     x_sol = xi / W
     fs = np.linalg.norm(W * sh.rhs(x_sol, p))
     if fs < equilibrium_tol * max(1.0, nrm) or T < 1e-6:
-        return failed_orbit(
-            model,
-            speed,
-            T,
-            x_sol,
-            ORBIT_EQUILIBRIUM,
-            "collapsed to an equilibrium (vector field ≈ 0 on the solution)",
-            it,
-            rn,
-        )
+        msg = "collapsed to an equilibrium (vector field ≈ 0 on the solution)"
+        return fail(T, x_sol, ORBIT_EQUILIBRIUM, msg, it, rn)
     m = sys_.m
     T_min = _first_return(sh, x_sol, T, p, m, scale)
     if T_min is not None and allow_cover_fix:
-        orb = shoot(
-            model,
-            ps,
-            speed,
-            x_sol,
-            T_min,
-            tol,
-            max_iter,
-            scale,
-            equilibrium_tol,
-            allow_cover_fix=False,
-        )
+        args = (tol, max_iter, scale, equilibrium_tol)
+        orb = shoot(model, ps, speed, x_sol, T_min, *args, allow_cover_fix=False)
         if orb.converged:
             orb.message = f"converged (seed period {T:.4g} s was a {T / T_min:.0f}-fold cover)"
             return orb
@@ -223,12 +169,6 @@ def find_orbit(
     """Attracting cycle reached from an initial excitation: simulation seed, then shooting."""
     seed = seed_from_simulation(model, ps, speed, excitation_rad, t_settle, t_record)
     if not seed.ok:
-        return failed_orbit(
-            model,
-            speed,
-            seed.period_s,
-            seed.x0,
-            ORBIT_BAD_SEED,
-            f"no seed from simulation: {seed.message}",
-        )
+        msg = f"no seed from simulation: {seed.message}"
+        return failed_orbit(model, speed, seed.period_s, seed.x0, ORBIT_BAD_SEED, msg)
     return shoot(model, ps, speed, seed.x0, seed.period_s, tol=tol)

@@ -17,15 +17,15 @@ from .floquet import floquet_multipliers, orbit_amplitude
 from .shooter import Shooter
 
 __all__ = [
-    "ORBIT_CONVERGED",
-    "ORBIT_MAX_ITER",
-    "ORBIT_DIVERGED",
-    "ORBIT_EQUILIBRIUM",
-    "ORBIT_BAD_SEED",
-    "ORBIT_STATUSES",
-    "PeriodicOrbit",
     "converged_orbit",
     "failed_orbit",
+    "ORBIT_BAD_SEED",
+    "ORBIT_CONVERGED",
+    "ORBIT_DIVERGED",
+    "ORBIT_EQUILIBRIUM",
+    "ORBIT_MAX_ITER",
+    "ORBIT_STATUSES",
+    "PeriodicOrbit",
 ]
 
 #: Newton converged; the fields describe the orbit.
