@@ -105,7 +105,7 @@ class FoldCurveReport:
     unit: str
     speed_kmh: list[float]
     value: list[float]
-    status: int
+    status: int  # 0 complete, 1 incomplete, 2 failed (continuation.STATUS_CODES)
     message: str
 
 
@@ -266,7 +266,7 @@ def run_analysis(
                     unit,
                     [float(v) for v in fc.speed_kmh],
                     [float(q / factor) for q in fc.value],
-                    int(fc.status),
+                    cont.STATUS_CODES[fc.status],
                     fc.message,
                 )
             )
@@ -288,7 +288,7 @@ def run_analysis(
         fold_curves=curves,
         output_units=units,
         branch_messages=[br.message for br in rep.branches],
-        status="ok" if rep.status == 0 else "partial",
+        status="ok" if rep.status == cont.BRANCH_COMPLETE else "partial",
         message=rep.message,
         parameters=ps.edge_dict(),
         wall_seconds=time.perf_counter() - t0,

@@ -9,6 +9,7 @@ import pytest
 
 from dynamics import KMH, Model, ParamSpec, get_model
 from dynamics.continuation import (
+    BRANCH_COMPLETE,
     BRANCH_INCOMPLETE,
     continue_cycles,
     continue_fold,
@@ -173,7 +174,7 @@ def test_fold_curve_in_speed_and_adhesion(model, report08):
     ps = model.param_set()
     upper = max((s for s in report08.special if s.kind == "LPC"), key=lambda s: s.speed)
     curve = continue_fold(model, ps, upper, "mu", 1 * KMH, 120 * KMH, q_min=0.45, q_max=0.85)
-    assert curve.status == 0, curve.message
+    assert curve.status == BRANCH_COMPLETE, curve.message
     assert "mu boundary" in curve.message
     mu, v = curve.value, curve.speed_kmh
     assert 0.45 < mu.min() < 0.6
