@@ -31,7 +31,7 @@ from .pac import (
     run_both_ways,
     solve_point,
 )
-from .results import BRANCH_COMPLETE, BRANCH_FAILED, BRANCH_INCOMPLETE, Branch
+from .results import BRANCH_COMPLETE, BRANCH_FAILED, BRANCH_INCOMPLETE, Branch, BranchPoint
 from .settings import AMPLITUDE_FLOOR, DEFAULT, TINY, ContinuationSettings
 from .systems import CycleSystem
 
@@ -82,10 +82,12 @@ class _CycleRun(Strategy):
         ratio = np.linalg.norm(z_new[:nx]) / max(np.linalg.norm(cur.z[:nx]), TINY)
         return cos > s.min_secant_cos and 1.0 / s.max_size_ratio < ratio < s.max_size_ratio
 
-    def payload(self, z, M, t):
+    def payload(self, z: np.ndarray, M: np.ndarray, t: np.ndarray) -> BranchPoint:
         return self.cyc.point(z, M, t)
 
-    def stop(self, cur, new, pts, ds):
+    def stop(
+        self, cur: PacPoint, new: PacPoint, pts: list[PacPoint], ds: float
+    ) -> tuple[str, bool, bool] | None:
         s, iv = self.s, self.iv
         amp_now = float(np.max(new.pt.amplitude))
         folded = np.sign(new.t[iv]) != np.sign(cur.t[iv])
@@ -111,16 +113,16 @@ class _CycleRun(Strategy):
             return f"period exceeds {self.period_max:.2f} s at {self._kmh(new.z)}", True, False
         return None
 
-    def lost(self, z):
+    def lost(self, z: np.ndarray) -> str:
         return f"branch lost: corrector failed at {self._kmh(z)}"
 
-    def start_failed(self, z):
+    def start_failed(self, z: np.ndarray) -> str:
         return f"branch lost: Jacobian failed at {self._kmh(z)}"
 
-    def reached(self, k, value, pts):
+    def reached(self, k: int, value: float, pts: list[PacPoint]) -> str:
         return f"reached boundary v = {value / KMH:.2f} km/h"
 
-    def exhausted(self, z, max_points):
+    def exhausted(self, z: np.ndarray, max_points: int) -> str:
         return f"maximum of {max_points} points reached at {self._kmh(z)}"
 
 

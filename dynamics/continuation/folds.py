@@ -77,15 +77,17 @@ class _FoldRun(Strategy):
         self.closure = closure
         self.iv, self.iq = bounds[0].index, bounds[1].index
 
-    def stop(self, cur, new, pts, ds):
+    def stop(
+        self, cur: PacPoint, new: PacPoint, pts: list[PacPoint], ds: float
+    ) -> tuple[str, bool, bool] | None:
         if self.closure is not None and self.closure.closed(new.z, len(pts), ds):
             return "closed curve", True, True
         return None
 
-    def lost(self, z):
+    def lost(self, z: np.ndarray) -> str:
         return f"lost at v = {z[self.iv] / KMH:.2f} km/h, {self.label} = {z[self.iq]:.4g}"
 
-    def reached(self, k, value, pts):
+    def reached(self, k: int, value: float, pts: list[PacPoint]) -> str:
         where = ""
         if pts:
             z = pts[-1].z

@@ -82,11 +82,10 @@ class SpecialPoint(BranchPoint):
     @classmethod
     def of(cls, pt: BranchPoint, index: int, refined: bool, message: str) -> SpecialPoint:
         """Special point from a branch point (arrays copied)."""
-        vals = {
-            f.name: (v.copy() if isinstance(v, np.ndarray) else v)
-            for f in fields(BranchPoint)
-            for v in (getattr(pt, f.name),)
-        }
+        vals = {}
+        for f in fields(BranchPoint):
+            v = getattr(pt, f.name)
+            vals[f.name] = v.copy() if isinstance(v, np.ndarray) else v
         vals["message"] = message
         return cls(**vals, index=index, refined=refined)
 

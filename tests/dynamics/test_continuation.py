@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,9 +12,12 @@ from dynamics import KMH, Model, ParamSpec, get_model
 from dynamics.continuation import (
     BRANCH_COMPLETE,
     BRANCH_INCOMPLETE,
+    DEFAULT,
+    coexistence_kmh,
     continue_cycles,
     continue_fold,
     cycles_at,
+    equilibrium_stability,
     stability_report,
 )
 from dynamics.orbits import find_orbit, shoot
@@ -89,6 +93,76 @@ def test_analytic_threshold_and_multipliers(toy):
     thr = rep.threshold.at(v / KMH)
     assert thr is not None
     assert thr[0] == pytest.approx(math.sqrt(a_in), rel=2e-2)  # linear interpolation on branch
+
+
+def _isola_model() -> Model:
+    """ṙ = r g, g = 1 − (v − 2)² − (r² − 1.5)² − (q − 1)², θ̇ = ω.
+
+    At q = 1 the cycles r² = a form a closed curve (an isola) (v − 2)² + (a − 1.5)² = 1 in
+    (v, a), with folds at v = 1 and v = 3 (a = 1.5); multiplier exp(−4a(a − 1.5)T), so the
+    upper half is stable. The folds move on the circle (v − 2)² + (q − 1)² = 1 in (v, q).
+    """
+
+    def eq(x, p, v):
+        a = x[0] ** 2 + x[1] ** 2
+        g = 1.0 - (v - 2.0) ** 2 - (a - 1.5) ** 2 - (p["q"] - 1.0) ** 2
+        om = p["om"]
+        return [g * x[0] - om * x[1], om * x[0] + g * x[1]]
+
+    params = (
+        ParamSpec("om", "rad/s", 2 * math.pi, 0.1, 100.0, "frequency"),
+        ParamSpec("q", "-", 1.0, 0.0, 2.0, "design parameter"),
+    )
+    return planar_model("test_isola", "isola of cycles", params, eq, state_bounds=(100.0, 100.0))
+
+
+@pytest.fixture(scope="module")
+def isola():
+    m = _isola_model()
+    ps = m.param_set()
+    orb = shoot(m, ps, 2.0, np.array([math.sqrt(2.5), 0.0]), 1.1)
+    assert orb.converged, orb.message
+    return m, ps, orb, continue_cycles(m, ps, orb, 0.1, 4.0)
+
+
+def test_isola_closes_on_itself(isola):
+    m, ps, _, br = isola
+    assert br.closed and br.message == "closed loop (isola)"
+    assert br.status == BRANCH_COMPLETE
+    a = br.amplitude[:, 0] ** 2
+    np.testing.assert_allclose((br.speed - 2.0) ** 2 + (a - 1.5) ** 2, 1.0, atol=1e-6)
+    assert br.speed.min() == pytest.approx(1.0, abs=1e-6)
+    assert br.speed.max() == pytest.approx(3.0, abs=1e-6)
+    folds = sorted(br.folds, key=lambda f: f.speed)
+    assert len(folds) == 2 and all(f.refined for f in folds)
+    assert [f.speed for f in folds] == pytest.approx([1.0, 3.0], abs=1e-6)
+    regular = [p for p in br.points if not p.kind]
+    assert all(p.stable == (p.amplitude[0] ** 2 > 1.5) for p in regular)
+    # straight running is stable at every speed: two attractors wherever the isola lies
+    eq = equilibrium_stability(m, ps, 0.1, 4.0)
+    co = coexistence_kmh([br], eq, 0.1, 4.0)
+    assert len(co) == 1 and co[0] == pytest.approx((3.6, 10.8), abs=1e-4)
+
+
+def test_fold_curve_closes_on_its_circle(isola):
+    m, ps, _, br = isola
+    curve = continue_fold(m, ps, br.folds[0], "q", 0.1, 4.0)
+    assert curve.status == BRANCH_COMPLETE and curve.message == "closed curve"
+    v, q = curve.speed, curve.value
+    np.testing.assert_allclose((v - 2.0) ** 2 + (q - 1.0) ** 2, 1.0, atol=1e-6)
+    assert q.min() < 0.05 and q.max() > 1.95
+    np.testing.assert_allclose(curve.amplitude[:, 0] ** 2, 1.5, atol=1e-6)
+
+
+def test_settings_and_legacy_keywords_are_one_thing(isola):
+    m, ps, orb, _ = isola
+    legacy = continue_cycles(m, ps, orb, 0.1, 4.0, max_points=4, ds=0.05)
+    tuned = continue_cycles(m, ps, orb, 0.1, 4.0, settings=replace(DEFAULT, max_points=4, ds=0.05))
+    assert legacy.status == BRANCH_INCOMPLETE and "maximum of 4 points" in legacy.message
+    np.testing.assert_array_equal(legacy.speed, tuned.speed)
+    assert legacy.message == tuned.message
+    with pytest.raises(TypeError):
+        continue_cycles(m, ps, orb, 0.1, 4.0, no_such_setting=1.0)
 
 
 # ----------------------------------------------------------------------------- dual-axle model
