@@ -109,23 +109,6 @@ class ContinuationSettings:
     curve_close_speed_floor: float = 1.0
     #: A fold lies on a computed curve if closer than this (speed m/s, parameter / q_scale).
     curve_match_tol: float = 0.1
-    # ---- corrector (chord with Broyden updates, then Newton)
-    #: Iteration cap of the corrector.
-    corrector_max_iter: int = 12
-    #: Residual ratio above which a chord step counts as slow (fresh Jacobian).
-    chord_slow_ratio: float = 0.7
-    #: Residual ratio above which the corrector gives up.
-    chord_fail_ratio: float = 2.0
-    #: Fresh Jacobians per corrector call before a slow corrector gives up.
-    corrector_max_jacobians: int = 3
-    #: Iteration cap of the corrector that puts the start on the fold (fold curves).
-    fold_start_max_iter: int = 15
-    #: Iteration cap of the corrector of the small start cycles near a Hopf point.
-    hopf_start_max_iter: int = 20
-    #: Residual ∞-norm tolerance of the corrector (scaled shooting residual).
-    corrector_tol: float = 1e-8
-    #: Tolerance of the arclength / boundary condition, relative to max(1, max |a|).
-    constraint_tol: float = 1e-9
     # ---- detection and refinement of special points
     #: Refine special points (LPC by Newton, PD/NS by secant); False: interpolate them.
     refine: bool = True
@@ -145,13 +128,30 @@ class ContinuationSettings:
     crossing_max_iter: int = 5
     #: PD / NS refinement stops when |test function| is below this.
     crossing_tol: float = 1e-6
-    # ---- results
+    # ---- telling cycles and intervals apart (results)
     #: cycles_at: two cycles are one if amplitudes agree within rtol × max amplitude + atol.
     same_cycle_rtol: float = 1e-6
     #: cycles_at: absolute amplitude tolerance (SI) of that test.
     same_cycle_atol: float = 1e-9
     #: Coexistence intervals closer than this (km/h) are merged.
     interval_merge_kmh: float = 1e-12
+    # ---- corrector (chord with Broyden updates, then Newton)
+    #: Residual ∞-norm tolerance of the corrector (scaled shooting residual).
+    corrector_tol: float = 1e-8
+    #: Tolerance of the arclength / boundary condition, relative to max(1, max |a|).
+    constraint_tol: float = 1e-9
+    #: Iteration cap of the corrector.
+    corrector_max_iter: int = 12
+    #: Residual ratio above which a chord step counts as slow (fresh Jacobian).
+    chord_slow_ratio: float = 0.7
+    #: Residual ratio above which the corrector gives up.
+    chord_fail_ratio: float = 2.0
+    #: Fresh Jacobians per corrector call before a slow corrector gives up.
+    corrector_max_jacobians: int = 3
+    #: Iteration cap of the corrector that puts the start on the fold (fold curves).
+    fold_start_max_iter: int = 15
+    #: Iteration cap of the corrector of the small start cycles near a Hopf point.
+    hopf_start_max_iter: int = 20
     # ---- seeding: Hopf starts
     #: Wheel amplitude of the first small cycle started near a Hopf point (rad).
     hopf_amplitude_rad: float = math.radians(0.05)
@@ -168,8 +168,6 @@ class ContinuationSettings:
     n_probe: int = 12
     #: Initial excitations of the probes (rad).
     probe_excitations_rad: tuple[float, ...] = (math.radians(10.0),)
-    #: Absolute floor of the largest probe amplitude (rad).
-    probe_amplitude_floor: float = 1e-9
     #: Simulated time of a probe (s).
     t_probe: float = 30.0
     #: Amplitude window of a probe (s; at most half of t_probe).
@@ -192,6 +190,8 @@ class ContinuationSettings:
     orbit_match_period_rtol: float = 0.02
     #: Speeds of the straight-running stability grid.
     n_eq: int = 120
+    #: Absolute floor of the largest probe amplitude (rad).
+    probe_amplitude_floor: float = 1e-9
 
     @property
     def branch_steps(self) -> StepLimits:
