@@ -233,7 +233,9 @@ def run_analysis(
     eq_curves = [_curve(eqs[fr]) for fr in ("included", "excluded")]
     step(0.1)
 
-    rep = cont.stability_report(model, ps, max(lo, 0.05), hi, n_probe=n_probe)
+    rep = cont.stability_report(
+        model, ps, max(lo, linear.HOPF_V_MIN), hi, equilibrium=eqs["included"], n_probe=n_probe
+    )
     step(0.7 if fold_names else 1.0)
     branches: list[CycleBranchReport] = []
     for k, br in enumerate(rep.branches):

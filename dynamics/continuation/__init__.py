@@ -16,15 +16,16 @@ Modules: :mod:`.settings` (every tuning number, :class:`ContinuationSettings`), 
 (result types, status strings), :mod:`.systems` (cycle and fold systems), :mod:`.pac` (the one
 pseudo-arclength engine), :mod:`.events` (LPC/PD/NS detection and refinement, Hopf ends),
 :mod:`.branches` (one-parameter runs), :mod:`.report` (all branches, coexistence, threshold,
-stability report), :mod:`.folds` (fold curves), :mod:`.equilibrium` (straight running).
+stability report), :mod:`.folds` (fold curves). Straight running's linear stability comes
+from :mod:`dynamics.linear`.
 
 Speeds are m/s inside; names ending ``_kmh`` are km/h.
 """
 
 from __future__ import annotations
 
+from ..linear import EquilibriumStability, equilibrium_stability
 from .branches import branch_from_hopf, continue_cycles, cycles_at
-from .equilibrium import EquilibriumStability, equilibrium_stability
 from .folds import continue_fold, fold_curves
 from .report import coexistence_kmh, find_branches, stability_report, trigger_threshold
 from .results import (

@@ -16,13 +16,13 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from ..linear import EquilibriumStability, equilibrium_stability
 from ..model import Model
 from ..orbits import seed_from_trajectory, shoot
 from ..params import ParamSet
 from ..simulate import simulate, trajectory
 from ..units import KMH
 from .branches import branch_from_hopf, continue_cycles
-from .equilibrium import EquilibriumStability, equilibrium_stability
 from .results import (
     BRANCH_COMPLETE,
     BRANCH_INCOMPLETE,
@@ -217,18 +217,21 @@ def stability_report(
     v_max: float,
     *,
     hopf: bool = True,
+    equilibrium: EquilibriumStability | None = None,
     settings: ContinuationSettings = DEFAULT,
     **tuning: Any,
 ) -> StabilityReport:
     """Straight-running stability, all cycle branches, folds, coexistence intervals and the
-    trigger threshold in [v_min, v_max] (m/s). tuning: fields of ``settings`` to override
-    (n_probe, excitations_rad, t_probe, n_eq, ds, max_points, ...). status "complete" if
-    every branch is complete, else "incomplete"."""
+    trigger threshold in [v_min, v_max] (m/s). equilibrium: straight running's linear stability
+    with friction as in ps (:func:`dynamics.linear.equilibrium_stability`; computed on n_eq speeds
+    when not given). tuning: fields of ``settings`` to override (n_probe, excitations_rad,
+    t_probe, n_eq, ds, max_points, ...). status "complete" if every branch is complete, else
+    "incomplete"."""
     if not (0 <= v_min < v_max):
         raise ParameterError("speed", f"need 0 <= v_min < v_max, got {v_min}, {v_max}")
     s = settings.with_(**tuning)
     t0 = time.perf_counter()
-    eq = equilibrium_stability(model, ps, v_min, v_max, s.n_eq)
+    eq = equilibrium or equilibrium_stability(model, ps, v_min, v_max, s.n_eq)
     branches, notes = find_branches(model, ps, v_min, v_max, eq, hopf=hopf, settings=s)
     co = coexistence_kmh(branches, eq, v_min, v_max, s)
     thr = trigger_threshold(branches, eq)

@@ -20,9 +20,9 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ..linear import EquilibriumStability
 from ..orbits import PeriodicOrbit
 from ..units import KMH
-from .equilibrium import EquilibriumStability
 
 __all__ = [
     "Branch",
