@@ -6,6 +6,7 @@ and the non-root user. Skipped, with the script's reason, only when buildah cann
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -15,22 +16,35 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "scripts" / "container-test"
 SKIP_STATUS = 77  # scripts/container-test: buildah cannot be installed
+TIMEOUT_S = 1800  # a new machine takes about 5 min
 
 
 @pytest.mark.container
 def test_container_image_builds_and_serves(capsys):
     host_shimmy = Path(sys.executable).with_name("shimmy")
-    proc = subprocess.run(
+    proc = subprocess.Popen(
         [str(SCRIPT)],
         cwd=ROOT,
         env={**os.environ, "SHIMMY_HOST_SHIMMY": str(host_shimmy)},
         stdin=subprocess.DEVNULL,
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
         text=True,
-        timeout=1800,
-        check=False,
+        start_new_session=True,
     )
-    lines = (proc.stdout + proc.stderr).strip().splitlines()
+    try:
+        out, _ = proc.communicate(timeout=TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        # SIGTERM to the script's group (a running buildah too): its trap stops the server,
+        # which runs in a session of its own, and removes the container.
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            out, _ = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, _ = proc.communicate()
+        pytest.fail(f"scripts/container-test took over {TIMEOUT_S} s:\n{out[-6000:]}")
+    lines = out.strip().splitlines()
     if proc.returncode == SKIP_STATUS:
         reason = next((ln for ln in lines if "SKIP:" in ln), "exit status 77")
         pytest.skip(reason.split("SKIP:", 1)[1].strip())
