@@ -12,7 +12,8 @@ import json
 import sys
 
 from app.ranges import parse_range
-from dynamics import ParameterError, ShimmyError, get_model, list_models
+from dynamics import ParameterError, ShimmyError, broken_models, get_model, list_models
+from dynamics.registry import DEFAULT_MODEL
 
 __all__ = ["main", "build_parser"]
 
@@ -69,6 +70,8 @@ def cmd_models(args: argparse.Namespace) -> int:
                     f"  {p['name']:<14} {p['default']:>12g} {p['unit']:<10} "
                     f"[{p['min']:g}, {p['max']:g}]  {p['description']}"
                 )
+    for b in broken_models():  # skipped plug-ins: reported, never fatal
+        print(f"{b.name}: not loaded ({b.source}): {b.reason}")
     return 0
 
 
@@ -146,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", default="dual_axle_9dof", help="model name (see: shimmy models)")
+    p.add_argument("--model", default=DEFAULT_MODEL, help="model name (see: shimmy models)")
     p.add_argument("--mu", help="road adhesion: one value for all wheels or one per wheel")
     p.add_argument(
         "--set",

@@ -1,8 +1,16 @@
 """Shimmy dynamics: models, fast ensemble simulation and analysis (SI units throughout)."""
 
-from .errors import Cancelled, CompileError, ModelNotFoundError, ParameterError, ShimmyError
-from .model import Model, get_model, list_models, register
+from .errors import (
+    Cancelled,
+    CompileError,
+    ModelContractError,
+    ModelNotFoundError,
+    ParameterError,
+    ShimmyError,
+)
+from .model import Model, VehiclePathStates
 from .params import ParamSet, ParamSpec
+from .registry import broken_models, get_model, list_models, register
 from .units import DEG, KMH
 
 __all__ = [
@@ -11,11 +19,14 @@ __all__ = [
     "Cancelled",
     "CompileError",
     "Model",
+    "ModelContractError",
     "ModelNotFoundError",
     "ParamSet",
     "ParamSpec",
     "ParameterError",
     "ShimmyError",
+    "VehiclePathStates",
+    "broken_models",
     "get_model",
     "list_models",
     "register",

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-__all__ = ["ShimmyError", "ParameterError", "ModelNotFoundError", "CompileError", "Cancelled"]
+__all__ = [
+    "ShimmyError",
+    "ParameterError",
+    "ModelNotFoundError",
+    "ModelContractError",
+    "CompileError",
+    "Cancelled",
+]
 
 
 class ShimmyError(Exception):
@@ -20,6 +27,16 @@ class ParameterError(ShimmyError, ValueError):
 
 class ModelNotFoundError(ShimmyError, KeyError):
     """No model of that name in the registry."""
+
+
+class ModelContractError(ShimmyError, ValueError):
+    """A model breaks the model contract (:class:`dynamics.model.Model`). ``model`` names it,
+    ``violations`` lists the broken rules as text ("rule 6 (wheels): ...")."""
+
+    def __init__(self, model: str, violations: list[str]) -> None:
+        super().__init__(f"model {model!r} breaks the model contract: " + "; ".join(violations))
+        self.model = model
+        self.violations = list(violations)
 
 
 class CompileError(ShimmyError, RuntimeError):

@@ -1,9 +1,10 @@
-"""Model definition and registry.
+"""Model definition and the model contract.
 
 A :class:`Model` holds the equations written once as a Python function over CasADi symbols.
 From that single definition come: the CasADi functions (right-hand side, exact Jacobians, higher
 derivatives for the analysis), the generated C code of the ensemble simulator, and the
-optimizer's constraints. Models register themselves in :data:`REGISTRY`.
+optimizer's constraints. Models are found through :mod:`dynamics.registry` (entry points); this
+module knows nothing of any particular model.
 """
 
 from __future__ import annotations
@@ -12,26 +13,94 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
 
-from .errors import ModelNotFoundError, ParameterError
+from .errors import ParameterError
 from .params import ParamSet, ParamSpec
 
-__all__ = ["Model", "REGISTRY", "register", "get_model", "list_models"]
+__all__ = ["Model", "VehiclePathStates", "AMPLITUDE_MEASURES"]
 
 Equations = Callable[[ca.SX, Mapping[str, ca.SX], ca.SX], Sequence[ca.SX]]
 Outputs = Callable[[ca.SX, Mapping[str, ca.SX], ca.SX, Sequence[ca.SX]], Sequence[ca.SX]]
 
+#: Amplitude measures of the sweep protocol (rule 13 of the contract).
+AMPLITUDE_MEASURES = ("max_abs", "half_p2p")
+
+
+class VehiclePathStates(NamedTuple):
+    """States from which :mod:`dynamics.vehicle_path` rebuilds the vehicle path: the lateral
+    velocity v_y (m/s) and the yaw rate r (rad/s) of the vehicle body."""
+
+    lateral_velocity: str
+    yaw_rate: str
+
 
 @dataclass(eq=False)
 class Model:
-    """A shimmy model: parameters, states, equations and metadata for the metrics.
+    """A shimmy model: parameters, states, equations and the metadata the tools read.
 
-    equations(x, p, v) -> xdot: x is the state (SX, shape (nx,)), p maps parameter names to SX
-    scalars (SI), v is the forward speed (m/s). outputs(x, p, v, xdot) -> y: signals recorded by
-    the simulator per window (SI), the first ``len(wheels)`` being the kingpin angles (rad).
+    ``equations(x, p, v) -> xdot``: x is the state (SX, shape (nx,)), p maps parameter names to
+    SX scalars (SI), v is the forward speed (m/s). ``outputs(x, p, v, xdot) -> y``: signals the
+    simulator records per window (SI). ``excitation(A, ps) -> x0`` (nx,): initial state of the
+    sweep protocol for an initial kingpin excitation A (rad).
+
+    **The model contract.** Every registered model, built in or installed by another package
+    (entry-point group ``shimmy.models``, see :mod:`dynamics.registry`), must satisfy these
+    rules; the sweep, the stability report, the optimizer, the CLI and the service rely on them
+    and on nothing else. :func:`dynamics.contract.check_model` checks them (its messages cite the
+    rule numbers) and ``tests/dynamics/test_model_contract.py`` runs it over every registered
+    model; rules 1, 2 and 6–14 are also checked, without evaluating the equations, when a model
+    is registered.
+
+    1. **Name.** ``name`` is a lowercase identifier (``[a-z][a-z0-9_]*``), unique, equal to its
+       entry-point name; ``title`` and ``description`` are non-empty plain text.
+    2. **SI units.** Every parameter is a :class:`~dynamics.params.ParamSpec` with a unique name,
+       a non-empty SI unit string ("-" when dimensionless), a default inside its closed valid
+       range [lo, hi], a description and a group. Values are SI inside (rad, m, kg, N, s); the
+       only other unit is a declared edge unit, ``ParamSpec.edge_unit`` (a key of
+       :data:`dynamics.units.EDGE_UNITS`: "deg" for an angle in rad, shown as ``caster_deg``).
+    3. **Speed last.** The full parameter vector (:meth:`pvec`, length ``n_params + 1``) is the
+       parameters in the order of ``params`` followed by the forward speed v (m/s) as its last
+       entry. The equations receive v separately and depend on it; no parameter stands for it.
+    4. **Equations.** ``equations`` returns ``nx`` rates (SI per second) and ``outputs``
+       ``len(output_names)`` signals, written with CasADi operations only (``if_else``/``fmax``
+       allowed) so that they can be differentiated exactly and emitted as C.
+    5. **Straight running.** x = 0 is an equilibrium for every valid parameter set and every
+       speed: f(0, p) = 0 (also with the friction parameters at 0).
+    6. **Wheels.** ``wheels`` (at least one) names the states that are kingpin (steer) angles in
+       rad. The first ``len(wheels)`` outputs are exactly those states in that order (output i =
+       state ``wheels[i]``) with output unit "rad"; the sweep's convergence test and every
+       amplitude in degrees use them. ``axles`` groups the wheels (each at most once; a
+       single-wheel model has one group) for the per-group metrics (protocol coexistence, max
+       swing).
+    7. **Outputs.** ``output_units`` gives the SI unit of every output; outputs after the wheels
+       are vehicle-level signals (rad and rad/s are shown in deg and deg/s at the edges).
+    8. **Adhesion.** ``adhesion_params`` (at least one, dimensionless) are the parameters the road
+       adhesion μ sets: one μ sets them all, a list sets one each (and, when there is one per
+       wheel, one μ per axle sets an axle's wheels).
+    9. **Friction.** ``friction_params`` are the parameters whose value 0 switches the kingpin dry
+       friction off; the "friction excluded" linearisation (the mechanism's intrinsic shimmy
+       tendency) sets them to 0. Each has a valid range that contains 0.
+    10. **Design.** ``design_variables`` are the parameters (SI names, never adhesion parameters)
+        the optimizer designs by default. ``design_bounds`` gives the default design box of
+        *every* design variable by edge name in edge units, e.g. ``{"caster_deg": (0.5, 4.0)}``,
+        with lo < hi inside the parameter's valid range. ``caster_param`` names the caster-angle
+        parameter (unit rad) to which a recommendation's minimum caster (``min_caster_deg``)
+        applies, or is None when the model has no caster angle (the minimum then binds nothing).
+    11. **Excitation.** ``excitation(A, ps)`` returns a finite state (nx,) in which every wheel's
+        kingpin angle equals A (rad) and the other states are zero or kinematically implied by
+        A; ``excitation(0, ps)`` is x = 0.
+    12. **State bounds.** ``state_bounds`` is None (1e3 for every state) or nx positive limits on
+        |x_i| beyond which the simulator declares divergence; the 10° excitation of the reference
+        parameter set lies inside them.
+    13. **Amplitude measure.** ``amplitude_measure`` is "max_abs" (max |θ| over the final
+        window) or "half_p2p" (half peak-to-peak, for cycles not centred on 0).
+    14. **Presets and path.** ``presets`` map a name to valid overrides (SI names);
+        ``vehicle_path`` (optional) names the lateral-velocity and yaw-rate states from which
+        :mod:`dynamics.vehicle_path` rebuilds the vehicle's path (``shimmy trajectory``).
     """
 
     name: str
@@ -48,14 +117,13 @@ class Model:
     excitation: Callable[[float, ParamSet], np.ndarray]
     friction_params: tuple[str, ...] = ("M",)
     design_variables: tuple[str, ...] = ()
+    design_bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+    caster_param: str | None = None
     presets: dict[str, dict[str, float]] = field(default_factory=dict)
     state_bounds: tuple[float, ...] | None = None
     output_units: dict[str, str] = field(default_factory=dict)
     amplitude_measure: str = "max_abs"
-    #: Optional vehicle-path reconstruction: (model, ps, speed_ms, excitation_rad, t_end) ->
-    #: object with t, X, Y, psi arrays (SI), and its plot function (result, path).
-    vehicle_path: Callable | None = None
-    plot_vehicle_path: Callable | None = None
+    vehicle_path: VehiclePathStates | None = None
 
     # ----------------------------------------------------------------- sizes and vectors
     @property
@@ -188,30 +256,3 @@ class Model:
             spec, factor = ps.resolve(name)
             out[spec.edge_name] = spec.to_edge(value * factor)
         return out
-
-
-REGISTRY: dict[str, Model] = {}
-
-
-def register(model: Model) -> Model:
-    """Add a model to the registry (by its name) and return it."""
-    REGISTRY[model.name] = model
-    return model
-
-
-def get_model(name: str = "dual_axle_9dof") -> Model:
-    """Look a model up by name; importing :mod:`dynamics.models` fills the registry."""
-    from . import models  # noqa: F401  (registers the built-in models)
-
-    try:
-        return REGISTRY[name]
-    except KeyError:
-        raise ModelNotFoundError(
-            f"unknown model {name!r}; available: {', '.join(sorted(REGISTRY))}"
-        ) from None
-
-
-def list_models() -> list[str]:
-    from . import models  # noqa: F401
-
-    return sorted(REGISTRY)

@@ -9,13 +9,14 @@ edges of the product show ``caster_deg`` while the model works in radians.
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 from .errors import ParameterError
 from .units import EDGE_UNITS
 
-__all__ = ["ParamSpec", "ParamSet", "EDGE_UNITS", "param"]
+__all__ = ["ParamSpec", "ParamSet", "EDGE_UNITS", "param_table"]
 
 
 @dataclass(frozen=True)
@@ -75,9 +76,41 @@ class ParamSpec:
         return value
 
 
-def param(name, unit, default, lo, hi, desc, group, symbol="", edge_unit=None) -> ParamSpec:
-    """Compact ParamSpec constructor for model parameter tables (symbol defaults to name)."""
-    return ParamSpec(name, unit, default, lo, hi, desc, group, symbol or name, edge_unit)
+def param_table(text: str) -> tuple[ParamSpec, ...]:
+    """Parameter specs from a text table (the layout of the models' parameter tables).
+
+    ``[group]`` lines open a group; each other line is ``name unit default lo hi symbol
+    description`` separated by whitespace, the description taking the rest of the line and any
+    following lines that start with whitespace. symbol "-" means the name itself. A unit that is
+    an edge unit (a key of :data:`EDGE_UNITS`, e.g. "deg") declares that edge unit: the SI unit
+    is its base ("rad") and default, lo and hi are given in the edge unit (``caster deg 2.5``
+    is 2.5° = 2.5·DEG rad). Lines starting with "#" are comments.
+    """
+    rows: list[list[str]] = []
+    group = "other"
+    for raw in textwrap.dedent(text).splitlines():
+        line = raw.rstrip()
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        if line[0].isspace():
+            if not rows:
+                raise ValueError(f"continuation line before the first row: {line.strip()!r}")
+            rows[-1][-1] += " " + line.strip()
+        elif line.startswith("[") and line.endswith("]"):
+            group = line[1:-1].strip()
+        else:
+            cells = line.split(None, 6)
+            if len(cells) != 7:
+                raise ValueError(f"parameter row needs 7 columns, got {len(cells)}: {line!r}")
+            rows.append([group, *cells])
+    specs = []
+    for group, name, unit, default, lo, hi, symbol, desc in rows:
+        edge = unit if unit in EDGE_UNITS else None
+        si_unit, factor = EDGE_UNITS[edge] if edge else (unit, 1.0)
+        values = [float(v) * factor if edge else float(v) for v in (default, lo, hi)]
+        sym = name if symbol == "-" else symbol
+        specs.append(ParamSpec(name, si_unit, *values, desc, group, sym, edge))
+    return tuple(specs)
 
 
 @dataclass

@@ -71,7 +71,7 @@ def _step(speeds: list[float]) -> float:
 
 
 def _wheels_by_axle(report: SweepReport) -> dict[str, list[str]]:
-    from .model import get_model
+    from .registry import get_model
 
     return {k: list(v) for k, v in get_model(report.model).axles.items()}
 
@@ -83,7 +83,7 @@ def plot_analysis(report, path: str | Path) -> Path:
     points ▲ on the axis; straight-running stability (friction included) as a band along the
     axis (green stable, red unstable); coexistence intervals shaded.
     """
-    from .model import get_model
+    from .registry import get_model
 
     model = get_model(report.model)
     axles = list(model.axles)

@@ -64,7 +64,7 @@ class ChunkResult:
 
 def run_chunk(chunk: Chunk) -> ChunkResult:
     """Run one chunk to steady state in this process (top-level: picklable for pools/Dask)."""
-    from .model import get_model
+    from .registry import get_model
     from .simulate import steady_state
 
     st = steady_state(get_model(chunk.model), chunk.x0, chunk.p, **chunk.options)

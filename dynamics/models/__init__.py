@@ -1,3 +1,5 @@
-"""Built-in models; importing this package registers them."""
+"""Built-in models, one module each with a ``MODEL``.
 
-from . import dual_axle_9dof, whole_vehicle_7dof  # noqa: F401
+Nothing imports them from here: they are found like any plug-in, through the ``shimmy.models``
+entry points declared in the project's ``pyproject.toml`` (see :mod:`dynamics.registry`).
+"""

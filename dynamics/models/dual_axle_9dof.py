@@ -11,165 +11,102 @@ import math
 import numpy as np
 
 from ..laws import magic_formula, stribeck_smoothed
-from ..model import Model, register
-from ..params import ParamSet, ParamSpec
-from ..params import param as _p
-from ..units import DEG
+from ..model import Model
+from ..params import ParamSet, ParamSpec, param_table
 
 __all__ = ["MODEL", "PARAMS"]
 
 
-_INERTIA = (1e-3, 1e4)
-PARAMS: tuple[ParamSpec, ...] = (
-    # masses and inertias
-    _p("I1", "kg·m²", 21.16, *_INERTIA, "axle-1 wheel inertia about the kingpin", "inertia", "I₁"),
-    _p("I2", "kg·m²", 21.16, *_INERTIA, "axle-2 wheel inertia about the kingpin", "inertia", "I₂"),
-    _p("J1", "kg·m²", 210.8, *_INERTIA, "axle-1 inertia about its roll centre", "inertia", "J₁"),
-    _p("J2", "kg·m²", 210.8, *_INERTIA, "axle-2 inertia about its roll centre", "inertia", "J₂"),
-    _p("Ic1", "kg·m²", 0.38, *_INERTIA, "first rocker (drop arm) inertia", "inertia", "I_c1"),
-    _p("Ic2", "kg·m²", 0.22, *_INERTIA, "intermediate rocker inertia", "inertia", "I_c2"),
-    _p("Ic3", "kg·m²", 0.28, *_INERTIA, "second rocker inertia", "inertia", "I_c3"),
-    _p("i_k1", "kg·m²", 17.2, 0.0, 1e3, "axle-1 wheel spin inertia", "inertia", "i_k1"),
-    _p("i_k2", "kg·m²", 17.2, 0.0, 1e3, "axle-2 wheel spin inertia", "inertia", "i_k2"),
-    # stiffnesses
-    _p(
-        "k_h1",
-        "N·m/rad",
-        37790.0,
-        0.0,
-        1e7,
-        "axle-1 tie rod stiffness about the kingpin",
-        "stiffness",
-    ),
-    _p(
-        "k_h2",
-        "N·m/rad",
-        37790.0,
-        0.0,
-        1e7,
-        "axle-2 tie rod stiffness about the kingpin",
-        "stiffness",
-    ),
-    _p(
-        "k_n",
-        "N·m/rad",
-        31360.0,
-        0.0,
-        1e7,
-        "suspension angular stiffness at the roll centre",
-        "stiffness",
-    ),
-    _p("k_z1", "N/m", 8e5, 1e3, 1e8, "anterior longitudinal rod stiffness", "stiffness"),
-    _p("k_z2", "N/m", 8e5, 1e3, 1e8, "posterior longitudinal rod stiffness", "stiffness"),
-    _p(
-        "k_t1",
-        "N/m",
-        5.6e5,
-        1e3,
-        1e8,
-        "first transition rod stiffness (design variable)",
-        "stiffness",
-    ),
-    _p(
-        "k_t2",
-        "N/m",
-        5.6e5,
-        1e3,
-        1e8,
-        "second transition rod stiffness (design variable)",
-        "stiffness",
-    ),
-    _p("k_t", "N·m/rad", 21000.0, 0.0, 1e7, "rocker-to-steering-wheel stiffness", "stiffness"),
-    _p("k_c", "N/m", 1.06e6, 1e3, 1e8, "tyre vertical stiffness", "tyre"),
-    _p("rho", "N/rad", 668000.0, 0.0, 1e8, "tyre lateral stiffness", "tyre", "ρ"),
-    # damping
-    _p("c_h1", "N·m·s/rad", 35.0, 0.0, 1e5, "axle-1 tie rod damping about the kingpin", "damping"),
-    _p("c_h2", "N·m·s/rad", 35.0, 0.0, 1e5, "axle-2 tie rod damping about the kingpin", "damping"),
-    _p("c_l1", "N·m·s/rad", 105.0, 0.0, 1e5, "axle-1 wheel damping about the kingpin", "damping"),
-    _p("c_l2", "N·m·s/rad", 105.0, 0.0, 1e5, "axle-2 wheel damping about the kingpin", "damping"),
-    _p("c_n", "N·m·s/rad", 1029.0, 0.0, 1e6, "suspension angular damping", "damping"),
-    _p("c_z1", "N·s/m", 30.0, 0.0, 1e6, "anterior longitudinal rod damping", "damping"),
-    _p("c_z2", "N·s/m", 30.0, 0.0, 1e6, "posterior longitudinal rod damping", "damping"),
-    _p("c_t1", "N·s/m", 15.0, 0.0, 1e6, "first transition rod damping", "damping"),
-    _p("c_t2", "N·s/m", 15.0, 0.0, 1e6, "second transition rod damping", "damping"),
-    _p("c_t", "N·m·s/rad", 10.0, 0.0, 1e5, "rocker-to-steering-wheel damping", "damping"),
-    # geometry
-    _p(
-        "caster",
-        "rad",
-        2.5 * DEG,
-        0.0,
-        10 * DEG,
-        "kingpin caster angle γ (design variable)",
-        "geometry",
-        "γ",
-        "deg",
-    ),
-    _p("f", "-", 0.02, 0.0, 0.2, "rolling friction coefficient", "tyre"),
-    _p("R", "m", 0.52, 0.1, 2.0, "rolling radius", "geometry"),
-    _p("e", "m", 0.05, 0.0, 0.5, "pneumatic trail", "tyre"),
-    _p("h1", "m", 0.45, 0.0, 3.0, "axle-1 roll centre height", "geometry"),
-    _p("h2", "m", 0.45, 0.0, 3.0, "axle-2 roll centre height", "geometry"),
-    _p("B1", "m", 2.06, 0.5, 4.0, "axle-1 track", "geometry"),
-    _p("B2", "m", 2.06, 0.5, 4.0, "axle-2 track", "geometry"),
-    _p("l1", "m", 0.07, -0.5, 0.5, "axle-1 kingpin offset at ground", "geometry"),
-    _p("l2", "m", 0.07, -0.5, 0.5, "axle-2 kingpin offset at ground", "geometry"),
-    _p("r1", "m", 0.34, 0.01, 2.0, "first rocker effective length", "geometry"),
-    _p("r2", "m", 0.42, 0.01, 2.0, "intermediate rocker effective length", "geometry"),
-    _p("r3", "m", 0.47, 0.01, 2.0, "second rocker effective length", "geometry"),
-    _p("g1", "m", 0.17, 0.01, 2.0, "first rocker pivot-to-rod distance", "geometry"),
-    _p("g2", "m", 0.27, 0.01, 2.0, "intermediate rocker pivot-to-rod distance", "geometry"),
-    _p("g3", "m", 0.22, 0.01, 2.0, "second rocker pivot-to-rod distance", "geometry"),
-    _p("a1", "m", 0.22, 0.01, 2.0, "axle-1 knuckle arm length", "geometry"),
-    _p("a2", "m", 0.22, 0.01, 2.0, "axle-2 knuckle arm length", "geometry"),
-    # tyre
-    _p("sigma", "m", 1.216, 0.05, 5.0, "tyre relaxation length", "tyre", "σ"),
-    _p("e_c", "m", 0.02, 0.0, 0.5, "half contact length", "tyre"),
-    _p("Fz", "N", 4214.0, 100.0, 1e5, "vertical load per tyre", "tyre", "F_z"),
-    _p("mf_a1", "-", -22.1, -1e3, 1e3, "magic formula a1 (Fz in kN, α in deg)", "tyre"),
-    _p("mf_a2", "-", 1011.0, 1.0, 1e4, "magic formula a2", "tyre"),
-    _p("mf_a3", "-", 1078.0, 1.0, 1e4, "magic formula a3", "tyre"),
-    _p("mf_a4", "-", 1.82, 0.01, 10.0, "magic formula a4", "tyre"),
-    _p("mf_a5", "-", 0.208, 1e-3, 10.0, "magic formula a5", "tyre"),
-    _p("mf_a6", "-", 0.0, -10.0, 10.0, "magic formula a6", "tyre"),
-    _p("mf_a7", "-", -0.354, -10.0, 10.0, "magic formula a7", "tyre"),
-    _p("mf_a8", "-", 0.707, -10.0, 10.0, "magic formula a8", "tyre"),
-    _p("mf_C", "-", 1.3, 0.5, 3.0, "magic formula shape factor C", "tyre"),
-    _p("mu1", "-", 0.8, 0.1, 1.2, "road adhesion, wheel 1 (axle-1 right)", "adhesion", "μ₁"),
-    _p("mu2", "-", 0.8, 0.1, 1.2, "road adhesion, wheel 2 (axle-1 left)", "adhesion", "μ₂"),
-    _p("mu3", "-", 0.8, 0.1, 1.2, "road adhesion, wheel 3 (axle-2 right)", "adhesion", "μ₃"),
-    _p("mu4", "-", 0.8, 0.1, 1.2, "road adhesion, wheel 4 (axle-2 left)", "adhesion", "μ₄"),
-    # friction
-    _p("M", "N·m", 52.5, 0.0, 1e4, "kingpin friction torque amplitude (calibrated)", "friction"),
-    _p("mu_k", "-", 0.3, 0.01, 2.0, "kinetic friction coefficient", "friction", "μ_k"),
-    _p("mu_s", "-", 0.5, 0.01, 2.0, "static friction coefficient", "friction", "μ_s"),
-    _p("kappa", "s/rad", 4.6, 0.0, 1e3, "Stribeck decay rate", "friction", "κ"),
-    _p("sigma_r", "s/rad", 50.0, 0.1, 1e4, "tanh smoothing slope", "friction", "σ_r"),
+PARAMS: tuple[ParamSpec, ...] = param_table(
+    """
+    # name unit default lo hi symbol description (deg: values in degrees, SI rad)
+    [inertia]
+    I1      kg·m²     21.16  1e-3 1e4 I₁   axle-1 wheel inertia about the kingpin
+    I2      kg·m²     21.16  1e-3 1e4 I₂   axle-2 wheel inertia about the kingpin
+    J1      kg·m²     210.8  1e-3 1e4 J₁   axle-1 inertia about its roll centre
+    J2      kg·m²     210.8  1e-3 1e4 J₂   axle-2 inertia about its roll centre
+    Ic1     kg·m²     0.38   1e-3 1e4 I_c1 first rocker (drop arm) inertia
+    Ic2     kg·m²     0.22   1e-3 1e4 I_c2 intermediate rocker inertia
+    Ic3     kg·m²     0.28   1e-3 1e4 I_c3 second rocker inertia
+    i_k1    kg·m²     17.2   0    1e3 -    axle-1 wheel spin inertia
+    i_k2    kg·m²     17.2   0    1e3 -    axle-2 wheel spin inertia
+    [stiffness]
+    k_h1    N·m/rad   37790  0    1e7 -    axle-1 tie rod stiffness about the kingpin
+    k_h2    N·m/rad   37790  0    1e7 -    axle-2 tie rod stiffness about the kingpin
+    k_n     N·m/rad   31360  0    1e7 -    suspension angular stiffness at the roll centre
+    k_z1    N/m       8e5    1e3  1e8 -    anterior longitudinal rod stiffness
+    k_z2    N/m       8e5    1e3  1e8 -    posterior longitudinal rod stiffness
+    k_t1    N/m       5.6e5  1e3  1e8 -    first transition rod stiffness (design variable)
+    k_t2    N/m       5.6e5  1e3  1e8 -    second transition rod stiffness (design variable)
+    k_t     N·m/rad   21000  0    1e7 -    rocker-to-steering-wheel stiffness
+    [tyre]
+    k_c     N/m       1.06e6 1e3  1e8 -    tyre vertical stiffness
+    rho     N/rad     668000 0    1e8 ρ    tyre lateral stiffness
+    [damping]
+    c_h1    N·m·s/rad 35     0    1e5 -    axle-1 tie rod damping about the kingpin
+    c_h2    N·m·s/rad 35     0    1e5 -    axle-2 tie rod damping about the kingpin
+    c_l1    N·m·s/rad 105    0    1e5 -    axle-1 wheel damping about the kingpin
+    c_l2    N·m·s/rad 105    0    1e5 -    axle-2 wheel damping about the kingpin
+    c_n     N·m·s/rad 1029   0    1e6 -    suspension angular damping
+    c_z1    N·s/m     30     0    1e6 -    anterior longitudinal rod damping
+    c_z2    N·s/m     30     0    1e6 -    posterior longitudinal rod damping
+    c_t1    N·s/m     15     0    1e6 -    first transition rod damping
+    c_t2    N·s/m     15     0    1e6 -    second transition rod damping
+    c_t     N·m·s/rad 10     0    1e5 -    rocker-to-steering-wheel damping
+    [geometry]
+    caster  deg       2.5    0    10  γ    kingpin caster angle γ (design variable)
+    [tyre]
+    f       -         0.02   0    0.2 -    rolling friction coefficient
+    [geometry]
+    R       m         0.52   0.1  2   -    rolling radius
+    [tyre]
+    e       m         0.05   0    0.5 -    pneumatic trail
+    [geometry]
+    h1      m         0.45   0    3   -    axle-1 roll centre height
+    h2      m         0.45   0    3   -    axle-2 roll centre height
+    B1      m         2.06   0.5  4   -    axle-1 track
+    B2      m         2.06   0.5  4   -    axle-2 track
+    l1      m         0.07   -0.5 0.5 -    axle-1 kingpin offset at ground
+    l2      m         0.07   -0.5 0.5 -    axle-2 kingpin offset at ground
+    r1      m         0.34   0.01 2   -    first rocker effective length
+    r2      m         0.42   0.01 2   -    intermediate rocker effective length
+    r3      m         0.47   0.01 2   -    second rocker effective length
+    g1      m         0.17   0.01 2   -    first rocker pivot-to-rod distance
+    g2      m         0.27   0.01 2   -    intermediate rocker pivot-to-rod distance
+    g3      m         0.22   0.01 2   -    second rocker pivot-to-rod distance
+    a1      m         0.22   0.01 2   -    axle-1 knuckle arm length
+    a2      m         0.22   0.01 2   -    axle-2 knuckle arm length
+    [tyre]
+    sigma   m         1.216  0.05 5   σ    tyre relaxation length
+    e_c     m         0.02   0    0.5 -    half contact length
+    Fz      N         4214   100  1e5 F_z  vertical load per tyre
+    mf_a1   -         -22.1  -1e3 1e3 -    magic formula a1 (Fz in kN, α in deg)
+    mf_a2   -         1011   1    1e4 -    magic formula a2
+    mf_a3   -         1078   1    1e4 -    magic formula a3
+    mf_a4   -         1.82   0.01 10  -    magic formula a4
+    mf_a5   -         0.208  1e-3 10  -    magic formula a5
+    mf_a6   -         0      -10  10  -    magic formula a6
+    mf_a7   -         -0.354 -10  10  -    magic formula a7
+    mf_a8   -         0.707  -10  10  -    magic formula a8
+    mf_C    -         1.3    0.5  3   -    magic formula shape factor C
+    [adhesion]
+    mu1     -         0.8    0.1  1.2 μ₁   road adhesion, wheel 1 (axle-1 right)
+    mu2     -         0.8    0.1  1.2 μ₂   road adhesion, wheel 2 (axle-1 left)
+    mu3     -         0.8    0.1  1.2 μ₃   road adhesion, wheel 3 (axle-2 right)
+    mu4     -         0.8    0.1  1.2 μ₄   road adhesion, wheel 4 (axle-2 left)
+    [friction]
+    M       N·m       52.5   0    1e4 -    kingpin friction torque amplitude (calibrated)
+    mu_k    -         0.3    0.01 2   μ_k  kinetic friction coefficient
+    mu_s    -         0.5    0.01 2   μ_s  static friction coefficient
+    kappa   s/rad     4.6    0    1e3 κ    Stribeck decay rate
+    sigma_r s/rad     50     0.1  1e4 σ_r  tanh smoothing slope
+    """
 )
 
-STATES = (
-    "theta1",
-    "theta2",
-    "phi1",
-    "theta3",
-    "theta4",
-    "phi2",
-    "delta1",
-    "delta2",
-    "delta3",
-    "theta1_dot",
-    "theta2_dot",
-    "phi1_dot",
-    "theta3_dot",
-    "theta4_dot",
-    "phi2_dot",
-    "delta1_dot",
-    "delta2_dot",
-    "delta3_dot",
-    "alpha1",
-    "alpha2",
-    "alpha3",
-    "alpha4",
+STATES: tuple[str, ...] = tuple(
+    """theta1 theta2 phi1 theta3 theta4 phi2 delta1 delta2 delta3
+    theta1_dot theta2_dot phi1_dot theta3_dot theta4_dot phi2_dot delta1_dot delta2_dot delta3_dot
+    alpha1 alpha2 alpha3 alpha4""".split()
 )
 
 
@@ -227,32 +164,17 @@ def equations(x, p, v):
 
     sig = p["sigma"]
     ald = [-(v / sig) * (al[i] + th[i]) + (p["e_c"] / sig) * thd[i] for i in range(4)]
-    return [
-        w1,
-        w2,
-        pd1,
-        w3,
-        w4,
-        pd2,
-        dd1,
-        dd2,
-        dd3,
-        a1dd,
-        a2dd,
-        p1dd,
-        a3dd,
-        a4dd,
-        p2dd,
-        d1dd,
-        d2dd,
-        d3dd,
-        *ald,
-    ]
+    q_rates = [w1, w2, pd1, w3, w4, pd2, dd1, dd2, dd3]
+    return [*q_rates, a1dd, a2dd, p1dd, a3dd, a4dd, p2dd, d1dd, d2dd, d3dd, *ald]
 
 
 def outputs(x, p, v, xdot):
     """Recorded signals: the four kingpin angles (rad)."""
     return [x[0], x[1], x[3], x[4]]
+
+
+#: State bound (rad) of the kingpin and slip angles.
+_ANGLE = math.pi / 2
 
 
 def excitation(amplitude: float, ps: ParamSet) -> np.ndarray:
@@ -262,36 +184,31 @@ def excitation(amplitude: float, ps: ParamSet) -> np.ndarray:
     return x0
 
 
-MODEL = register(
-    Model(
-        name="dual_axle_9dof",
-        title="9-DOF dual-axle steering mechanism",
-        description=(
-            "Dual-axle (two steered axles) steering mechanism of a heavy truck with rockers, "
-            "transition and longitudinal rods, axle roll, tyre relaxation, adhesion-modified "
-            "magic formula and smoothed Stribeck kingpin friction."
-        ),
-        params=PARAMS,
-        state_names=STATES,
-        equations=equations,
-        output_names=("theta1", "theta2", "theta3", "theta4"),
-        outputs=outputs,
-        wheels=("theta1", "theta2", "theta3", "theta4"),
-        axles={"axle1": ("theta1", "theta2"), "axle2": ("theta3", "theta4")},
-        adhesion_params=("mu1", "mu2", "mu3", "mu4"),
-        excitation=excitation,
-        friction_params=("M",),
-        design_variables=("caster", "k_t1", "k_t2"),
-        presets={"sample_truck": {}},
-        state_bounds=tuple(
-            [math.pi / 2] * 2
-            + [1.0]
-            + [math.pi / 2] * 2
-            + [1.0]
-            + [10.0] * 3
-            + [1e3] * 9
-            + [math.pi / 2] * 4
-        ),
-        output_units={k: "rad" for k in ("theta1", "theta2", "theta3", "theta4")},
-    )
+MODEL = Model(
+    name="dual_axle_9dof",
+    title="9-DOF dual-axle steering mechanism",
+    description=(
+        "Dual-axle (two steered axles) steering mechanism of a heavy truck with rockers, "
+        "transition and longitudinal rods, axle roll, tyre relaxation, adhesion-modified "
+        "magic formula and smoothed Stribeck kingpin friction."
+    ),
+    params=PARAMS,
+    state_names=STATES,
+    equations=equations,
+    output_names=("theta1", "theta2", "theta3", "theta4"),
+    outputs=outputs,
+    wheels=("theta1", "theta2", "theta3", "theta4"),
+    axles={"axle1": ("theta1", "theta2"), "axle2": ("theta3", "theta4")},
+    adhesion_params=("mu1", "mu2", "mu3", "mu4"),
+    excitation=excitation,
+    friction_params=("M",),
+    design_variables=("caster", "k_t1", "k_t2"),
+    design_bounds={"caster_deg": (0.5, 4.0), "k_t1": (1.0e5, 1.5e6), "k_t2": (1.0e5, 1.5e6)},
+    caster_param="caster",
+    presets={"sample_truck": {}},
+    # kingpin angles, axle roll (rad), rockers (rad), rates (rad/s), slip angles (rad)
+    state_bounds=(_ANGLE, _ANGLE, 1.0, _ANGLE, _ANGLE, 1.0, 10.0, 10.0, 10.0)
+    + (1e3,) * 9
+    + (_ANGLE,) * 4,
+    output_units={k: "rad" for k in ("theta1", "theta2", "theta3", "theta4")},
 )

@@ -52,29 +52,22 @@ Interpretation decisions (where the spec leaves room):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from ..laws import hysteretic, magic_formula, stribeck_smoothed
-from ..model import Model, register
-from ..params import ParamSet, ParamSpec
-from ..params import param as _p
-from ..units import DEG
+from ..model import Model, VehiclePathStates
+from ..params import ParamSet, ParamSpec, param_table
 
 __all__ = [
     "MODEL",
     "PARAMS",
     "STATES",
-    "SerpentinePath",
     "derived",
     "dissipation_power",
     "energy",
     "equations",
-    "plot_serpentine",
-    "serpentine_path",
 ]
 
 
@@ -84,161 +77,91 @@ FZ_MIN = 10.0
 V_TYRE = 0.5
 
 
-PARAMS: tuple[ParamSpec, ...] = (
-    # --- inertia
-    _p("m", "kg", 1900.0, 100.0, 1e5, "total vehicle mass", "inertia"),
-    _p("m_s", "kg", 1650.0, 10.0, 1e5, "sprung mass (keep m·I_x > (m_s·h_s)²)", "inertia"),
-    _p("I_z", "kg·m²", 3500.0, 10.0, 1e6, "vehicle yaw inertia", "inertia"),
-    _p("I_x", "kg·m²", 960.0, 1.0, 1e6, "sprung roll inertia about the roll axis", "inertia"),
-    _p("I_k", "kg·m²", 1.5, 0.01, 100.0, "wheel/knuckle inertia about the kingpin", "inertia"),
-    _p("i_k", "kg·m²", 1.2, 0.0, 100.0, "front wheel spin inertia", "inertia"),
-    _p("I_s", "kg·m²", 0.40, 1e-3, 100.0, "steering assembly inertia (sector shaft)", "inertia"),
-    _p("I_r", "kg·m²", 0.08, 1e-3, 100.0, "rocker (idler arm) inertia", "inertia"),
-    _p("g", "m/s²", 9.81, 9.7, 9.9, "gravitational acceleration", "inertia"),
-    # --- stiffness
-    _p("K_phi", "N·m/rad", 1.1e5, 1e3, 1e7, "total roll stiffness", "stiffness", "K_φ"),
-    _p("K_phif", "N·m/rad", 6.6e4, 0.0, 1e7, "front share of roll stiffness", "stiffness", "K_φf"),
-    _p("k_tr", "N/m", 1.0e6, 1e3, 1e9, "tie rod stiffness (each)", "stiffness"),
-    _p("k_m", "N/m", 2.0e6, 1e3, 1e9, "relay rod stiffness", "stiffness"),
-    _p(
-        "k_s",
-        "N·m/rad",
-        13000.0,
-        500.0,
-        5e5,
-        "gear/torsion bar/column stiffness at the sector shaft (design variable)",
-        "stiffness",
-    ),
-    _p("k_r", "N·m/rad", 500.0, 0.0, 1e6, "idler-arm bush torsional stiffness", "stiffness"),
-    # --- damping
-    _p("C_phi", "N·m·s/rad", 5000.0, 0.0, 1e6, "total roll damping", "damping", "C_φ"),
-    _p("C_phif", "N·m·s/rad", 3000.0, 0.0, 1e6, "front share of roll damping", "damping", "C_φf"),
-    _p(
-        "c_k",
-        "N·m·s/rad",
-        27.0,
-        0.0,
-        1e4,
-        "equivalent viscous kingpin damping (design variable)",
-        "damping",
-    ),
-    _p("c_tr", "N·s/m", 100.0, 0.0, 1e6, "tie rod damping (each)", "damping"),
-    _p("c_m", "N·s/m", 100.0, 0.0, 1e6, "relay rod damping", "damping"),
-    _p("c_s", "N·m·s/rad", 15.0, 0.0, 1e5, "steering assembly damping", "damping"),
-    _p("c_r", "N·m·s/rad", 2.0, 0.0, 1e5, "idler-arm bush damping", "damping"),
-    # --- geometry
-    _p("a", "m", 1.25, 0.2, 10.0, "CG to front axle", "geometry"),
-    _p("b", "m", 1.75, 0.2, 10.0, "CG to rear axle", "geometry"),
-    _p("h_s", "m", 0.50, 0.0, 3.0, "sprung CG height above the roll axis", "geometry"),
-    _p("B_f", "m", 1.55, 0.5, 4.0, "front track", "geometry"),
-    _p("h_rf", "m", 0.08, -0.3, 1.0, "front roll centre height", "geometry"),
-    _p("R", "m", 0.34, 0.1, 2.0, "loaded tyre radius", "geometry"),
-    _p(
-        "caster",
-        "rad",
-        5.0 * DEG,
-        0.0,
-        15.0 * DEG,
-        "kingpin caster angle γ (design variable)",
-        "geometry",
-        "γ",
-        "deg",
-    ),
-    _p(
-        "beta",
-        "rad",
-        12.0 * DEG,
-        0.0,
-        25.0 * DEG,
-        "kingpin inclination angle β",
-        "geometry",
-        "β",
-        "deg",
-    ),
-    _p("l_s", "m", 0.02, -0.15, 0.15, "scrub radius at the ground", "geometry"),
-    _p("a_k", "m", 0.15, 0.02, 1.0, "steering (knuckle) arm length", "geometry"),
-    _p("r_s", "m", 0.18, 0.02, 1.0, "pitman arm length", "geometry"),
-    _p("r_r", "m", 0.18, 0.02, 1.0, "idler arm length", "geometry"),
-    _p("eta", "-", 0.7, 0.0, 2.0, "wheel camber per unit body roll", "geometry", "η"),
-    _p("eps_f", "rad/rad", -0.05, -0.5, 0.5, "front roll steer", "geometry", "ε_f"),
-    _p("eps_r", "rad/rad", 0.05, -0.5, 0.5, "rear roll steer", "geometry", "ε_r"),
-    # --- tyre
-    _p("k_t", "N/m", 2.5e5, 1e4, 1e7, "tyre radial stiffness", "tyre"),
-    _p("sigma", "m", 0.6, 0.05, 5.0, "lateral relaxation length", "tyre", "σ"),
-    _p("a_c", "m", 0.09, 0.0, 0.5, "half contact length", "tyre"),
-    _p("t_p", "m", 0.03, 0.0, 0.3, "pneumatic trail (constant)", "tyre"),
-    _p("mf_a1", "-", -22.1, -1e3, 1e3, "magic formula a1 (Fz in kN, α in deg)", "tyre"),
-    _p("mf_a2", "-", 1011.0, 1.0, 1e4, "magic formula a2", "tyre"),
-    _p("mf_a3", "-", 1078.0, 1.0, 1e4, "magic formula a3, front tyres", "tyre"),
-    _p("mf_a3_rear", "-", 1186.0, 1.0, 1e4, "magic formula a3, rear tyres", "tyre"),
-    _p("mf_a4", "-", 1.82, 0.01, 10.0, "magic formula a4", "tyre"),
-    _p("mf_a5", "-", 0.208, 1e-3, 10.0, "magic formula a5", "tyre"),
-    _p("mf_a6", "-", 0.0, -10.0, 10.0, "magic formula a6", "tyre"),
-    _p("mf_a7", "-", -0.354, -10.0, 10.0, "magic formula a7", "tyre"),
-    _p("mf_a8", "-", 0.707, -10.0, 10.0, "magic formula a8", "tyre"),
-    _p("mf_C", "-", 1.3, 0.5, 3.0, "magic formula shape factor C", "tyre"),
-    # --- adhesion
-    _p("mu_fl", "-", 1.0, 0.1, 1.2, "road adhesion, front left wheel", "adhesion", "μ_fl"),
-    _p("mu_fr", "-", 1.0, 0.1, 1.2, "road adhesion, front right wheel", "adhesion", "μ_fr"),
-    _p("mu_r", "-", 1.0, 0.1, 1.2, "road adhesion, rear axle", "adhesion", "μ_r"),
-    # --- friction
-    _p("M", "N·m", 1.5, 0.0, 1e4, "kingpin friction torque amplitude (tuned)", "friction"),
-    _p(
-        "friction_law",
-        "-",
-        0.0,
-        0.0,
-        1.0,
-        "kingpin friction law: 0 smoothed Stribeck, 1 hysteretic",
-        "friction",
-    ),
-    _p("mu_k", "-", 0.3, 0.01, 2.0, "kinetic friction coefficient", "friction", "μ_k"),
-    _p("mu_s", "-", 0.5, 0.01, 2.0, "static friction coefficient (Stribeck)", "friction", "μ_s"),
-    _p("kappa", "s/rad", 4.6, 0.0, 1e3, "Stribeck decay rate", "friction", "κ"),
-    _p("sigma_r", "s/rad", 50.0, 0.1, 1e4, "tanh smoothing slope", "friction", "σ_r"),
-    _p("mu_sa", "-", 0.5, 0.01, 2.0, "hysteretic: accelerating-branch peak", "friction", "μ_sa"),
-    _p("mu_sd", "-", 0.38, 0.01, 2.0, "hysteretic: decelerating-branch peak", "friction", "μ_sd"),
-    _p("v_a", "rad/s", 0.217, 1e-3, 100.0, "hysteretic: accelerating decay rate", "friction"),
-    _p("v_d", "rad/s", 0.08, 1e-3, 100.0, "hysteretic: decelerating decay rate", "friction"),
-    _p(
-        "eps_h",
-        "rad²/s³",
-        0.05,
-        1e-6,
-        1e3,
-        "hysteretic: branch-switch smoothing",
-        "friction",
-        "ε_h",
-    ),
-    _p(
-        "tau_f",
-        "s",
-        2e-3,
-        5e-4,
-        1.0,
-        "hysteretic: acceleration filter time constant",
-        "friction",
-        "τ_f",
-    ),
+PARAMS: tuple[ParamSpec, ...] = param_table(
+    """
+    # name unit default lo hi symbol description (deg: values in degrees, SI rad)
+    [inertia]
+    m            kg        1900   100   1e5  -    total vehicle mass
+    m_s          kg        1650   10    1e5  -    sprung mass (keep m·I_x > (m_s·h_s)²)
+    I_z          kg·m²     3500   10    1e6  -    vehicle yaw inertia
+    I_x          kg·m²     960    1     1e6  -    sprung roll inertia about the roll axis
+    I_k          kg·m²     1.5    0.01  100  -    wheel/knuckle inertia about the kingpin
+    i_k          kg·m²     1.2    0     100  -    front wheel spin inertia
+    I_s          kg·m²     0.4    1e-3  100  -    steering assembly inertia (sector shaft)
+    I_r          kg·m²     0.08   1e-3  100  -    rocker (idler arm) inertia
+    g            m/s²      9.81   9.7   9.9  -    gravitational acceleration
+    [stiffness]
+    K_phi        N·m/rad   1.1e5  1e3   1e7  K_φ  total roll stiffness
+    K_phif       N·m/rad   66000  0     1e7  K_φf front share of roll stiffness
+    k_tr         N/m       1e6    1e3   1e9  -    tie rod stiffness (each)
+    k_m          N/m       2e6    1e3   1e9  -    relay rod stiffness
+    k_s          N·m/rad   13000  500   5e5  -    gear/torsion bar/column stiffness at the
+        sector shaft (design variable)
+    k_r          N·m/rad   500    0     1e6  -    idler-arm bush torsional stiffness
+    [damping]
+    C_phi        N·m·s/rad 5e3    0     1e6  C_φ  total roll damping
+    C_phif       N·m·s/rad 3e3    0     1e6  C_φf front share of roll damping
+    c_k          N·m·s/rad 27     0     1e4  -    equivalent viscous kingpin damping
+        (design variable)
+    c_tr         N·s/m     100    0     1e6  -    tie rod damping (each)
+    c_m          N·s/m     100    0     1e6  -    relay rod damping
+    c_s          N·m·s/rad 15     0     1e5  -    steering assembly damping
+    c_r          N·m·s/rad 2      0     1e5  -    idler-arm bush damping
+    [geometry]
+    a            m         1.25   0.2   10   -    CG to front axle
+    b            m         1.75   0.2   10   -    CG to rear axle
+    h_s          m         0.5    0     3    -    sprung CG height above the roll axis
+    B_f          m         1.55   0.5   4    -    front track
+    h_rf         m         0.08   -0.3  1    -    front roll centre height
+    R            m         0.34   0.1   2    -    loaded tyre radius
+    caster       deg       5      0     15   γ    kingpin caster angle γ (design variable)
+    beta         deg       12     0     25   β    kingpin inclination angle β
+    l_s          m         0.02   -0.15 0.15 -    scrub radius at the ground
+    a_k          m         0.15   0.02  1    -    steering (knuckle) arm length
+    r_s          m         0.18   0.02  1    -    pitman arm length
+    r_r          m         0.18   0.02  1    -    idler arm length
+    eta          -         0.7    0     2    η    wheel camber per unit body roll
+    eps_f        rad/rad   -0.05  -0.5  0.5  ε_f  front roll steer
+    eps_r        rad/rad   0.05   -0.5  0.5  ε_r  rear roll steer
+    [tyre]
+    k_t          N/m       2.5e5  1e4   1e7  -    tyre radial stiffness
+    sigma        m         0.6    0.05  5    σ    lateral relaxation length
+    a_c          m         0.09   0     0.5  -    half contact length
+    t_p          m         0.03   0     0.3  -    pneumatic trail (constant)
+    mf_a1        -         -22.1  -1e3  1e3  -    magic formula a1 (Fz in kN, α in deg)
+    mf_a2        -         1011   1     1e4  -    magic formula a2
+    mf_a3        -         1078   1     1e4  -    magic formula a3, front tyres
+    mf_a3_rear   -         1186   1     1e4  -    magic formula a3, rear tyres
+    mf_a4        -         1.82   0.01  10   -    magic formula a4
+    mf_a5        -         0.208  1e-3  10   -    magic formula a5
+    mf_a6        -         0      -10   10   -    magic formula a6
+    mf_a7        -         -0.354 -10   10   -    magic formula a7
+    mf_a8        -         0.707  -10   10   -    magic formula a8
+    mf_C         -         1.3    0.5   3    -    magic formula shape factor C
+    [adhesion]
+    mu_fl        -         1      0.1   1.2  μ_fl road adhesion, front left wheel
+    mu_fr        -         1      0.1   1.2  μ_fr road adhesion, front right wheel
+    mu_r         -         1      0.1   1.2  μ_r  road adhesion, rear axle
+    [friction]
+    M            N·m       1.5    0     1e4  -    kingpin friction torque amplitude (tuned)
+    friction_law -         0      0     1    -    kingpin friction law:
+        0 smoothed Stribeck, 1 hysteretic
+    mu_k         -         0.3    0.01  2    μ_k  kinetic friction coefficient
+    mu_s         -         0.5    0.01  2    μ_s  static friction coefficient (Stribeck)
+    kappa        s/rad     4.6    0     1e3  κ    Stribeck decay rate
+    sigma_r      s/rad     50     0.1   1e4  σ_r  tanh smoothing slope
+    mu_sa        -         0.5    0.01  2    μ_sa hysteretic: accelerating-branch peak
+    mu_sd        -         0.38   0.01  2    μ_sd hysteretic: decelerating-branch peak
+    v_a          rad/s     0.217  1e-3  100  -    hysteretic: accelerating decay rate
+    v_d          rad/s     0.08   1e-3  100  -    hysteretic: decelerating decay rate
+    eps_h        rad²/s³   0.05   1e-6  1e3  ε_h  hysteretic: branch-switch smoothing
+    tau_f        s         2e-3   5e-4  1    τ_f  hysteretic: acceleration filter time constant
+    """
 )
 
-STATES: tuple[str, ...] = (
-    "theta_L",
-    "theta_R",
-    "delta_s",
-    "delta_r",
-    "phi",
-    "theta_L_dot",
-    "theta_R_dot",
-    "delta_s_dot",
-    "delta_r_dot",
-    "phi_dot",
-    "v_y",
-    "r",
-    "alpha_L",
-    "alpha_R",
-    "a_fL",
-    "a_fR",
+STATES: tuple[str, ...] = tuple(
+    """theta_L theta_R delta_s delta_r phi theta_L_dot theta_R_dot delta_s_dot delta_r_dot phi_dot
+    v_y r alpha_L alpha_R a_fL a_fR""".split()
 )
 
 OUTPUTS: tuple[str, ...] = ("theta_L", "theta_R", "r", "v_y", "phi", "a_y")
@@ -359,24 +282,8 @@ def equations(x, p, v):
     alRd = (v * (thR + p["eps_f"] * phi) - l_k * wR - front_vel - v * alR) / sig
     afLd = (thLdd - afL) / p["tau_f"]
     afRd = (thRdd - afR) / p["tau_f"]
-    return [
-        wL,
-        wR,
-        wds,
-        wdr,
-        wphi,
-        thLdd,
-        thRdd,
-        dsdd,
-        drdd,
-        phidd,
-        vydot,
-        rdot,
-        alLd,
-        alRd,
-        afLd,
-        afRd,
-    ]
+    rates = [thLdd, thRdd, dsdd, drdd, phidd, vydot, rdot]
+    return [wL, wR, wds, wdr, wphi, *rates, alLd, alRd, afLd, afRd]
 
 
 def outputs(x, p, v, xdot):
@@ -393,50 +300,38 @@ def excitation(amplitude: float, ps: ParamSet) -> np.ndarray:
     return x0
 
 
-MODEL = register(
-    Model(
-        name="whole_vehicle_7dof",
-        title="7-DOF whole-vehicle shimmy model",
-        description=(
-            "Front-wheel shimmy of a light truck (McPherson front, split linkage with idler arm "
-            "and recirculating-ball gear) coupled to vehicle lateral, yaw and roll motion; "
-            "relaxed front slip, algebraic rear slip, shimmy-dependent front loads with roll "
-            "load transfer, reduced magic formula and kingpin dry friction (smoothed Stribeck "
-            "or hysteretic)."
-        ),
-        params=PARAMS,
-        state_names=STATES,
-        equations=equations,
-        output_names=OUTPUTS,
-        outputs=outputs,
-        wheels=("theta_L", "theta_R"),
-        axles={"front": ("theta_L", "theta_R")},
-        adhesion_params=("mu_fl", "mu_fr", "mu_r"),
-        excitation=excitation,
-        friction_params=("M",),
-        design_variables=("caster", "k_s", "c_k"),
-        presets={"reference_light_truck": {}},
-        state_bounds=(
-            math.pi / 2,
-            math.pi / 2,
-            3.0,
-            3.0,
-            1.0,
-            1e3,
-            1e3,
-            1e3,
-            1e3,
-            1e3,
-            50.0,
-            20.0,
-            math.pi / 2,
-            math.pi / 2,
-            1e7,
-            1e7,
-        ),
-        output_units=OUTPUT_UNITS,
-        amplitude_measure="half_p2p",
-    )
+MODEL = Model(
+    name="whole_vehicle_7dof",
+    title="7-DOF whole-vehicle shimmy model",
+    description=(
+        "Front-wheel shimmy of a light truck (McPherson front, split linkage with idler arm "
+        "and recirculating-ball gear) coupled to vehicle lateral, yaw and roll motion; "
+        "relaxed front slip, algebraic rear slip, shimmy-dependent front loads with roll "
+        "load transfer, reduced magic formula and kingpin dry friction (smoothed Stribeck "
+        "or hysteretic)."
+    ),
+    params=PARAMS,
+    state_names=STATES,
+    equations=equations,
+    output_names=OUTPUTS,
+    outputs=outputs,
+    wheels=("theta_L", "theta_R"),
+    axles={"front": ("theta_L", "theta_R")},
+    adhesion_params=("mu_fl", "mu_fr", "mu_r"),
+    excitation=excitation,
+    friction_params=("M",),
+    design_variables=("caster", "k_s", "c_k"),
+    # the reference vehicle's nominal ±50 % (the optimizer's generic box before it was declared)
+    design_bounds={"caster_deg": (2.5, 7.5), "k_s": (6500.0, 19500.0), "c_k": (13.5, 40.5)},
+    caster_param="caster",
+    presets={"reference_light_truck": {}},
+    # decision 12: kingpin, linkage (rad), roll (rad), rates (rad/s), v_y (m/s), r (rad/s),
+    # slip angles (rad), memory states (rad/s²)
+    state_bounds=(math.pi / 2, math.pi / 2, 3.0, 3.0, 1.0, *(1e3,) * 5, 50.0, 20.0)
+    + (math.pi / 2, math.pi / 2, 1e7, 1e7),
+    output_units=OUTPUT_UNITS,
+    amplitude_measure="half_p2p",
+    vehicle_path=VehiclePathStates(lateral_velocity="v_y", yaw_rate="r"),
 )
 
 
@@ -524,74 +419,3 @@ def dissipation_power(x: np.ndarray, ps: ParamSet) -> tuple[np.ndarray, np.ndarr
     )
     pf = p["M"] * (_friction_coefficient(wL, afL, p) * wL + _friction_coefficient(wR, afR, p) * wR)
     return two_d, pf
-
-
-# ------------------------------------------------------------------ serpentine path
-@dataclass
-class SerpentinePath:
-    """Vehicle path of one run (SI): t (s), X = v t (m), Y (m), psi (rad), states (k, 16)."""
-
-    t: np.ndarray
-    X: np.ndarray
-    Y: np.ndarray
-    psi: np.ndarray
-    states: np.ndarray
-    speed_ms: float
-    message: str
-
-
-def _cumtrapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Cumulative trapezoid integral starting at 0 (vectorised)."""
-    inc = 0.5 * (y[1:] + y[:-1]) * np.diff(t)
-    return np.concatenate([[0.0], np.cumsum(inc)])
-
-
-def serpentine_path(
-    model: Model,
-    ps: ParamSet,
-    speed_ms: float,
-    excitation_rad: float,
-    t_end: float,
-    dt: float = 1e-3,
-    record_every: int = 5,
-) -> SerpentinePath:
-    """Simulate from the section-8 excitation and integrate ψ' = r, Y' = v_y + v ψ.
-
-    speed_ms: forward speed (m/s); excitation_rad: initial kingpin angle (rad); t_end (s).
-    """
-    from ..simulate import trajectory
-
-    x0 = model.excite(excitation_rad, ps)
-    t, xs, msg = trajectory(model, x0, model.pvec(ps, speed_ms), t_end, dt, record_every)
-    vy, r = xs[:, model.state_index("v_y")], xs[:, model.state_index("r")]
-    psi = _cumtrapz(r, t)
-    Y = _cumtrapz(vy + speed_ms * psi, t)
-    return SerpentinePath(t, speed_ms * t, Y, psi, xs, float(speed_ms), msg)
-
-
-def plot_serpentine(result: SerpentinePath, path: str | Path) -> Path:
-    """Figure: lateral offset Y (mm) vs distance X (m) and yaw angle ψ (deg) vs time (s)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6))
-    ax1.plot(result.X, result.Y * 1e3, lw=0.8)
-    ax1.set_xlabel("distance X (m)")
-    ax1.set_ylabel("lateral offset Y (mm)")
-    ax1.set_title(f"path at {result.speed_ms * 3.6:.1f} km/h", fontsize=10)
-    ax1.grid(alpha=0.3)
-    ax2.plot(result.t, np.degrees(result.psi), lw=0.8, color="C1")
-    ax2.set_xlabel("time t (s)")
-    ax2.set_ylabel("yaw angle ψ (deg)")
-    ax2.grid(alpha=0.3)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
-
-
-MODEL.vehicle_path = serpentine_path
-MODEL.plot_vehicle_path = plot_serpentine
