@@ -11,10 +11,9 @@ from .evaluate import REFINE, SAMPLING, VERIFY, Fidelity
 from .options import PRIORITY_NAMES, RecommendOptions
 from .recommend import recommend, recommend_case
 from .result import Recommendation
-from .space import DEFAULT_BOUNDS, DesignSpace, build_space, mu_case, parse_bounds_text
+from .space import DesignSpace, build_space, mu_case, parse_bounds_text
 
 __all__ = [
-    "DEFAULT_BOUNDS",
     "PRIORITY_NAMES",
     "REFINE",
     "SAMPLING",

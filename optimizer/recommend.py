@@ -62,8 +62,8 @@ def recommend(
 
     mu_cases: one μ, or a list of cases, each one μ for all wheels, one per axle or one per
     adhesion parameter. bounds: {edge name: (lo, hi)} in edge units (default: the model's design
-    variables with :data:`~optimizer.space.DEFAULT_BOUNDS`); a name outside the defaults adds that
-    parameter as a design variable. speeds_kmh: operating range (lo, hi) in km/h. options: see
+    variables with its declared box ``model.design_bounds``); a name outside the defaults adds
+    that parameter as a design variable. speeds_kmh: operating range (lo, hi) in km/h. options: see
     :class:`RecommendOptions`. progress(fraction) is called as the work proceeds. seed: Sobol
     scrambling seed (the result is deterministic for a given seed).
 
@@ -95,7 +95,7 @@ def recommend(
 def _goals(S: CaseSearch, c: Candidate, stab: dict | None) -> dict[str, bool]:
     m = c.metrics
     fold_free = not (stab and stab.get("coexistence_kmh"))
-    caster = [i for i, n in enumerate(S.space.names) if n == "caster"]
+    caster = [i for i, n in enumerate(S.space.names) if n == S.model.caster_param]
     return {
         "no_coexistence": bool(m is not None and m.coexistence_length_kmh == 0 and fold_free),
         "amplitude_under_limit": bool(

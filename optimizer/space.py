@@ -1,5 +1,7 @@
 """Design space: which parameters are designed, their bounds, the nominal design and the
-weighted distance from it.
+weighted distance from it. The default design variables, their default box and the caster
+parameter are the model's declarations (``Model.design_variables``, ``design_bounds``,
+``caster_param``).
 
 Values are SI inside (``caster`` in rad); bounds given by the user use the parameter's edge name
 and unit (``caster_deg`` in degrees). Designs are arrays of shape (n, m) in SI, m = number of
@@ -21,28 +23,15 @@ from dynamics.params import ParamSet, ParamSpec
 from .errors import BoundsError, OptionError
 
 __all__ = [
-    "DEFAULT_BOUNDS",
-    "MODEL_DEFAULT_BOUNDS",
     "DesignSpace",
     "build_space",
     "mu_case",
     "parse_bounds_text",
 ]
 
-#: Default design box (edge names and units) of the dual-axle model's design variables.
-DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
-    "caster_deg": (0.5, 4.0),
-    "k_t1": (1.0e5, 1.5e6),
-    "k_t2": (1.0e5, 1.5e6),
-}
-#: Default boxes per model name (the issue's defaults are for the dual-axle truck).
-MODEL_DEFAULT_BOUNDS: dict[str, dict[str, tuple[float, float]]] = {
-    "dual_axle_9dof": DEFAULT_BOUNDS,
-}
-#: Box of a design variable without a default bound: nominal × [1 − f, 1 + f].
+#: Box of a design variable without a bound (one chosen through ``design_variables`` that the
+#: model does not design by default): nominal × [1 − f, 1 + f].
 GENERIC_BOUND_FRACTION = 0.5
-#: Name of the caster parameter (the minimum caster applies to it).
-CASTER = "caster"
 
 
 @dataclass(frozen=True)
@@ -173,8 +162,9 @@ def build_space(
     """Validated design space.
 
     bounds: {edge or SI name: (lo, hi)} in that name's unit; a name that is not a default design
-    variable adds it. Variables without a bound use :data:`MODEL_DEFAULT_BOUNDS` of the model
-    (the dual-axle truck: :data:`DEFAULT_BOUNDS`) or nominal ±50 % (within the valid range).
+    variable adds it. Variables without a bound use the model's declared default box
+    (``model.design_bounds``, edge units) or nominal ±50 % (within the valid range).
+    min_caster_deg raises the lower bound of the model's ``caster_param`` (if it has one).
     Raises :class:`BoundsError` naming the parameter for an unknown name, an adhesion parameter,
     an empty interval (lo >= hi) or a bound outside the parameter's valid range.
     """
@@ -201,9 +191,8 @@ def build_space(
     for spec in chosen:
         if spec.name in given:
             lo, hi, label = given[spec.name]
-        elif spec.edge_name in MODEL_DEFAULT_BOUNDS.get(model.name, {}):
-            pair = MODEL_DEFAULT_BOUNDS[model.name][spec.edge_name]
-            lo, hi = (spec.from_edge(x) for x in pair)
+        elif spec.edge_name in model.design_bounds:
+            lo, hi = (spec.from_edge(x) for x in model.design_bounds[spec.edge_name])
             label = spec.edge_name
         else:
             d0 = ps.values[spec.name]
@@ -233,7 +222,7 @@ def build_space(
         if not math.isfinite(min_caster_deg):
             raise OptionError("min_caster_deg", f"must be finite, got {min_caster_deg}")
         for i, s in enumerate(chosen):
-            if s.name == CASTER:
+            if s.name == model.caster_param:
                 floor[i] = max(lo_a[i], math.radians(min_caster_deg))
                 if floor[i] >= hi_a[i]:
                     raise BoundsError(

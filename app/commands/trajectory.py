@@ -16,6 +16,7 @@ from dynamics import KMH, ParameterError, get_model
 def cmd_trajectory(args: argparse.Namespace) -> int:
     from app.cli import _mu, _overrides
     from dynamics.simulate import trajectory
+    from dynamics.vehicle_path import plot_serpentine, serpentine_path
 
     model = get_model(args.model)
     ps = model.with_adhesion(model.param_set(_overrides(args.set)), _mu(args.mu))
@@ -38,7 +39,7 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
         out[f"{w}_deg"] = np.degrees(X[:, model.state_index(w)]).tolist()
     path = None
     if model.vehicle_path is not None:
-        path = model.vehicle_path(
+        path = serpentine_path(
             model, ps, v, math.radians(args.excitation), args.t_end, record_every=every
         )
         out.update(
@@ -49,8 +50,8 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
             }
         )
     if args.plot:
-        if path is not None and model.plot_vehicle_path is not None:
-            model.plot_vehicle_path(path, args.plot)
+        if path is not None:
+            plot_serpentine(path, args.plot)
         else:
             _plot_angles(model, t, X, args)
     if args.json:

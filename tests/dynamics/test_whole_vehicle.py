@@ -17,15 +17,11 @@ from dynamics import KMH, get_model
 from dynamics.continuation import continue_cycles
 from dynamics.laws import hysteretic, magic_formula
 from dynamics.linear import eigenvalues, find_hopf_points, spectral_abscissa
-from dynamics.models.whole_vehicle_7dof import (
-    dissipation_power,
-    energy,
-    plot_serpentine,
-    serpentine_path,
-)
+from dynamics.models.whole_vehicle_7dof import dissipation_power, energy
 from dynamics.orbits import find_orbit
 from dynamics.simulate import simulate, steady_state, trajectory
 from dynamics.sweep import run_sweep
+from dynamics.vehicle_path import plot_serpentine, serpentine_path
 
 RNG = np.random.default_rng(20240607)
 DEG = math.pi / 180.0

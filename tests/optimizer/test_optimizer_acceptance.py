@@ -15,13 +15,15 @@ import pytest
 from app.ranges import parse_range
 from dynamics import KMH
 from dynamics.sweep import run_sweep
-from optimizer import DEFAULT_BOUNDS, RecommendOptions, recommend
+from optimizer import RecommendOptions, recommend
 
 pytestmark = pytest.mark.slow
 
 MUS = (0.4, 0.5, 0.6, 0.7, 0.8)
 OPTS = RecommendOptions()
 LIMIT = OPTS.amplitude_limit_deg
+#: The issue's default design box of the dual-axle truck (edge units).
+BOX = {"caster_deg": (0.5, 4.0), "k_t1": (1.0e5, 1.5e6), "k_t2": (1.0e5, 1.5e6)}
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +52,10 @@ def _shimmy_broken(rep) -> bool:
     return coex or max(rep.max_swing_deg.values()) > LIMIT or bool(rep.failures)
 
 
-def test_default_truck_facts(results):
+def test_default_truck_facts(dual, results):
+    assert dual.design_bounds == BOX
+    for name, (lo, hi) in BOX.items():  # the recommendation searched that box
+        assert results[0.8].bounds[name] == pytest.approx([lo, hi], rel=1e-12)
     b = results[0.8].before
     assert b.max_swing_deg["axle1"] == pytest.approx(4.97, abs=0.01)
     assert b.max_swing_deg["axle2"] == pytest.approx(14.19, abs=0.01)
@@ -85,7 +90,7 @@ def test_swing_reduced_and_coexistence_removed(dual, results, mu):
 @pytest.mark.parametrize("mu", MUS)
 def test_not_a_corner_and_locally_closest(dual, results, mu):
     r = results[mu]
-    lo_hi = {k: DEFAULT_BOUNDS[k] for k in r.recommended}
+    lo_hi = {k: BOX[k] for k in r.recommended}
     at_bound = [
         math.isclose(v, lo_hi[k][0], rel_tol=1e-6) or math.isclose(v, lo_hi[k][1], rel_tol=1e-6)
         for k, v in r.recommended.items()
@@ -126,9 +131,9 @@ def test_margin_active_or_satisfied(dual, results):
             assert m_mf >= m_rec
             # no admissible grid design beats the margin-first design
             box = [
-                np.linspace(max(OPTS.min_caster_deg, DEFAULT_BOUNDS["caster_deg"][0]), 4.0, 3),
-                np.linspace(*DEFAULT_BOUNDS["k_t1"], 3),
-                np.linspace(*DEFAULT_BOUNDS["k_t2"], 3),
+                np.linspace(max(OPTS.min_caster_deg, BOX["caster_deg"][0]), 4.0, 3),
+                np.linspace(*BOX["k_t1"], 3),
+                np.linspace(*BOX["k_t2"], 3),
             ]
             for g, k1, k2 in itertools.product(*box):
                 ps = _ps(dual, mu, {"caster_deg": g, "k_t1": k1, "k_t2": k2})
