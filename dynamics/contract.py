@@ -256,21 +256,25 @@ def numeric_violations(m: Model, samples: int = 4, seed: int = 0) -> list[Violat
     rng = np.random.default_rng(seed)
     zero = np.zeros(m.nx)
     wheel_idx = [m.state_index(w) for w in m.wheels if w in m.state_names]
+    nw = len(wheel_idx)
+    seen: set[int] = set()  # one finding per rule: the first parameter set that breaks it
     for k, ps in enumerate(_parameter_sets(m, samples, rng)):
         what = "reference set" if k == 0 else "friction off" if k == 1 else f"random set {k - 1}"
         for v in (0.0, float(rng.uniform(0.0, SPEED_MAX))):
-            p = m.pvec(ps, v)
-            r = np.asarray(f(zero, p)).ravel()
-            if not (np.all(np.isfinite(r)) and np.max(np.abs(r)) <= EQUILIBRIUM_ATOL):
+            r = np.asarray(f(zero, m.pvec(ps, v))).ravel()
+            if 5 not in seen and not (
+                np.all(np.isfinite(r)) and np.max(np.abs(r)) <= EQUILIBRIUM_ATOL
+            ):
                 i = int(np.argmax(np.where(np.isfinite(r), np.abs(r), np.inf)))
                 out.add(5, f"f(0) != 0 at {what}, v = {v:.3g} m/s: {m.state_names[i]}' = {r[i]:g}")
-                break
-        if k == 0 or len(wheel_idx) != len(m.wheels):
+                seen.add(5)
+        if 6 in seen or nw != len(m.wheels):
             continue
         xs = rng.normal(scale=0.05, size=m.nx)
         yv = np.asarray(h(xs, m.pvec(ps, float(rng.uniform(0, SPEED_MAX))))).ravel()
-        if not np.allclose(yv[: len(wheel_idx)], xs[wheel_idx], rtol=1e-14, atol=0.0):
-            out.add(6, f"outputs 0..{len(wheel_idx) - 1} are not the wheel states at {what}")
+        if not np.allclose(yv[:nw], xs[wheel_idx], rtol=1e-14, atol=0.0):
+            out.add(6, f"the first {nw} outputs are not the wheel states {m.wheels} at {what}")
+            seen.add(6)
     _check_excitation(m, out, wheel_idx)
     return list(out)
 
