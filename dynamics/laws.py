@@ -10,9 +10,33 @@ import math
 
 import casadi as ca
 
-__all__ = ["magic_formula", "adhesion_scaled_magic_formula", "stribeck_smoothed", "hysteretic"]
+from .params import ParamSpec, param_table
+
+__all__ = [
+    "MAGIC_FORMULA_SHAPE",
+    "magic_formula",
+    "adhesion_scaled_magic_formula",
+    "stribeck_smoothed",
+    "hysteretic",
+]
 
 RAD2DEG = 180.0 / math.pi
+
+#: Parameters (group "tyre") of the shape coefficients a4..a8 and C of :func:`magic_formula`: the
+#: classic Bakker–Nyborg–Pacejka (1987) passenger-car set, Table 1 of the dual-axle paper, which
+#: the whole-vehicle spec uses too. The load and stiffness coefficients a1..a3 stay in each
+#: model's own table.
+MAGIC_FORMULA_SHAPE: tuple[ParamSpec, ...] = param_table(
+    """
+    [tyre]
+    mf_a4 - 1.82   0.01 10 - magic formula a4
+    mf_a5 - 0.208  1e-3 10 - magic formula a5
+    mf_a6 - 0      -10  10 - magic formula a6
+    mf_a7 - -0.354 -10  10 - magic formula a7
+    mf_a8 - 0.707  -10  10 - magic formula a8
+    mf_C  - 1.3    0.5  3  - magic formula shape factor C
+    """
+)
 
 
 def magic_formula(alpha, fz_n, coeffs, c_shape=1.3, mu=1.0):

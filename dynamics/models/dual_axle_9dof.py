@@ -10,15 +10,16 @@ import math
 
 import numpy as np
 
-from ..laws import magic_formula, stribeck_smoothed
+from ..laws import MAGIC_FORMULA_SHAPE, magic_formula, stribeck_smoothed
 from ..model import Model
 from ..params import ParamSet, ParamSpec, param_table
 
 __all__ = ["MODEL", "PARAMS"]
 
 
-PARAMS: tuple[ParamSpec, ...] = param_table(
-    """
+PARAMS: tuple[ParamSpec, ...] = (
+    param_table(
+        """
     # name unit default lo hi symbol description (deg: values in degrees, SI rad)
     [inertia]
     I1      kg·m²     21.16  1e-3 1e4 I₁   axle-1 wheel inertia about the kingpin
@@ -83,12 +84,11 @@ PARAMS: tuple[ParamSpec, ...] = param_table(
     mf_a1   -         -22.1  -1e3 1e3 -    magic formula a1 (Fz in kN, α in deg)
     mf_a2   -         1011   1    1e4 -    magic formula a2
     mf_a3   -         1078   1    1e4 -    magic formula a3
-    mf_a4   -         1.82   0.01 10  -    magic formula a4
-    mf_a5   -         0.208  1e-3 10  -    magic formula a5
-    mf_a6   -         0      -10  10  -    magic formula a6
-    mf_a7   -         -0.354 -10  10  -    magic formula a7
-    mf_a8   -         0.707  -10  10  -    magic formula a8
-    mf_C    -         1.3    0.5  3   -    magic formula shape factor C
+    """
+    )
+    + MAGIC_FORMULA_SHAPE
+    + param_table(
+        """
     [adhesion]
     mu1     -         0.8    0.1  1.2 μ₁   road adhesion, wheel 1 (axle-1 right)
     mu2     -         0.8    0.1  1.2 μ₂   road adhesion, wheel 2 (axle-1 left)
@@ -101,6 +101,7 @@ PARAMS: tuple[ParamSpec, ...] = param_table(
     kappa   s/rad     4.6    0    1e3 κ    Stribeck decay rate
     sigma_r s/rad     50     0.1  1e4 σ_r  tanh smoothing slope
     """
+    )
 )
 
 STATES: tuple[str, ...] = tuple(

@@ -56,7 +56,7 @@ import math
 import casadi as ca
 import numpy as np
 
-from ..laws import hysteretic, magic_formula, stribeck_smoothed
+from ..laws import MAGIC_FORMULA_SHAPE, hysteretic, magic_formula, stribeck_smoothed
 from ..model import Model, VehiclePathStates
 from ..params import ParamSet, ParamSpec, param_table
 
@@ -77,8 +77,9 @@ FZ_MIN = 10.0
 V_TYRE = 0.5
 
 
-PARAMS: tuple[ParamSpec, ...] = param_table(
-    """
+PARAMS: tuple[ParamSpec, ...] = (
+    param_table(
+        """
     # name unit default lo hi symbol description (deg: values in degrees, SI rad)
     [inertia]
     m            kg        1900   100   1e5  -    total vehicle mass
@@ -132,12 +133,11 @@ PARAMS: tuple[ParamSpec, ...] = param_table(
     mf_a2        -         1011   1     1e4  -    magic formula a2
     mf_a3        -         1078   1     1e4  -    magic formula a3, front tyres
     mf_a3_rear   -         1186   1     1e4  -    magic formula a3, rear tyres
-    mf_a4        -         1.82   0.01  10   -    magic formula a4
-    mf_a5        -         0.208  1e-3  10   -    magic formula a5
-    mf_a6        -         0      -10   10   -    magic formula a6
-    mf_a7        -         -0.354 -10   10   -    magic formula a7
-    mf_a8        -         0.707  -10   10   -    magic formula a8
-    mf_C         -         1.3    0.5   3    -    magic formula shape factor C
+    """
+    )
+    + MAGIC_FORMULA_SHAPE
+    + param_table(
+        """
     [adhesion]
     mu_fl        -         1      0.1   1.2  μ_fl road adhesion, front left wheel
     mu_fr        -         1      0.1   1.2  μ_fr road adhesion, front right wheel
@@ -157,6 +157,7 @@ PARAMS: tuple[ParamSpec, ...] = param_table(
     eps_h        rad²/s³   0.05   1e-6  1e3  ε_h  hysteretic: branch-switch smoothing
     tau_f        s         2e-3   5e-4  1    τ_f  hysteretic: acceleration filter time constant
     """
+    )
 )
 
 STATES: tuple[str, ...] = tuple(
