@@ -103,10 +103,10 @@ def _check_params(m: Model, out: _Findings) -> dict[str, ParamSpec]:
             elif s.unit != EDGE_UNITS[s.edge_unit][0]:
                 si = EDGE_UNITS[s.edge_unit][0]
                 out.add(2, f"parameter {s.name!r}: edge unit {s.edge_unit} needs SI unit {si}")
-        edge_names.add(s.edge_name)
-    clash = sorted((edge_names - set(specs)) & set(specs))
+            edge_names.add(s.edge_name)
+    clash = sorted(edge_names & set(specs))
     if clash:
-        out.add(2, f"edge names clash with parameter names: {clash}")
+        out.add(2, f"edge names equal to other parameters' names: {clash}")
     return specs
 
 

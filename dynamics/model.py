@@ -52,8 +52,8 @@ class Model:
     rules; the sweep, the stability report, the optimizer, the CLI and the service rely on them
     and on nothing else. :func:`dynamics.contract.check_model` checks them (its messages cite the
     rule numbers) and ``tests/dynamics/test_model_contract.py`` runs it over every registered
-    model; rules 1, 2 and 6–14 are also checked, without evaluating the equations, when a model
-    is registered.
+    model; the part that needs no evaluation of the equations (names, units, ranges, bounds) is
+    checked whenever a model is registered, and a model that fails it is not registered.
 
     1. **Name.** ``name`` is a lowercase identifier (``[a-z][a-z0-9_]*``), unique, equal to its
        entry-point name; ``title`` and ``description`` are non-empty plain text.
@@ -64,7 +64,7 @@ class Model:
        :data:`dynamics.units.EDGE_UNITS`: "deg" for an angle in rad, shown as ``caster_deg``).
     3. **Speed last.** The full parameter vector (:meth:`pvec`, length ``n_params + 1``) is the
        parameters in the order of ``params`` followed by the forward speed v (m/s) as its last
-       entry. The equations receive v separately and depend on it; no parameter stands for it.
+       entry. The equations receive v separately and depend on it.
     4. **Equations.** ``equations`` returns ``nx`` rates (SI per second) and ``outputs``
        ``len(output_names)`` signals, written with CasADi operations only (``if_else``/``fmax``
        allowed) so that they can be differentiated exactly and emitted as C.
@@ -73,9 +73,9 @@ class Model:
     6. **Wheels.** ``wheels`` (at least one) names the states that are kingpin (steer) angles in
        rad. The first ``len(wheels)`` outputs are exactly those states in that order (output i =
        state ``wheels[i]``) with output unit "rad"; the sweep's convergence test and every
-       amplitude in degrees use them. ``axles`` groups the wheels (each at most once; a
-       single-wheel model has one group) for the per-group metrics (protocol coexistence, max
-       swing).
+       amplitude in degrees use them. ``axles`` groups the wheels, every wheel in exactly one
+       group (a single-wheel model has one group), for the per-group metrics (protocol
+       coexistence, max swing).
     7. **Outputs.** ``output_units`` gives the SI unit of every output; outputs after the wheels
        are vehicle-level signals (rad and rad/s are shown in deg and deg/s at the edges).
     8. **Adhesion.** ``adhesion_params`` (at least one, dimensionless) are the parameters the road
@@ -115,7 +115,7 @@ class Model:
     axles: dict[str, tuple[str, ...]]
     adhesion_params: tuple[str, ...]
     excitation: Callable[[float, ParamSet], np.ndarray]
-    friction_params: tuple[str, ...] = ("M",)
+    friction_params: tuple[str, ...] = ()
     design_variables: tuple[str, ...] = ()
     design_bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
     caster_param: str | None = None

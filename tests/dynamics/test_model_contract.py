@@ -14,6 +14,7 @@ import pytest
 
 import dynamics.registry as registry
 from dynamics import (
+    DEG,
     ModelContractError,
     ModelNotFoundError,
     ParamSpec,
@@ -23,6 +24,7 @@ from dynamics import (
     register,
 )
 from dynamics.contract import check_model
+from dynamics.params import param_table
 from tests.support.plugin import example_package
 
 MODELS = list_models()
@@ -98,11 +100,22 @@ def _bad_unit(model):
     return {"params": specs}
 
 
+def _edge_clash(model):
+    toe = ParamSpec("toe", "rad", 0.0, -0.1, 0.1, "toe angle", "geometry", "toe", "deg")
+    other = ParamSpec("toe_deg", "-", 0.0, -1.0, 1.0, "another parameter", "geometry")
+    return {"params": (*model.params, toe, other)}
+
+
 BROKEN = {
     "x = 0 not an equilibrium": (_no_eq, 5, "f(0) != 0"),
     "speed ignored": (_no_speed, 3, "do not depend on the speed"),
-    "wheel output is not the kingpin angle": (_swapped_outputs, 6, "outputs are not the wheel states"),
+    "wheel output is not the kingpin angle": (
+        _swapped_outputs,
+        6,
+        "outputs are not the wheel states",
+    ),
     "parameter without unit": (_bad_unit, 2, "'k' has no unit string"),
+    "edge name of one parameter is another's name": (_edge_clash, 2, "['toe_deg']"),
     "design bound outside the valid range": (
         lambda m: {"design_bounds": {"e": (0.02, 0.9), "k": (200.0, 5000.0)}},
         10,
@@ -143,6 +156,22 @@ def test_register_refuses_a_structurally_broken_model(towed):
     assert err.value.model == "broken_towed"
     assert "rule 10 (design): design bound 'e' = (0.3, 0.1) needs finite lo < hi" in str(err.value)
     assert "broken_towed" not in list_models()
+
+
+def test_parameter_tables_parse_edge_units_and_continuations():
+    (spec,) = param_table(
+        """
+        [geometry]
+        caster deg 2.5 0 10 γ kingpin caster
+            angle (design variable)
+        """
+    )
+    assert (spec.name, spec.unit, spec.edge_unit, spec.symbol) == ("caster", "rad", "deg", "γ")
+    assert (spec.default, spec.lo, spec.hi) == (2.5 * DEG, 0.0, 10 * DEG)
+    assert spec.description == "kingpin caster angle (design variable)"
+    assert spec.group == "geometry" and spec.edge_name == "caster_deg"
+    with pytest.raises(ValueError, match="needs 7 columns"):
+        param_table("k N/m 1 0 2 -")
 
 
 # --------------------------------------------------------------------------- discovery
