@@ -30,7 +30,7 @@ def identity(models: Iterable[str] = ()) -> dict:
     """``{"version": str, "models": {name: fingerprint}}`` for this process; the fingerprint is
     :func:`dynamics.csim.source_hash` ("missing" for a model this process does not know)."""
     from .csim import source_hash
-    from .model import get_model
+    from .registry import get_model
 
     prints = {}
     for name in sorted(set(models)):
