@@ -363,7 +363,7 @@ def cluster_status(address: str, timeout: float = 5.0) -> ClusterStatus:
     answers, has workers, and all of them run this process's code for every registered model."""
     from distributed import Client
 
-    from .model import list_models
+    from .registry import list_models
 
     try:
         client = Client(address, timeout=timeout, set_as_default=False)
