@@ -222,7 +222,8 @@ class Model:
         return np.asarray(self.excitation(amplitude_rad, ps), dtype=float)
 
     def info(self) -> dict:
-        """Plain description: parameters with name, unit, default, range (edge units)."""
+        """Plain description: parameters with name, unit, default, range (edge units), the
+        default design box (edge names and units) and the caster parameter (SI name or None)."""
         return {
             "name": self.name,
             "title": self.title,
@@ -232,6 +233,10 @@ class Model:
             "axles": {k: list(v) for k, v in self.axles.items()},
             "adhesion_params": list(self.adhesion_params),
             "design_variables": list(self.design_variables),
+            "design_bounds": {
+                k: [float(lo), float(hi)] for k, (lo, hi) in self.design_bounds.items()
+            },
+            "caster_param": self.caster_param,
             "parameters": [
                 {
                     "name": s.edge_name,

@@ -1,6 +1,6 @@
 """The OpenAPI document of the service: title, description, tags, and what is added after
 FastAPI generated it (the result dataclasses' field docs and units, JSON error bodies on the
-event stream route)."""
+event stream route, the event stream's own schema)."""
 
 from __future__ import annotations
 
@@ -60,6 +60,47 @@ def _json_errors(schema: dict) -> None:
                     content["application/json"] = content.pop("text/event-stream")
 
 
+#: What each line of a server-sent event carries (itemSchema of text/event-stream).
+_SSE_FIELDS = {
+    "data": "The event's data: a JobEvent as JSON (see contentSchema).",
+    "event": "Event type: 'state' (a state change) or 'progress'. Example: progress.",
+    "id": (
+        "Per-job sequence number of the event as a decimal string; send it back as "
+        "Last-Event-ID (or ?after=) to resume after it. Example: '7'."
+    ),
+    "retry": "Reconnection delay the server asks for (ms). Example: 3000.",
+}
+
+
+def _event_stream(schema: dict) -> None:
+    """Declare the event stream route's 200 answer: media type text/event-stream, a string
+    body (for generators that read it whole) and the schema of each event (itemSchema, with
+    the JobEvent as the data's contentSchema)."""
+    for ops in schema.get("paths", {}).values():
+        for op in ops.values():
+            content = op.get("responses", {}).get("200", {}).get("content", {})
+            stream = content.get("text/event-stream")
+            if stream is None or "itemSchema" not in stream:
+                continue
+            op["responses"]["200"]["description"] = (
+                "A stream of server-sent events (text/event-stream), one per state change or "
+                "progress report; each event's data is a JobEvent (JSON)."
+            )
+            stream["schema"] = {
+                "type": "string",
+                "description": (
+                    "The event stream as text: blocks of 'event: TYPE', 'id: SEQ', "
+                    "'data: JSON of a JobEvent' lines separated by blank lines; lines starting "
+                    "with ':' are keep-alive comments."
+                ),
+            }
+            item = stream["itemSchema"]
+            item["description"] = "One server-sent event."
+            for name, text in _SSE_FIELDS.items():
+                if name in item.get("properties", {}):
+                    item["properties"][name]["description"] = text
+
+
 def install_openapi(app: FastAPI, kinds: KindRegistry) -> None:
     """Replace ``app.openapi`` by the generator of the document above (cached per app)."""
 
@@ -75,6 +116,7 @@ def install_openapi(app: FastAPI, kinds: KindRegistry) -> None:
             )
             apply_field_docs(schema, [k.result_schema for k in kinds])
             _json_errors(schema)
+            _event_stream(schema)
             app.openapi_schema = schema
         return app.openapi_schema
 

@@ -11,7 +11,7 @@ from typing import Any
 
 from app.service.schemas import edge_unit
 
-from .fields import NumberField
+from .fields import NumberField, hint_num
 
 __all__ = ["GROUPS", "ADHESION_GROUP", "Group", "Axle", "ModelView", "model_view"]
 
@@ -181,11 +181,13 @@ def model_view(info: dict) -> ModelView:
     per_axle = per_wheel and 1 < len(axles) < len(ad)
     bounds = []
     dvs = []
+    box = info.get("design_bounds", {})
     for dv in info.get("design_variables", []):
         p = by_si.get(dv)
         if p is None:
             continue
         dvs.append(p["name"])
+        default_box = box.get(p["name"], [None, None])
         mk = [
             NumberField(
                 id=_slug("b", name, p["name"], end),
@@ -197,10 +199,10 @@ def model_view(info: dict) -> ModelView:
                 min=p["min"],
                 max=p["max"],
                 required=False,
-                placeholder="default box",
+                placeholder=hint_num(default_box[k]) or "model's default",
                 description=_label(p),
             )
-            for end in ("lo", "hi")
+            for k, end in enumerate(("lo", "hi"))
         ]
         bounds.append((mk[0], mk[1]))
     return ModelView(

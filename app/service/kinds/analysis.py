@@ -7,14 +7,22 @@ AnalysisReport`` (a dataclass with ``to_dict()``, the result schema). Cost: cont
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import Field, TypeAdapter, field_validator
 
 from dynamics.analysis import AnalysisReport, run_analysis
 
 from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
-from ..schemas import count_speeds, request_union, resolve, speeds_field, speeds_of
+from ..schemas import (
+    count_speeds,
+    name_choice,
+    param_names,
+    request_union,
+    resolve,
+    speeds_field,
+    speeds_of,
+)
 
 __all__ = ["AnalysisRequest", "run", "cost", "check", "make_kind", "SYNC_MAX_CONTINUATIONS"]
 
@@ -27,16 +35,14 @@ MAX_FOLD_PARAMS = 3
 
 
 def _fields(model) -> dict[str, Any]:
-    names = tuple(
-        [s.edge_name for s in model.params if s.name not in model.adhesion_params] + ["mu"]
-    )
+    names = param_names(model, mu="road adhesion μ of every wheel (dimensionless)")
     return {
         "speeds_kmh": speeds_field(
             f"the analysis: the report covers [min, max]; the list also sets the grid of the "
             f"equilibrium curves (2 to {MAX_SPEEDS} speeds)"
         ),
         "fold_params": (
-            Annotated[list[Literal[names]], Field(max_length=MAX_FOLD_PARAMS)],  # type: ignore[valid-type]
+            Annotated[list[name_choice(names)], Field(max_length=MAX_FOLD_PARAMS)],  # type: ignore[misc]
             Field(
                 default=[],
                 description=(

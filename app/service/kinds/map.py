@@ -12,7 +12,7 @@ import base64
 import math
 import os
 from dataclasses import dataclass
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import BaseModel, Field, TypeAdapter, create_model, field_validator
 
@@ -25,6 +25,8 @@ from ..schemas import (
     STRICT,
     camel,
     excitations_field,
+    name_choice,
+    param_names,
     request_union,
     resolve,
     speeds_of,
@@ -94,12 +96,11 @@ class _AxisBase(BaseModel):
 
 def _axis_model(model) -> type[BaseModel]:
     """Per-model axis schema (its own name, so generated clients get one class per model)."""
-    names = tuple(
-        [s.edge_name for s in model.params if s.name not in model.adhesion_params]
-        + ["mu", "speed_kmh"]
+    names = param_names(
+        model, mu="road adhesion μ of every wheel (dimensionless)", speed_kmh="speed (km/h)"
     )
     name_field = (
-        Literal[names],
+        name_choice(names),
         Field(
             description=(  # type: ignore[valid-type]
                 "Parameter edge name (unit as in GET /v1/models), 'mu' (all wheels) or 'speed_kmh' "

@@ -54,14 +54,15 @@ StateFilter = Annotated[
     Query(description="Only jobs in this state. Example: running.", examples=["running"]),
 ]
 LastEventId = Annotated[
-    int | None,
+    str | None,
     Header(
         alias="Last-Event-ID",
-        ge=0,
+        pattern=r"^\s*[0-9]{1,12}\s*$",
         description=(
-            "Resume after this event id (sent automatically by EventSource on reconnect). "
-            "Example: 7."
+            "Resume after this event id: the id of the last event received, a decimal string "
+            "(sent automatically by EventSource on reconnect). Example: '7'."
         ),
+        examples=["7"],
     ),
 ]
 After = Annotated[
@@ -133,7 +134,7 @@ async def stream_job_events(
     events as they happen; the stream ends after the terminal state event (done, failed,
     cancelled, interrupted). Idle streams get a comment ping every 15 s."""
     store = manager.store
-    seq = max(last_event_id or 0, after or 0)
+    seq = max(int(last_event_id) if last_event_id else 0, after or 0)
     ev = manager.notifier.subscribe(job.id)
     try:
         while True:

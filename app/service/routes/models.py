@@ -6,12 +6,12 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path
 
-from dynamics import get_model, list_models
+from dynamics import broken_models, get_model, list_models
 
 from ..deps import ServiceDep
 from ..manager import NotFound
 from ..responses import E404, E422, V1
-from ..schemas import MAX_CASES, MAX_EXCITATIONS, Limits, ModelInfo, ModelList
+from ..schemas import MAX_CASES, MAX_EXCITATIONS, Limits, ModelInfo, ModelList, SkippedModel
 
 __all__ = ["router", "limits_of"]
 
@@ -41,9 +41,11 @@ def limits_of(service: ServiceDep) -> Limits:
 )
 def list_models_route(service: ServiceDep) -> ModelList:
     """Every model with its parameters (edge name, unit, default, range, description,
-    group), presets, wheels and axles, and the work limits of this instance."""
+    group), presets, wheels and axles, the default design box, the work limits of this
+    instance and the model plug-ins that were skipped (with the reason)."""
     models = [ModelInfo.model_validate(get_model(n).info()) for n in sorted(list_models())]
-    return ModelList(models=models, limits=limits_of(service))
+    skipped = [SkippedModel(name=b.name, source=b.source, reason=b.reason) for b in broken_models()]
+    return ModelList(models=models, limits=limits_of(service), skipped=skipped)
 
 
 @router.get(

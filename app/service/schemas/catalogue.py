@@ -10,7 +10,7 @@ from dynamics.sweep import MAX_CASES
 from .common import OUT, unit_extra
 from .requests import MAX_EXCITATIONS
 
-__all__ = ["ParameterInfo", "ModelInfo", "Limits", "ModelList"]
+__all__ = ["ParameterInfo", "ModelInfo", "SkippedModel", "Limits", "ModelList"]
 
 
 class ParameterInfo(BaseModel):
@@ -75,6 +75,24 @@ class ModelInfo(BaseModel):
         "names). Example: [caster, k_t1, k_t2].",
         examples=[["caster", "k_t1", "k_t2"]],
     )
+    design_bounds: dict[str, list[float]] = Field(
+        default_factory=dict,
+        description=(
+            "Default design box of a recommendation: edge name -> [lo, hi] in the parameter's "
+            "edge unit (see parameters). Example: {caster_deg: [0.5, 4.0], k_t1: [100000.0, "
+            "1500000.0]}."
+        ),
+        examples=[{"caster_deg": [0.5, 4.0], "k_t1": [1.0e5, 1.5e6]}],
+    )
+    caster_param: str | None = Field(
+        default=None,
+        description=(
+            "SI name of the caster-angle parameter to which a recommendation's min_caster_deg "
+            "applies; null when the model has none (min_caster_deg then binds nothing). "
+            "Example: caster."
+        ),
+        examples=["caster"],
+    )
     parameters: list[ParameterInfo] = Field(
         description="Every parameter with edge name, unit, default, range, description and group."
     )
@@ -84,6 +102,19 @@ class ModelInfo(BaseModel):
             "{sample_truck: {}}."
         ),
         examples=[{"sample_truck": {}}],
+    )
+
+
+class SkippedModel(BaseModel):
+    """A model plug-in that was not loaded (the service runs without it)."""
+
+    model_config = OUT
+    name: str = Field(description="Entry-point name of the plug-in. Example: my_model.")
+    source: str = Field(
+        description="Where it points (module:attribute, distribution). Example: my_pkg:MODEL."
+    )
+    reason: str = Field(
+        description="Why it was skipped. Example: 'ImportError: No module named my_pkg'."
     )
 
 
@@ -158,3 +189,10 @@ class ModelList(BaseModel):
         description="Available models. Example: [{name: dual_axle_9dof, ...}]."
     )
     limits: Limits = Field(description="Work limits of this instance.")
+    skipped: list[SkippedModel] = Field(
+        default_factory=list,
+        description=(
+            "Model plug-ins found but not loaded, with the reason (empty when all loaded). "
+            "Example: []."
+        ),
+    )

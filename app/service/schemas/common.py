@@ -9,8 +9,10 @@ numbers and counts carry none.
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema
 
 __all__ = [
     "STRICT",
@@ -21,6 +23,7 @@ __all__ = [
     "camel",
     "unit_extra",
     "edge_unit",
+    "name_choice",
     "ErrorResponse",
     "FieldError",
     "ValidationErrorResponse",
@@ -51,6 +54,21 @@ def unit_extra(unit: str | None) -> dict[str, str] | None:
     """``json_schema_extra`` of a field in ``unit`` (None when dimensionless)."""
     u = edge_unit(unit)
     return {X_UNIT: u} if u else None
+
+
+def name_choice(names: Mapping[str, str]) -> Any:
+    """A string field that takes one of ``names`` (name -> what it is, with its unit).
+
+    Validated as a ``Literal``; published as ``oneOf`` string constants, each with its
+    description, instead of an ``enum``: parameter names such as ``I_k`` and ``i_k`` (or ``m``
+    and ``M``) differ only in case, and code generators that turn enum values into upper-case
+    member names (openapi-python-client's defaults) would make them collide.
+    """
+    choices = [{"const": n, "title": n, "description": d} for n, d in names.items()]
+    return Annotated[
+        Literal[tuple(names)],  # type: ignore[valid-type]
+        WithJsonSchema({"type": "string", "oneOf": choices}),
+    ]
 
 
 class ErrorResponse(BaseModel):

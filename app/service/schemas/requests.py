@@ -47,6 +47,7 @@ __all__ = [
     "speeds_of",
     "count_speeds",
     "cases_cap",
+    "param_names",
     "mu_type",
     "resolve",
     "dump_request",
@@ -241,6 +242,17 @@ def _cases_cap(cls, v: Any, info: ValidationInfo) -> Any:
 
 #: field_validator for request models with speeds_kmh and excitations_deg.
 cases_cap = field_validator("speeds_kmh")(_cases_cap)
+
+
+def param_names(model: Model, **extra: str) -> dict[str, str]:
+    """Edge name -> description with unit of every non-adhesion parameter, then ``extra``
+    (e.g. ``mu="road adhesion μ"``): the choices of a parameter-name field."""
+    out = {}
+    for s in model.params:
+        if s.name not in model.adhesion_params:
+            unit = edge_unit(s.edge_unit or s.unit) or "dimensionless"
+            out[s.edge_name] = f"{s.description} ({unit})"
+    return {**out, **extra}
 
 
 # --------------------------------------------------------------------------- adhesion
