@@ -40,7 +40,7 @@ def main() -> None:
         per_mu.append(dt)
         evals.append(rec.model_evaluations)
         status.append(rec.status)
-        stages = {k: round(v, 1) for k, v in rec.evaluation_counts["stage_seconds"].items()}
+        stages = {k: round(v, 1) for k, v in rec.evaluation_counts.stage_seconds.items()}
         print(
             f"mu={mu:.2f}: {dt:6.1f} s, {rec.model_evaluations} cases, {rec.status}, "
             f"recommended {rec.recommended}, stages {stages}"

@@ -17,7 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .result import LocalCheck
+from dynamics.units import fmt_intervals
+
+from .result import LocalCheck, StabilitySummary
 from .search import Candidate, CaseSearch
 
 __all__ = ["Certificate", "certify", "local_checks"]
@@ -33,7 +35,7 @@ class Certificate:
 
     candidate: Candidate
     ok: bool
-    stability: dict | None
+    stability: StabilitySummary | None
     checks: list[LocalCheck] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
@@ -64,10 +66,10 @@ def certify(S: CaseSearch, cand: Candidate) -> Certificate:
             cur = nd
             continue
         stab = S.stability(cur)
-        if "shimmy" in S.active and stab and stab.get("coexistence_kmh"):
+        if "shimmy" in S.active and stab and stab.coexistence_kmh:
             notes.append(
                 f"The stability report of {S.fmt(cur)} finds coexistence "
-                f"{stab['coexistence_kmh']} km/h; backing off."
+                f"{fmt_intervals(stab.coexistence_kmh)} km/h; backing off."
             )
             nd = _backoff(S, cur, r)
             if nd is None:

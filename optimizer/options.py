@@ -9,7 +9,11 @@ from dataclasses import asdict, dataclass, field, fields
 from .errors import OptionError
 from .evaluate import REFINE, SAMPLING, VERIFY, Fidelity
 
-__all__ = ["RecommendOptions", "PRIORITY_NAMES", "make_options"]
+__all__ = ["RecommendOptions", "PRIORITY_NAMES", "OPERATING_RANGE_KMH", "make_options"]
+
+#: Default operating speed range (lo, hi) of a recommendation, km/h: the papers' sweep range.
+#: The one default of every door (CLI ``--speeds``, the API's ``speeds_kmh``, the form).
+OPERATING_RANGE_KMH = (5.0, 100.0)
 
 #: The three goals that ``priorities`` orders.
 PRIORITY_NAMES = ("shimmy", "margin", "closeness")

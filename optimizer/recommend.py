@@ -16,17 +16,20 @@ import numpy as np
 from dynamics.errors import ParameterError
 from dynamics.model import Model
 from dynamics.params import ParamSet
+from dynamics.units import fmt_amplitude, fmt_intervals
 
 from .certify import certify
 from .linear import LinearDesign
-from .options import RecommendOptions, make_options
+from .options import OPERATING_RANGE_KMH, RecommendOptions, make_options
 from .result import (
     DesignReport,
+    EvaluationCounts,
     HopfMarginResult,
     MarginFirst,
     ParetoPoint,
     Recommendation,
     SampleRecord,
+    StabilitySummary,
 )
 from .search import Candidate, CaseSearch
 from .space import build_space, mu_case
@@ -53,7 +56,7 @@ def recommend(
     ps: ParamSet,
     mu_cases: float | Sequence[float | Sequence[float]],
     bounds: Mapping[str, tuple[float, float]] | None = None,
-    speeds_kmh: Sequence[float] = (5.0, 100.0),
+    speeds_kmh: Sequence[float] = OPERATING_RANGE_KMH,
     options: RecommendOptions | Mapping | None = None,
     progress: Progress | None = None,
     seed: int = 0,
@@ -92,9 +95,9 @@ def recommend(
     return out
 
 
-def _goals(S: CaseSearch, c: Candidate, stab: dict | None) -> dict[str, bool]:
+def _goals(S: CaseSearch, c: Candidate, stab: StabilitySummary | None) -> dict[str, bool]:
     m = c.metrics
-    fold_free = not (stab and stab.get("coexistence_kmh"))
+    fold_free = not (stab and stab.coexistence_kmh)
     caster = [i for i, n in enumerate(S.space.names) if n == S.model.caster_param]
     return {
         "no_coexistence": bool(m is not None and m.coexistence_length_kmh == 0 and fold_free),
@@ -109,7 +112,9 @@ def _goals(S: CaseSearch, c: Candidate, stab: dict | None) -> dict[str, bool]:
     }
 
 
-def _report(S: CaseSearch, c: Candidate, stab: dict | None, lin_in: LinearDesign) -> DesignReport:
+def _report(
+    S: CaseSearch, c: Candidate, stab: StabilitySummary | None, lin_in: LinearDesign
+) -> DesignReport:
     o = S.opts
     ps_d = S.space.apply(S.ps, c.d)
     hx = hopf_points(S.model, ps_d, S.lin, S.space, c.d, o.hopf_scan_max_kmh)
@@ -222,6 +227,8 @@ def recommend_case(
         best_achievable=float(S.margin_max.margin) if S.margin_max else rep_after.margin.achieved,
         speeds_kmh=rep_after.margin.speeds_kmh,
         hard="margin" in S.hard and S.margin_reachable,
+        nominal=rep_before.margin.achieved,
+        definition=_margin_definition(rep_after, speeds_kmh, opts),
     )
     rec = space.edge(final.d)
     nom = space.edge(space.nominal)
@@ -250,18 +257,58 @@ def recommend_case(
         message=message,
         solvers=S.solvers,
         model_evaluations=S.ev.cases,
-        evaluation_counts={
-            "simulated_cases": S.ev.cases,
-            "simulated_designs": S.ev.designs,
-            "simulated_seconds": S.ev.simulated_s,
-            "linearisations": S.lin.evaluations + lin_in.evaluations,
-            "samples": len(S.cands),
-            "stage_seconds": stage_s,
-        },
-        options=opts.to_dict(),
+        evaluation_counts=EvaluationCounts(
+            simulated_cases=S.ev.cases,
+            simulated_designs=S.ev.designs,
+            simulated_seconds=S.ev.simulated_s,
+            linearisations=S.lin.evaluations + lin_in.evaluations,
+            samples=len(S.cands),
+            stage_seconds=stage_s,
+        ),
+        options=opts,
         seed=int(seed),
         wall_seconds=time.perf_counter() - t0,
+        warnings=_warnings(rep_after, speeds_kmh),
+        amplitude_resolution_deg=opts.verify.atol_deg,
     )
+
+
+def _margin_definition(
+    rep: DesignReport, speeds_kmh: tuple[float, float], opts: RecommendOptions
+) -> str:
+    """The Hopf margin in words, with the speeds it covers."""
+    lo, hi = rep.margin.speeds_kmh
+    return (
+        f"Hopf margin = −max Re λ (1/s) of the shimmy modes of straight running with kingpin "
+        f"friction excluded, over {lo:g}–{hi:g} km/h (the operating range {speeds_kmh[0]:g}–"
+        f"{speeds_kmh[1]:g} km/h extended by {opts.margin_extend_kmh:g} km/h, from 1 km/h). "
+        f"Positive: every shimmy mode decays even without friction; required "
+        f"≥ {opts.margin_required:g} 1/s."
+    )
+
+
+def _warnings(rep: DesignReport, speeds_kmh: tuple[float, float]) -> list[str]:
+    """What an engineer must know before using the recommended design."""
+    out = []
+    lo, hi = speeds_kmh
+    inside = [[max(a, lo), min(b, hi)] for a, b in rep.margin.unstable_kmh if b > lo and a < hi]
+    if inside:
+        out.append(
+            f"The recommended design relies on kingpin friction between "
+            f"{fmt_intervals(inside, unit='km/h', digits=3).replace('–', ' and ', 1)}: with "
+            f"friction excluded, straight running is unstable there (margin "
+            f"{rep.margin.achieved:.3g} 1/s)."
+            if len(inside) == 1
+            else f"The recommended design relies on kingpin friction at "
+            f"{fmt_intervals(inside, digits=3)}: with friction excluded, straight running is "
+            f"unstable there (margin {rep.margin.achieved:.3g} 1/s)."
+        )
+    stab = rep.stability_report
+    if stab is not None and stab.status != "ok":
+        out.append(
+            f"The stability report of the recommended design is {stab.status}: {stab.message}"
+        )
+    return out
 
 
 def _margin_first_design(S: CaseSearch) -> np.ndarray | None:
@@ -328,6 +375,12 @@ def _sample(S: CaseSearch, c: Candidate) -> SampleRecord:
     )
 
 
+def _all_intervals(rep: DesignReport) -> str:
+    """Protocol-coexistence intervals of every axle, merged, as text (km/h)."""
+    ivs = sorted({tuple(iv) for ivs in rep.protocol_coexistence_kmh.values() for iv in ivs})
+    return fmt_intervals(ivs)
+
+
 def _status(
     S: CaseSearch, how: str, cert, before: DesignReport, after: DesignReport, mf: MarginFirst | None
 ) -> tuple[str, str]:
@@ -336,15 +389,16 @@ def _status(
     shimmy_ok = g["no_coexistence"] and g["amplitude_under_limit"]
     parts = []
     b_sw, a_sw = before.max_amplitude_deg, after.max_amplitude_deg
+    res = S.opts.verify.atol_deg
     if b_sw <= S.opts.amplitude_limit_deg and before.coexistence_length_kmh == 0:
         parts.append(
             f"The nominal design shows no shimmy above the limit here (max swing "
-            f"{b_sw:.3g} deg); there is no swing to reduce."
+            f"{fmt_amplitude(b_sw, res)} deg); there is no swing to reduce."
         )
     else:
         parts.append(
-            f"Max swing {b_sw:.3g} -> {a_sw:.3g} deg; protocol coexistence "
-            f"{before.coexistence_length_kmh:g} -> {after.coexistence_length_kmh:g} km/h."
+            f"Max swing {fmt_amplitude(b_sw, res)} -> {fmt_amplitude(a_sw, res)} deg; protocol "
+            f"coexistence {_all_intervals(before)} -> {_all_intervals(after)}."
         )
     if not cert.ok:
         status = "verification_failed"

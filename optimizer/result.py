@@ -13,10 +13,18 @@ from typing import Any
 
 import numpy as np
 
+from .options import RecommendOptions
+
 __all__ = [
     "HopfInfo",
     "MarginInfo",
+    "SweepGrid",
+    "ThresholdSummary",
+    "StabilitySummary",
     "DesignReport",
+    "HopfSpeedSensitivity",
+    "Sensitivities",
+    "EvaluationCounts",
     "LocalCheck",
     "MarginFirst",
     "SolverRun",
@@ -70,7 +78,10 @@ class HopfInfo(_Dict):
 @dataclass
 class MarginInfo(_Dict):
     """Friction-excluded Hopf margin of one design: −max Re λ of the shimmy modes over
-    speeds_kmh = [lo, hi] (1/s); worst speed and frequency; ``met``: achieved >= required."""
+    speeds_kmh = [lo, hi] (1/s); worst speed and frequency; ``met``: achieved >= required.
+    unstable_kmh: speed intervals [lo, hi] (km/h) of that range where straight running is
+    unstable with friction excluded (max Re λ > 0): there the design relies on kingpin friction.
+    """
 
     achieved: float
     required: float
@@ -78,6 +89,48 @@ class MarginInfo(_Dict):
     worst_speed_kmh: float
     worst_frequency_hz: float
     speeds_kmh: list[float]
+    unstable_kmh: list[list[float]] = field(default_factory=list)
+
+
+@dataclass
+class SweepGrid(_Dict):
+    """The sweep that verified a design: speed grid [lo, hi, step] (km/h), excitations (deg),
+    number of cases and the fidelity's name."""
+
+    speeds_kmh: list[float]
+    excitations_deg: list[float]
+    cases: int
+    fidelity: str
+
+
+@dataclass
+class ThresholdSummary(_Dict):
+    """Smallest trigger amplitude (deg, max over the wheels) of the unstable cycle, the speed
+    (km/h) where it is smallest and the speed span [lo, hi] (km/h) of the threshold curve."""
+
+    min_deg: float
+    at_speed_kmh: float
+    speeds_kmh: list[float]
+
+
+@dataclass
+class StabilitySummary(_Dict):
+    """The stability report of one design (folds of cycles) summarised.
+
+    status: "ok", "partial" (a branch or a probe was lost: the report may miss a cycle; see
+    message) or "failed"; ok: status == "ok". coexistence_kmh: [[lo, hi]] km/h with more than
+    one attractor (None when failed); folds_kmh: folds of cycles (km/h); threshold: see
+    :class:`ThresholdSummary`; elapsed_s: its wall time (s); source: the function that made it.
+    """
+
+    ok: bool
+    message: str
+    coexistence_kmh: list[list[float]] | None
+    folds_kmh: list[float]
+    threshold: ThresholdSummary | None
+    elapsed_s: float | None
+    source: str | None
+    status: str = "ok"
 
 
 @dataclass
@@ -101,15 +154,51 @@ class DesignReport(_Dict):
     over_limit_length_kmh: float
     failed_cases: list[str]
     unconverged_cases: int
-    sweep: dict[str, Any]
+    sweep: SweepGrid
     hopf_points: list[HopfInfo]
     hopf_points_friction_included: list[HopfInfo]
     margin: MarginInfo
     fold_coexistence_kmh: list[list[float]] | None
-    trigger_threshold_deg: dict[str, Any] | None
-    stability_report: dict[str, Any] | None
+    trigger_threshold_deg: ThresholdSummary | None
+    stability_report: StabilitySummary | None
     goals: dict[str, bool]
     distance: float
+
+
+@dataclass
+class HopfSpeedSensitivity(_Dict):
+    """How one friction-excluded Hopf speed (km/h) moves with the design: per_unit = d(speed
+    km/h)/d(variable) per edge unit of each variable (None where not computable)."""
+
+    speed_kmh: float
+    direction: str
+    per_unit: dict[str, float | None]
+
+
+@dataclass
+class Sensitivities(_Dict):
+    """Design sensitivities at the recommendation: margin_per_unit (d margin/d variable, 1/s per
+    edge unit) at margin_worst_speed_kmh; the Hopf speeds' gradients; units: the unit of each
+    variable's sensitivity ("per deg", "per N/m"); method: how they were computed."""
+
+    margin_per_unit: dict[str, float | None]
+    margin_worst_speed_kmh: float
+    hopf_speed_kmh_per_unit: list[HopfSpeedSensitivity]
+    units: dict[str, str]
+    method: str
+
+
+@dataclass
+class EvaluationCounts(_Dict):
+    """The work of one recommendation: simulated cases and designs, simulated time (s),
+    linearisations (Jacobian evaluations), evaluated samples and the wall time per stage (s)."""
+
+    simulated_cases: int
+    simulated_designs: int
+    simulated_seconds: float
+    linearisations: int
+    samples: int
+    stage_seconds: dict[str, float]
 
 
 @dataclass
@@ -193,7 +282,8 @@ class ParetoPoint(_Dict):
 @dataclass
 class HopfMarginResult(_Dict):
     """The margin of the recommendation: achieved and required (1/s), met; reachable: the box
-    admits a design meeting it; best_achievable: the largest margin found in the box."""
+    admits a design meeting it; best_achievable: the largest margin found in the box; nominal:
+    the nominal design's margin (1/s); definition: what the margin is, in words."""
 
     achieved: float
     required: float
@@ -202,6 +292,8 @@ class HopfMarginResult(_Dict):
     best_achievable: float
     speeds_kmh: list[float]
     hard: bool
+    nominal: float | None = None
+    definition: str = ""
 
 
 @dataclass
@@ -212,7 +304,9 @@ class Recommendation(_Dict):
     meets them), "margin_unreachable" (shimmy goals and closeness met, the margin not reachable in
     the box: see ``margin_first``), "shimmy_goal_unreachable" (no design of the box removed the
     coexistence / amplitude; the best found is recommended), "verification_failed" (the final
-    full-model check did not confirm the goals). message says why in words.
+    full-model check did not confirm the goals). message says why in words; warnings: what an
+    engineer must know before using the design (e.g. it relies on kingpin friction);
+    amplitude_resolution_deg: amplitudes below it are numerically zero (print them as 0).
     """
 
     model: str
@@ -228,7 +322,7 @@ class Recommendation(_Dict):
     after: DesignReport
     hopf_margin: HopfMarginResult
     margin_first: MarginFirst | None
-    sensitivities: dict[str, Any]
+    sensitivities: Sensitivities
     local_check: list[LocalCheck]
     samples: list[SampleRecord]
     pareto: list[ParetoPoint]
@@ -238,7 +332,9 @@ class Recommendation(_Dict):
     message: str
     solvers: list[SolverRun]
     model_evaluations: int
-    evaluation_counts: dict[str, Any]
-    options: dict[str, Any]
+    evaluation_counts: EvaluationCounts
+    options: RecommendOptions
     seed: int
     wall_seconds: float
+    warnings: list[str] = field(default_factory=list)
+    amplitude_resolution_deg: float = 0.0

@@ -38,7 +38,7 @@ from .evaluate import Evaluator, Fidelity, NonlinearMetrics, speed_grid
 from .linear import LinearDesign
 from .margin_nlp import MarginSolution, margin_required_speeds, solve_margin
 from .options import RecommendOptions
-from .result import SolverRun
+from .result import SolverRun, StabilitySummary
 from .space import DesignSpace
 from .surrogate import closest_in_sublevel, fit_convex_surrogate
 from .verify import stability_summary
@@ -440,7 +440,7 @@ class CaseSearch:
         return tuple(np.round(d, 12))
 
     # ------------------------------------------------------------------ helpers
-    def stability(self, d: np.ndarray) -> dict | None:
+    def stability(self, d: np.ndarray) -> StabilitySummary | None:
         """Stability-report summary at design d (None when switched off or unavailable)."""
         flag = self.opts.stability_report
         if flag is False or flag == "off":

@@ -10,7 +10,6 @@ from :func:`dynamics.analysis.run_analysis`.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
@@ -22,10 +21,26 @@ from dynamics.units import KMH
 
 from .evaluate import NonlinearMetrics
 from .linear import EigenPair, LinearDesign
-from .result import DesignReport, HopfInfo, MarginInfo
+from .result import (
+    DesignReport,
+    HopfInfo,
+    HopfSpeedSensitivity,
+    MarginInfo,
+    Sensitivities,
+    StabilitySummary,
+    SweepGrid,
+    ThresholdSummary,
+)
 from .space import DesignSpace
 
-__all__ = ["hopf_points", "stability_summary", "design_report", "margin_info", "sensitivities"]
+__all__ = [
+    "hopf_points",
+    "stability_summary",
+    "design_report",
+    "margin_info",
+    "unstable_intervals_kmh",
+    "sensitivities",
+]
 
 
 def _per_edge(space: DesignSpace, grad_si: np.ndarray) -> dict[str, float | None]:
@@ -68,6 +83,27 @@ def hopf_points(
     return out
 
 
+def unstable_intervals_kmh(speeds_kmh: np.ndarray, abscissa: np.ndarray) -> list[list[float]]:
+    """Speed intervals [lo, hi] (km/h) where the abscissa (1/s) is positive; the ends are the
+    zero crossings, interpolated linearly between grid speeds (the grid ends where it is
+    positive there)."""
+    v, a = np.asarray(speeds_kmh, dtype=float), np.asarray(abscissa, dtype=float)
+    out: list[list[float]] = []
+    start = float(v[0]) if a[0] > 0 else None
+    for i in range(1, v.size):
+        if (a[i - 1] > 0) == (a[i] > 0):
+            continue
+        cross = float(v[i - 1] + (v[i] - v[i - 1]) * a[i - 1] / (a[i - 1] - a[i]))
+        if a[i] > 0:
+            start = cross
+        else:
+            out.append([start, cross])  # type: ignore[list-item]
+            start = None
+    if start is not None:
+        out.append([start, float(v[-1])])
+    return out
+
+
 def margin_info(
     lin: LinearDesign, d: np.ndarray, speeds_ms: np.ndarray, required: float
 ) -> MarginInfo:
@@ -80,6 +116,7 @@ def margin_info(
         float(me.worst_speed_kmh[0]),
         float(me.worst_frequency_hz[0]),
         [round(float(speeds_ms[0] / KMH), 9), round(float(speeds_ms[-1] / KMH), 9)],
+        unstable_intervals_kmh(np.asarray(speeds_ms) / KMH, me.abscissa[0]),
     )
 
 
@@ -89,7 +126,7 @@ def sensitivities(
     d: np.ndarray,
     speeds_ms: np.ndarray,
     hopf: list[HopfInfo],
-) -> dict[str, Any]:
+) -> Sensitivities:
     """Margin gradient at the worst (speed, mode) (envelope theorem: dm/dd = −∂σ/∂d there) and
     the Hopf-speed gradients, per edge unit of each design variable."""
     me = lin.margins(d, speeds_ms)
@@ -99,66 +136,58 @@ def sensitivities(
     if pairs:
         g, _ = lin.eigen_sensitivity(d, pairs[0])
         margin = _per_edge(space, -g)
-    return {
-        "margin_per_unit": margin,
-        "margin_worst_speed_kmh": float(me.worst_speed_kmh[0]),
-        "hopf_speed_kmh_per_unit": [
-            {"speed_kmh": h.speed_kmh, "direction": h.direction, "per_unit": h.dspeed_kmh}
-            for h in hopf
+    return Sensitivities(
+        margin_per_unit=margin,
+        margin_worst_speed_kmh=float(me.worst_speed_kmh[0]),
+        hopf_speed_kmh_per_unit=[
+            HopfSpeedSensitivity(h.speed_kmh, h.direction, h.dspeed_kmh) for h in hopf
         ],
-        "units": {s.edge_name: f"per {s.edge_unit or s.unit}" for s in space.specs},
-        "method": "implicit-function theorem on J(d, v) w = λ w (CasADi exact Jacobians)",
-    }
+        units={s.edge_name: f"per {s.edge_unit or s.unit}" for s in space.specs},
+        method="implicit-function theorem on J(d, v) w = λ w (CasADi exact Jacobians)",
+    )
 
 
-def stability_summary(model: Model, ps_d: ParamSet, lo_kmh: float, hi_kmh: float) -> dict[str, Any]:
-    """The stability report (:func:`dynamics.analysis.run_analysis`) summarised. Keys: ok,
-    message, coexistence_kmh ([[lo, hi]] km/h with more than one attractor), folds_kmh,
-    threshold ({min_deg, at_speed_kmh, speeds_kmh}: smallest trigger amplitude, max over wheels,
-    or None), elapsed_s, source. A failed report is returned as data (ok False, its reason)."""
+def stability_summary(
+    model: Model, ps_d: ParamSet, lo_kmh: float, hi_kmh: float
+) -> StabilitySummary:
+    """The stability report (:func:`dynamics.analysis.run_analysis`) summarised (see
+    :class:`StabilitySummary`). A failed report is returned as data (status "failed", its
+    reason)."""
     try:
         return _from_analysis(run_analysis(model, ps_d, [lo_kmh, hi_kmh]), model)
     except Exception as exc:  # noqa: BLE001 - a failed analysis is reported as data
-        return _failed(exc)
+        return StabilitySummary(
+            ok=False,
+            message=f"stability report failed: {exc}",
+            coexistence_kmh=None,
+            folds_kmh=[],
+            threshold=None,
+            elapsed_s=None,
+            source=None,
+            status="failed",
+        )
 
 
-def _threshold(best: tuple | None) -> dict[str, Any] | None:
-    if best is None:
-        return None
-    return {"min_deg": best[0], "at_speed_kmh": best[1], "speeds_kmh": best[2]}
-
-
-def _failed(exc: Exception) -> dict[str, Any]:
-    return {
-        "ok": False,
-        "message": f"stability report failed: {exc}",
-        "coexistence_kmh": None,
-        "folds_kmh": [],
-        "threshold": None,
-        "elapsed_s": None,
-        "source": None,
-    }
-
-
-def _from_analysis(rep, model: Model) -> dict[str, Any]:
+def _from_analysis(rep, model: Model) -> StabilitySummary:
     """Summary of a :class:`dynamics.analysis.AnalysisReport` (edge units already)."""
     rows = rep.trigger_threshold_deg
-    best = None
+    threshold = None
     if rows:
         keys = [f"{w}_deg" for w in model.wheels]
         amp = [max(r[k] for k in keys if k in r) for r in rows]
         k = int(np.argmin(amp))
         v = [r["speed_kmh"] for r in rows]
-        best = (float(amp[k]), float(v[k]), [float(min(v)), float(max(v))])
-    return {
-        "ok": rep.status == "ok",
-        "message": rep.message,
-        "coexistence_kmh": [[float(a), float(b)] for a, b in rep.coexistence_kmh],
-        "folds_kmh": [float(f) for f in rep.folds_kmh],
-        "threshold": _threshold(best),
-        "elapsed_s": float(rep.wall_seconds),
-        "source": "dynamics.analysis.run_analysis",
-    }
+        threshold = ThresholdSummary(float(amp[k]), float(v[k]), [float(min(v)), float(max(v))])
+    return StabilitySummary(
+        ok=rep.status == "ok",
+        message=rep.message,
+        coexistence_kmh=[[float(a), float(b)] for a, b in rep.coexistence_kmh],
+        folds_kmh=[float(f) for f in rep.folds_kmh],
+        threshold=threshold,
+        elapsed_s=float(rep.wall_seconds),
+        source="dynamics.analysis.run_analysis",
+        status=rep.status,
+    )
 
 
 def design_report(
@@ -168,7 +197,7 @@ def design_report(
     margin: MarginInfo,
     hopf_ex: list[HopfInfo],
     hopf_in: list[HopfInfo],
-    stab: dict[str, Any] | None,
+    stab: StabilitySummary | None,
     goals: dict[str, bool],
     fidelity_step: float,
     excitations: tuple[float, ...],
@@ -184,17 +213,12 @@ def design_report(
         over_limit_length_kmh=nl.over_limit_length_kmh,
         failed_cases=list(nl.failures),
         unconverged_cases=nl.unconverged,
-        sweep={
-            "speeds_kmh": [sp[0], sp[-1], fidelity_step],
-            "excitations_deg": list(excitations),
-            "cases": nl.cases,
-            "fidelity": nl.fidelity,
-        },
+        sweep=SweepGrid([sp[0], sp[-1], fidelity_step], list(excitations), nl.cases, nl.fidelity),
         hopf_points=hopf_ex,
         hopf_points_friction_included=hopf_in,
         margin=margin,
-        fold_coexistence_kmh=None if stab is None else stab.get("coexistence_kmh"),
-        trigger_threshold_deg=None if stab is None else stab.get("threshold"),
+        fold_coexistence_kmh=None if stab is None else stab.coexistence_kmh,
+        trigger_threshold_deg=None if stab is None else stab.threshold,
         stability_report=stab,
         goals=goals,
         distance=float(space.distance(d)[0]),

@@ -1,18 +1,12 @@
-"""The OpenAPI document generates a working typed client (openapi-python-client, offline), and
-every operation has a unique readable id and a typed response schema."""
+"""The OpenAPI document: every operation has a unique readable id and a typed response schema,
+and every response field is described and concretely typed (generated clients:
+tests/system/test_generated_clients.py)."""
 
 from __future__ import annotations
 
-import importlib
-import json
 import re
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import pytest
-from fastapi.testclient import TestClient
 
 from app.service import Settings, create_app
 from app.service.executors import ThreadExecutor
@@ -67,90 +61,98 @@ def test_operation_ids_are_unique_and_readable_and_responses_typed(app):
     assert untyped == []
 
 
-def test_generated_client_drives_a_sweep_and_a_job(app, tmp_path):
-    spec_path = tmp_path / "openapi.json"
-    spec_path.write_text(json.dumps(app.openapi()))
-    cfg = tmp_path / "config.yaml"
-    # literal enums: parameter names such as I_k and i_k differ only in case
-    cfg.write_text("literal_enums: true\npackage_name_override: shimmy_client\n")
-    exe = Path(sys.executable).with_name("openapi-python-client")
-    out = subprocess.run(
-        [
-            str(exe),
-            "generate",
-            "--path",
-            str(spec_path),
-            "--output-path",
-            str(tmp_path / "shimmy_client"),
-            "--meta",
-            "none",
-            "--config",
-            str(cfg),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert out.returncode == 0, out.stdout + out.stderr
-    assert "Warning" not in out.stdout + out.stderr, out.stdout + out.stderr
+def _field_problems(schema, comps, path, seen, out):
+    """Response fields without a description, and bare objects (a map or object whose values
+    accept anything), following $refs."""
+    if isinstance(schema, bool):
+        if schema:
+            out.append(f"{path}: accepts anything")
+        return
+    if "$ref" in schema:
+        name = schema["$ref"].rsplit("/", 1)[1]
+        if name not in seen:
+            seen.add(name)
+            _field_problems(comps[name], comps, name, seen, out)
+        return
+    if schema.get("type") == "object" and "properties" not in schema:
+        extra = schema.get("additionalProperties", True)
+        if extra is True or extra == {}:
+            out.append(f"{path}: bare object")
+    for key in ("anyOf", "oneOf", "allOf", "prefixItems"):
+        for k, sub in enumerate(schema.get(key, [])):
+            _field_problems(sub, comps, f"{path}/{key}[{k}]", seen, out)
+    for key in ("items", "additionalProperties", "contentSchema"):
+        if isinstance(schema.get(key), dict):
+            _field_problems(schema[key], comps, f"{path}/{key}", seen, out)
+    for name, sub in schema.get("properties", {}).items():
+        if not (isinstance(sub, dict) and str(sub.get("description", "")).strip()):
+            out.append(f"{path}.{name}: no description")
+        _field_problems(sub, comps, f"{path}.{name}", seen, out)
 
-    sys.path.insert(0, str(tmp_path))
-    try:
-        client_mod = importlib.import_module("shimmy_client")
-        models = importlib.import_module("shimmy_client.models")
-        api = "shimmy_client.api."
-        list_models = importlib.import_module(api + "models.list_models")
-        create_sweep = importlib.import_module(api + "sweeps.create_sweep")
-        get_job = importlib.import_module(api + "jobs.get_job")
-        get_job_result = importlib.import_module(api + "jobs.get_job_result")
 
-        with TestClient(app) as http:
-            client = client_mod.Client(base_url="http://testserver")
-            client.set_httpx_client(http)
+def test_every_response_field_is_described_and_concretely_typed(app):
+    spec = app.openapi()
+    comps = spec["components"]["schemas"]
+    problems: list[str] = []
+    seen: set[str] = set()
+    for path, ops in spec["paths"].items():
+        for method, op in ops.items():
+            for code, resp in op["responses"].items():
+                for media, body in resp.get("content", {}).items():
+                    for key in ("schema", "itemSchema"):
+                        if key in body:
+                            _field_problems(
+                                body[key], comps, f"{method} {path} {code}", seen, out=problems
+                            )
+    assert problems == []
+    # the recommendation result is reached (not skipped by a missing $ref)
+    assert {"Recommendation", "DesignReport", "SampleRecord", "Sensitivities"} <= seen
 
-            catalogue = list_models.sync(client=client)
-            assert isinstance(catalogue, models.ModelList)
-            assert "dual_axle_9dof" in [m.name for m in catalogue.models]
 
-            body = models.DualAxle9DofSweepRequest.from_dict(
-                {
-                    "model": "dual_axle_9dof",
-                    "speeds_kmh": [40.0, 60.0],
-                    "excitations_deg": [2.0, 10.0],
-                    "parameters": {"caster_deg": 3.0},
-                }
-            )
-            report = create_sweep.sync(client=client, body=body)
-            assert isinstance(report, models.SweepReport), report
-            assert report.cases == 4 and report.speeds_kmh == [40.0, 60.0]
+def test_the_checker_catches_an_undescribed_field_and_a_bare_object():
+    comps = {
+        "R": {
+            "type": "object",
+            "properties": {"a": {"type": "number"}, "b": {"type": "object", "description": "x"}},
+        }
+    }
+    out: list[str] = []
+    _field_problems({"$ref": "#/components/schemas/R"}, comps, "r", set(), out)
+    assert out == ["R.a: no description", "R.b: bare object"]
 
-            big = models.DualAxle9DofSweepRequest.from_dict(
-                {
-                    "model": "dual_axle_9dof",
-                    "speeds_kmh": {"lo": 40.0, "hi": 60.0, "step": 10.0},
-                    "excitations_deg": [2.0, 10.0],
-                }
-            )
-            accepted = create_sweep.sync_detailed(client=client, body=big)
-            assert accepted.status_code == 202
-            job = accepted.parsed
-            assert isinstance(job, models.JobStatus)
-            deadline = time.monotonic() + 60
-            while job.state not in ("done", "failed") and time.monotonic() < deadline:
-                time.sleep(0.05)
-                job = get_job.sync(job.id, client=client)
-            assert job.state == "done"
-            result = get_job_result.sync(job.id, client=client)
-            assert type(result).__name__ == "SweepJobResult"
-            assert result.result.cases == 6
 
-            bad = models.DualAxle9DofSweepRequest.from_dict(
-                {"model": "dual_axle_9dof", "speeds_kmh": [40.0], "mu": 3.0}
-            )
-            err = create_sweep.sync(client=client, body=bad)
-            assert isinstance(err, models.ValidationErrorResponse)
-            assert err.detail[0].field.startswith("mu")
-    finally:
-        sys.path.remove(str(tmp_path))
-        for name in [m for m in sys.modules if m.split(".")[0] == "shimmy_client"]:
-            del sys.modules[name]
+def test_event_stream_declares_media_type_event_schema_and_string_last_event_id(app):
+    op = app.openapi()["paths"]["/v1/jobs/{job_id}/events"]["get"]
+    stream = op["responses"]["200"]["content"]["text/event-stream"]
+    assert stream["schema"]["type"] == "string"
+    data = stream["itemSchema"]["properties"]["data"]
+    assert data["contentSchema"] == {"$ref": "#/components/schemas/JobEvent"}
+    header = next(p for p in op["parameters"] if p["name"] == "Last-Event-ID")
+    types = {s.get("type") for s in header["schema"].get("anyOf", [header["schema"]])}
+    assert "string" in types and "integer" not in types
+
+
+def test_parameter_names_are_not_enums_that_collide_by_case(app):
+    """openapi-python-client (defaults) makes enum members upper case: I_k and i_k collide."""
+    spec = app.openapi()
+    bad = []
+
+    def walk(o, path):
+        if isinstance(o, dict):
+            vals = [v for v in o.get("enum", []) if isinstance(v, str)]
+            if len({v.upper() for v in vals}) != len(vals):
+                bad.append(path)
+            for k, v in o.items():
+                walk(v, f"{path}/{k}")
+        elif isinstance(o, list):
+            for i, v in enumerate(o):
+                walk(v, f"{path}[{i}]")
+
+    walk(spec, "")
+    assert bad == []
+    fold = spec["components"]["schemas"]["WholeVehicle7dofAnalysisRequest"]["properties"][
+        "fold_params"
+    ]
+    names = [c["const"] for c in fold["items"]["oneOf"]]
+    assert {"I_k", "i_k", "m", "mu"} <= set(names)  # the names as the model spells them
+    assert all(c["description"] for c in fold["items"]["oneOf"])

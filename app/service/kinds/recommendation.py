@@ -14,10 +14,9 @@ from pydantic import BaseModel, Field, TypeAdapter, create_model, model_validato
 from dynamics import get_model
 from dynamics.errors import ParameterError
 from optimizer import Recommendation, recommend
-from optimizer.options import make_options
+from optimizer.options import OPERATING_RANGE_KMH, RecommendOptions, make_options
 from optimizer.space import build_space, mu_case
 
-from ..field_docs import dataclasses_of, declare_units
 from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
 from ..schemas import (
     DEG_UNIT,
@@ -31,6 +30,7 @@ from ..schemas import (
     resolve,
     unit_extra,
 )
+from . import recommendation_docs  # noqa: F401  (registers the result's field docs)
 
 __all__ = ["RecommendationRequest", "run", "check", "make_kind"]
 
@@ -43,17 +43,23 @@ class OperatingRange(BaseModel):
 
     model_config = STRICT
     lo: float = Field(
+        OPERATING_RANGE_KMH[0],
         gt=0.0,
         le=SPEED_MAX_KMH,
-        description=(f"Lowest operating speed. Unit: km/h, in (0, {SPEED_MAX_KMH:g}]. Example: 5."),
+        description=(
+            f"Lowest operating speed. Unit: km/h, in (0, {SPEED_MAX_KMH:g}]; default "
+            f"{OPERATING_RANGE_KMH[0]:g}. Example: 5."
+        ),
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[5.0],
     )
     hi: float = Field(
+        OPERATING_RANGE_KMH[1],
         gt=0.0,
         le=SPEED_MAX_KMH,
         description=(
-            f"Highest operating speed (> lo). Unit: km/h, in (0, {SPEED_MAX_KMH:g}]. Example: 100."
+            f"Highest operating speed (> lo). Unit: km/h, in (0, {SPEED_MAX_KMH:g}]; default "
+            f"{OPERATING_RANGE_KMH[1]:g}. Example: 100."
         ),
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[100.0],
@@ -66,12 +72,16 @@ class OperatingRange(BaseModel):
         return self
 
 
+#: The optimizer's defaults (one source for the schema's defaults).
+_DEFAULTS = RecommendOptions()
+
+
 class OptimizerGoals(BaseModel):
     """Goals of the recommendation (the optimizer's defaults apply to omitted fields)."""
 
     model_config = STRICT
     amplitude_limit_deg: float = Field(
-        1.0,
+        _DEFAULTS.amplitude_limit_deg,
         gt=0.0,
         le=45.0,
         description=("Largest steady kingpin amplitude allowed. Unit: deg. Example: 1.0."),
@@ -79,26 +89,31 @@ class OptimizerGoals(BaseModel):
         examples=[1.0],
     )
     min_caster_deg: float = Field(
-        0.75,
+        _DEFAULTS.min_caster_deg,
         ge=0.0,
         le=10.0,
-        description=("Smallest caster an engineer accepts (hard bound). Unit: deg. Example: 0.75."),
+        description=(
+            "Smallest caster angle an engineer accepts: a hard lower bound of the model's caster "
+            "parameter (caster_param in GET /v1/models); it binds nothing for a model without "
+            "one. Unit: deg. Example: 0.75."
+        ),
         json_schema_extra=unit_extra(DEG_UNIT),
         examples=[0.75],
     )
     margin_required: float = Field(
-        0.05,
+        _DEFAULTS.margin_required,
         ge=0.0,
         le=100.0,
         description=(
-            "Required stability margin ε: every friction-excluded shimmy mode has Re λ <= −ε. "
-            "Unit: 1/s. Example: 0.05."
+            "Required Hopf margin ε (margin = −max Re λ of the shimmy modes of straight running "
+            "with kingpin friction excluded, over the operating range extended by "
+            "margin_extend_kmh): every such mode has Re λ <= −ε. Unit: 1/s. Example: 0.05."
         ),
         json_schema_extra=unit_extra("1/s"),
         examples=[0.05],
     )
     margin_extend_kmh: float = Field(
-        5.0,
+        _DEFAULTS.margin_extend_kmh,
         ge=0.0,
         le=100.0,
         description=(
@@ -119,11 +134,37 @@ class OptimizerGoals(BaseModel):
         examples=[["shimmy", "margin", "closeness"]],
     )
     n_samples: int = Field(
-        32,
+        _DEFAULTS.n_samples,
         ge=4,
         le=MAX_SAMPLES,
         description=(f"Sobol designs sampled per case (count, 4 to {MAX_SAMPLES}). Example: 32."),
         examples=[32],
+    )
+
+
+def _goals_model(model) -> type[BaseModel]:
+    """The goals of ``model``: for a model without a caster parameter, min_caster_deg says
+    that it binds nothing."""
+    if model.caster_param is not None:
+        return OptimizerGoals
+    return create_model(
+        f"{camel(model.name)}OptimizerGoals",
+        __base__=OptimizerGoals,
+        min_caster_deg=(
+            float,
+            Field(
+                _DEFAULTS.min_caster_deg,
+                ge=0.0,
+                le=10.0,
+                description=(
+                    f"Smallest caster angle accepted. Model {model.name} has no caster "
+                    "parameter (caster_param null), so this binds nothing here. Unit: deg. "
+                    "Example: 0.75."
+                ),
+                json_schema_extra=unit_extra(DEG_UNIT),
+                examples=[0.75],
+            ),
+        ),
     )
 
 
@@ -172,6 +213,9 @@ def _fields(model) -> dict[str, Any]:
     Mu = Annotated[float, Field(ge=lo, le=hi, strict=True, allow_inf_nan=False)]
     Case = Mu | Annotated[list[Mu], Field(min_length=1, max_length=n)]
     per_axle = f", {axles} (per axle)" if n == len(model.wheels) and axles != n else ""
+    box = {k: list(v) for k, v in model.design_bounds.items()}
+    first = next(iter(box.items()), None)
+    example = {first[0]: first[1]} if first else {}
     return {
         "mu_cases": (
             Annotated[list[Case], Field(min_length=1, max_length=MAX_MU_CASES)],
@@ -192,25 +236,30 @@ def _fields(model) -> dict[str, Any]:
                 default=None,
                 description=(
                     "Design box by edge name, each [lo, hi] in the parameter's edge unit; "
-                    "null for the default box. Example: {'caster_deg': [0.5, 4.0]}."
+                    f"null for the model's default box {box}. Example: {example}."
                 ),
-                examples=[{"caster_deg": [0.5, 4.0]}],
+                examples=[example],
             ),
         ),
         "speeds_kmh": (
             OperatingRange,
             Field(
-                description=("Operating speed range. Unit: km/h. Example: {'lo': 5, 'hi': 100}."),
+                default_factory=OperatingRange,
+                description=(
+                    "Operating speed range. Unit: km/h; default "
+                    f"{{'lo': {OPERATING_RANGE_KMH[0]:g}, 'hi': {OPERATING_RANGE_KMH[1]:g}}} "
+                    "(the same in the CLI and the form). Example: {'lo': 5, 'hi': 100}."
+                ),
                 examples=[{"lo": 5.0, "hi": 100.0}],
                 json_schema_extra=unit_extra(KMH_UNIT),
             ),
         ),
         "options": (
-            OptimizerGoals | None,
+            _goals_model(model) | None,
             Field(
                 default=None,
                 description=(
-                    "Goals (amplitude limit in deg, minimum caster in deg, margin in 1/s, "
+                    "Goals (amplitude limit in deg, minimum caster angle in deg, margin in 1/s, "
                     "priorities, samples); null for the optimizer's defaults. "
                     "Example: {'amplitude_limit_deg': 1}."
                 ),
@@ -237,7 +286,8 @@ def _fields(model) -> dict[str, Any]:
 RecommendationRequest: Any = request_union(
     "recommendation",
     _fields,
-    "Design recommendation: caster and rod stiffnesses that avoid shimmy, per road adhesion",
+    "Design recommendation: values of the model's design variables that avoid shimmy, per road "
+    "adhesion",
     with_mu=False,
 )
 _ADAPTER: TypeAdapter = TypeAdapter(RecommendationRequest)
@@ -305,51 +355,8 @@ def result_model(item: Any) -> Any:
     )
 
 
-#: Units of the optimizer's result fields (optimizer/result.py states them in its docstrings),
-#: by dataclass name; fields of mixed units (design values, sensitivities) have none.
-RESULT_UNITS: dict[str, dict[str, str]] = {
-    "Recommendation": {"speeds_kmh": KMH_UNIT, "wall_seconds": "s"},
-    "HopfInfo": {"speed_kmh": KMH_UNIT, "frequency_hz": "Hz"},
-    "MarginInfo": {
-        "achieved": "1/s",
-        "required": "1/s",
-        "worst_speed_kmh": KMH_UNIT,
-        "worst_frequency_hz": "Hz",
-        "speeds_kmh": KMH_UNIT,
-    },
-    "DesignReport": {
-        "max_swing_deg": DEG_UNIT,
-        "max_amplitude_deg": DEG_UNIT,
-        "protocol_coexistence_kmh": KMH_UNIT,
-        "coexistence_length_kmh": KMH_UNIT,
-        "over_limit_length_kmh": KMH_UNIT,
-        "fold_coexistence_kmh": KMH_UNIT,
-    },
-    "LocalCheck": {"speeds_kmh": KMH_UNIT},
-    "MarginFirst": {"achieved": "1/s"},
-    "SolverRun": {"wall_seconds": "s"},
-    "SampleRecord": {
-        "amplitude_deg": DEG_UNIT,
-        "coexistence_length_kmh": KMH_UNIT,
-        "over_limit_length_kmh": KMH_UNIT,
-        "violation_kmh": KMH_UNIT,
-        "margin": "1/s",
-    },
-    "ParetoPoint": {"amplitude_deg": DEG_UNIT, "coexistence_length_kmh": KMH_UNIT},
-    "HopfMarginResult": {
-        "achieved": "1/s",
-        "required": "1/s",
-        "best_achievable": "1/s",
-        "speeds_kmh": KMH_UNIT,
-    },
-}
-
-
 def make_kind(run=run, item_schema: Any = Recommendation) -> JobKind:
     """The recommendation kind (tests pass a fake run function and item type)."""
-    for cls in dataclasses_of([item_schema]):
-        if cls.__name__ in RESULT_UNITS:
-            declare_units(cls, RESULT_UNITS[cls.__name__])
     return JobKind(
         name="recommendation",
         request_model=RecommendationRequest,
@@ -360,9 +367,10 @@ def make_kind(run=run, item_schema: Any = Recommendation) -> JobKind:
         tag="recommendations",
         summary="Design recommendation per road adhesion μ (always a job)",
         description=(
-            "Runs the optimizer: for each adhesion case in mu_cases, design values (caster in "
-            "deg, transition-rod stiffnesses in N/m) that keep the vehicle free of shimmy over "
-            "the operating speed range (km/h), proven by a fresh full-model check."
+            "Runs the optimizer: for each adhesion case in mu_cases, values of the model's design "
+            "variables (GET /v1/models: design_variables, design_bounds; edge names and units) "
+            "that keep the vehicle free of shimmy over the operating speed range (km/h), proven "
+            "by a fresh full-model check."
         ),
         cost=None,
         check=check,

@@ -188,7 +188,9 @@ class ModelList(BaseModel):
     models: list[ModelInfo] = Field(
         description="Available models. Example: [{name: dual_axle_9dof, ...}]."
     )
-    limits: Limits = Field(description="Work limits of this instance.")
+    limits: Limits = Field(
+        description="Work limits of this instance (cases, excitations, body size, timeouts)."
+    )
     skipped: list[SkippedModel] = Field(
         default_factory=list,
         description=(
