@@ -1,8 +1,9 @@
 """Exception handlers: every error answers JSON ``{"detail": ...}`` with its status, never a
 bare 500.
 
-* 422: pydantic's validation errors (cleaned: each names its field) and :class:`FieldProblem`
-  (the service's own semantic checks);
+* 422: pydantic's validation errors in edge terms (each names its field as sent, ranges carry
+  units, unknown names get "did you mean", :mod:`.edge_errors`) and :class:`FieldProblem` (the
+  service's own semantic checks);
 * 404 :class:`NotFound`, 409 :class:`Conflict`, 503 + Retry-After :class:`Busy` (job queue
   full) and :class:`SyncBusy` (synchronous slots full), 504 :class:`SyncTimeout`;
 * 503 + Retry-After for a job store error (with its first line as the reason);
@@ -21,8 +22,9 @@ from fastapi.routing import iter_route_contexts
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import compile_path
 
-from dynamics import ParameterError, list_models
+from dynamics import ParameterError
 
+from .edge_errors import edge_errors, json_error, request_schema
 from .limits import SyncBusy, SyncTimeout
 from .manager import Busy, Conflict, NotFound
 
@@ -59,21 +61,6 @@ def _entry(loc: list, msg: str, type_: str) -> dict:
     return {"loc": loc, "field": _field_name(loc), "msg": msg, "type": type_}
 
 
-def _clean_errors(errors: list[dict], model_names: set[str]) -> list[dict]:
-    out = []
-    for e in errors:
-        loc = list(e.get("loc", ()))
-        # drop the discriminator tag pydantic puts after "body" (the model name)
-        if len(loc) > 1 and loc[0] == "body" and loc[1] in model_names:
-            loc = [loc[0], *loc[2:]]
-        if e.get("type") in ("union_tag_not_found", "union_tag_invalid") and "ctx" in e:
-            disc = str(e["ctx"].get("discriminator", "")).strip("'")
-            if disc:
-                loc = [*loc, disc]
-        out.append(_entry(loc, str(e.get("msg", "")), str(e.get("type", ""))))
-    return out
-
-
 def _allowed_methods(request: Request) -> list[str]:
     """Every method of the request's path, over all routes (included routers' too)."""
     methods: set[str] = set()
@@ -90,7 +77,20 @@ def _detail(status: int, text: str, retry_after: int | None = None) -> JSONRespo
 
 
 async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
-    detail = _clean_errors(list(exc.errors()), set(list_models()))
+    errors = list(exc.errors())
+    bad_json = next((e for e in errors if e.get("type") == "json_invalid"), None)
+    if bad_json is not None:
+        loc = list(bad_json.get("loc", ()))
+        pos = loc[1] if len(loc) > 1 and isinstance(loc[1], int) else None
+        reason = str((bad_json.get("ctx") or {}).get("error", ""))
+        detail = [json_error(await request.body(), pos, reason)]
+        return JSONResponse(status_code=422, content={"detail": detail})
+    route = request.scope.get("route")
+    path = getattr(route, "path", request.url.path)
+    doc = request.app.openapi()
+    root = request_schema(doc, path, request.method)
+    body = getattr(exc, "body", None)
+    detail = edge_errors(errors, doc, root, body)
     return JSONResponse(status_code=422, content={"detail": detail})
 
 
