@@ -123,8 +123,23 @@ def _print_sweep(rep) -> None:
         print(f"failed: {f.speed_kmh:g} km/h, {f.excitation_deg:g}°: {f.reason}")
 
 
+class _Help(argparse.RawDescriptionHelpFormatter):
+    """--help shows each option's default (options without one, or off by default, show none)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        off = action.default is None or action.default is False
+        if "%(default)" in text or off or action.default == argparse.SUPPRESS:
+            return text
+        if not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="shimmy", description="Shimmy design tool")
+    ap = argparse.ArgumentParser(
+        prog="shimmy", description="Shimmy design tool", formatter_class=_Help
+    )
     sub = ap.add_subparsers(dest="command", required=True)
 
     m = sub.add_parser("models", help="list models and their parameters")
@@ -145,6 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue
         mod.register(sub, _common)
+    for p in sub.choices.values():
+        p.formatter_class = _Help
     return ap
 
 

@@ -1,4 +1,5 @@
-"""``shimmy recommend``: per adhesion case, recommend caster and transition-rod stiffnesses.
+"""``shimmy recommend``: per adhesion case, recommend values of the model's design variables
+(its ``design_variables`` within its ``design_bounds``, see ``shimmy models``).
 
 Example::
 
@@ -6,7 +7,9 @@ Example::
 
 ``--mu`` lists adhesion *cases* separated by commas; inside a case, "/" separates values per axle
 or per wheel (``--mu 0.8,0.8/0.5`` = all wheels 0.8, then axle 1 at 0.8 and axle 2 at 0.5).
-``--json`` prints a JSON list with one object per case; the progress bar goes to stderr.
+``--json`` prints ``{"recommendations": [...]}`` (one object per case), the body of the API's
+result; the progress bar goes to stderr. Defaults (``--help`` shows them) are the optimizer's,
+the same as the API's and the form's (operating range 5-100 km/h: ``OPERATING_RANGE_KMH``).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import sys
 
 from dynamics import ParameterError, get_model
 from optimizer import parse_bounds_text, recommend
+from optimizer.options import OPERATING_RANGE_KMH, RecommendOptions
 
 __all__ = ["register", "cmd_recommend", "parse_mu_cases", "parse_speed_range"]
 
@@ -104,7 +108,8 @@ def cmd_recommend(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     if args.json:
-        json.dump([r.to_dict() for r in res], sys.stdout, allow_nan=False)
+        out = {"recommendations": [r.to_dict() for r in res]}  # the API's result body
+        json.dump(out, sys.stdout, allow_nan=False)
         sys.stdout.write("\n")
     else:
         for r in res:
@@ -136,37 +141,63 @@ def _print(r) -> None:
 
 def register(subparsers, add_common) -> None:
     p = subparsers.add_parser(
-        "recommend", help="recommend caster and rod stiffnesses per adhesion case"
+        "recommend", help="recommend the model's design values per adhesion case"
     )
+    d = RecommendOptions()
     add_common(p)
     for action in p._actions:  # same option as the other commands, read here as a case list
         if action.dest == "mu":
             action.help = "adhesion cases separated by ','; '/' separates per-axle/per-wheel values"
         if action.dest == "json":
-            action.help = "print a JSON list, one object per adhesion case"
+            action.help = (
+                'print {"recommendations": [...]}, one object per adhesion case (as the API)'
+            )
     p.add_argument(
         "--bounds",
         action="append",
         metavar="NAME=LO:HI",
-        help="design bounds in edge units, e.g. caster_deg=0.5:4 (repeatable)",
+        help="design bounds in edge units, e.g. caster_deg=0.5:4 (repeatable; default: the "
+        "model's design box, see shimmy models -v)",
     )
-    p.add_argument("--speeds", default="5:100", help="operating speed range LO:HI (km/h)")
+    lo, hi = OPERATING_RANGE_KMH
+    p.add_argument("--speeds", default=f"{lo:g}:{hi:g}", help="operating speed range LO:HI (km/h)")
     p.add_argument("--seed", type=int, default=0, help="Sobol scrambling seed")
-    p.add_argument("--min-caster", type=float, help="minimum acceptable caster (deg)")
-    p.add_argument("--amplitude-limit", type=float, help="shimmy amplitude limit (deg)")
-    p.add_argument("--margin", type=float, help="required friction-excluded margin (1/s)")
-    p.add_argument("--margin-extend", type=float, help="margin speed extension (km/h)")
+    p.add_argument(
+        "--min-caster",
+        type=float,
+        help=f"minimum acceptable caster angle (deg; default {d.min_caster_deg:g}; binds nothing "
+        "for a model without a caster parameter)",
+    )
+    p.add_argument(
+        "--amplitude-limit",
+        type=float,
+        help=f"shimmy amplitude limit (deg; default {d.amplitude_limit_deg:g})",
+    )
+    p.add_argument(
+        "--margin",
+        type=float,
+        help=f"required Hopf margin, -max Re λ with friction excluded (1/s; default "
+        f"{d.margin_required:g})",
+    )
+    p.add_argument(
+        "--margin-extend",
+        type=float,
+        help=f"margin speed extension on both sides (km/h; default {d.margin_extend_kmh:g})",
+    )
     p.add_argument(
         "--weights",
         action="append",
         metavar="NAME=W",
         help="weights of the relative change from nominal",
     )
-    p.add_argument("--priorities", help="order of shimmy,margin,closeness")
-    p.add_argument("--samples", type=int, help="number of Sobol samples")
+    p.add_argument(
+        "--priorities", help=f"order of shimmy,margin,closeness (default {','.join(d.priorities)})"
+    )
+    p.add_argument("--samples", type=int, help=f"number of Sobol samples (default {d.n_samples})")
     p.add_argument(
         "--sampling-excitations",
-        help="excitations (deg) of sampling and refinement, e.g. 2,3.5,10 (verification: 2,10)",
+        help="excitations (deg) of sampling and refinement, e.g. 2,3.5,10 (default "
+        f"{','.join(f'{x:g}' for x in d.sampling.excitations_deg)}; verification: 2,10)",
     )
     p.add_argument("--no-local-check", action="store_true", help="skip the closeness check")
     p.add_argument(

@@ -126,7 +126,23 @@ def _excitation_item(doc: dict, sweep: dict) -> tuple[NumberField, list[float], 
     return f, list(prop.get("default") or []), int(prop.get("maxItems") or 1)
 
 
-def _speed_fields(doc: dict, variant: dict) -> list[NumberField]:
+#: Grid step of the form's quick sweep and stability report (km/h): the operating range comes
+#: from the API's default (the recommendation's speeds_kmh), the step is the form's own.
+FORM_STEP_KMH = 5.0
+
+
+def _operating_defaults(doc: dict, rec: dict | None) -> dict[str, float]:
+    """lo/hi defaults of the recommendation's operating range (the API's one default)."""
+    if not rec:
+        return {}
+    op = _deref(doc, rec["properties"]["speeds_kmh"])
+    props = op.get("properties", {})
+    return {
+        k: _deref(doc, props[k])["default"] for k in ("lo", "hi") if "default" in props.get(k, {})
+    }
+
+
+def _speed_fields(doc: dict, variant: dict, defaults: dict[str, float]) -> list[NumberField]:
     prop = variant["properties"]["speeds_kmh"]
     opts = prop.get("oneOf") or prop.get("anyOf") or [prop]
     rng = None
@@ -137,7 +153,7 @@ def _speed_fields(doc: dict, variant: dict) -> list[NumberField]:
     if rng is None:
         rng = _deref(doc, prop)
     labels = {"lo": "From", "hi": "To", "step": "Step"}
-    defaults = {"lo": 10.0, "hi": 100.0, "step": 5.0}
+    defaults = {**defaults, "step": FORM_STEP_KMH}
     out = []
     for key in ("lo", "hi", "step"):
         if key not in rng.get("properties", {}):
@@ -150,7 +166,7 @@ def _speed_fields(doc: dict, variant: dict) -> list[NumberField]:
             data_field=f"speeds_kmh.{key}",
             label=labels[key],
         )
-        f.default = defaults[key]
+        f.default = defaults.get(key)
         out.append(f)
     return out
 
@@ -196,7 +212,7 @@ def build_run_controls(doc: dict, model: str, kind_paths: dict[str, str]) -> Run
 
     sweeps, analyses, recs = schemas("sweep"), schemas("analysis"), schemas("recommendation")
     base = sweeps.get(model) or analyses.get(model) or {}
-    speeds = _speed_fields(doc, base) if base else []
+    speeds = _speed_fields(doc, base, _operating_defaults(doc, recs.get(model))) if base else []
     if sweeps.get(model):
         exc, exc_default, exc_max = _excitation_item(doc, sweeps[model])
     else:  # pragma: no cover - the sweep kind always exists
