@@ -10,6 +10,7 @@ import argparse
 import importlib
 import json
 import sys
+import threading
 
 from app.ranges import parse_range
 from dynamics import ParameterError, ShimmyError, broken_models, get_model, list_models
@@ -41,22 +42,42 @@ def _mu(text: str | None) -> list[float] | None:
 
 
 class _Progress:
-    """tqdm bar on stderr (auto-disabled when stderr is not a terminal)."""
+    """tqdm bar on stderr (auto-disabled when stderr is not a terminal): the phase (what is
+    being done), percent, elapsed and estimated time left; redrawn every second by a
+    background thread so the elapsed time never stops while a long step runs."""
 
-    def __init__(self, desc: str, enabled: bool | None = None) -> None:
+    def __init__(self, desc: str, enabled: bool | None = None, refresh_s: float = 1.0) -> None:
         from tqdm import tqdm
 
         disable = None if enabled is None else not enabled
-        fmt = "{l_bar}{bar}| {n:.0f}% [{elapsed}<{remaining}]"
+        fmt = "{desc}: {percentage:3.0f}%|{bar}| [{elapsed} elapsed, {remaining} left]"
         self._bar = tqdm(total=100, desc=desc, file=sys.stderr, disable=disable, bar_format=fmt)
+        self._desc = desc
         self._last = 0.0
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._thread = None
+        if not self._bar.disable:
+            self._thread = threading.Thread(target=self._tick, args=(refresh_s,), daemon=True)
+            self._thread.start()
 
-    def __call__(self, fraction: float) -> None:
+    def _tick(self, every: float) -> None:
+        while not self._stop.wait(every):
+            with self._lock:
+                self._bar.refresh()
+
+    def __call__(self, fraction: float, phase: str | None = None) -> None:
         pct = max(0.0, min(100.0, 100.0 * fraction))
-        self._bar.update(pct - self._last)
-        self._last = pct
+        with self._lock:
+            if phase:
+                self._bar.set_description_str(f"{self._desc}: {phase}", refresh=False)
+            self._bar.update(pct - self._last)
+            self._last = pct
 
     def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
         self._bar.close()
 
 

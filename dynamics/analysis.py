@@ -19,6 +19,7 @@ import numpy as np
 from . import continuation as cont
 from . import linear
 from .errors import ParameterError
+from .fold_tips import TipRefiner, fold_curve_tips
 from .metrics import intervals_from_mask
 from .model import Model
 from .params import ParamSet
@@ -32,6 +33,7 @@ __all__ = [
     "EquilibriumCurve",
     "SpecialPointReport",
     "FoldCurveReport",
+    "FoldTipReport",
     "run_analysis",
 ]
 
@@ -99,8 +101,24 @@ class SpecialPointReport:
 
 
 @dataclass
+class FoldTipReport:
+    """A special point of a fold curve: its turning point ("tip") with respect to the
+    parameter, e.g. the smallest caster with coexisting cycles: value (edge unit), speed (km/h),
+    period (s) of the cycle there; refined: located by Newton on the fold-of-the-fold system
+    (False: estimated from the computed points, see message)."""
+
+    kind: str
+    value: float
+    speed_kmh: float
+    period_s: float
+    refined: bool
+    message: str
+
+
+@dataclass
 class FoldCurveReport:
-    """Fold-of-cycles curve in (speed, parameter): boundary of the coexistence region."""
+    """Fold-of-cycles curve in (speed, parameter): boundary of the coexistence region, with its
+    turning points as special points."""
 
     param: str
     unit: str
@@ -108,6 +126,7 @@ class FoldCurveReport:
     value: list[float]
     status: int  # 0 complete, 1 incomplete, 2 failed (continuation.STATUS_CODES)
     message: str
+    special_points: list[FoldTipReport] = field(default_factory=list)
 
 
 @dataclass
@@ -202,12 +221,15 @@ def run_analysis(
     speeds_kmh: Sequence[float],
     mu: float | Sequence[float] | None = None,
     fold_params: Sequence[str] = (),
-    progress: Callable[[float], None] | None = None,
+    progress: Callable[..., None] | None = None,
     n_probe: int = 12,
+    refine_tip: TipRefiner | None = None,
 ) -> AnalysisReport:
     """Stability report over [min(speeds_kmh), max(speeds_kmh)]; the speed list also sets the
     grid of the equilibrium curves. fold_params: parameters (edge names, or "mu") whose
-    two-parameter fold curves (speed, parameter) to add."""
+    two-parameter fold curves (speed, parameter) to add, each with its turning points
+    (``refine_tip``: see :mod:`dynamics.fold_tips`; None: estimated from the computed curve).
+    progress(fraction, phase) is called with a phase text as the work proceeds."""
     t0 = time.perf_counter()
     speeds = np.asarray(sorted(float(v) for v in speeds_kmh))
     if speeds.size < 2 or not np.all(np.isfinite(speeds)) or speeds[0] < 0 or speeds[-1] > 400:
@@ -223,20 +245,20 @@ def run_analysis(
             spec, factor = ps.resolve(name)
             fold_names.append((spec.name, spec.edge_name, spec.edge_unit or spec.unit, factor))
     lo, hi = speeds[0] * KMH, speeds[-1] * KMH
-    step = progress or (lambda f: None)
-
+    step = progress or (lambda f, phase=None: None)
+    mu_text = ", ".join(f"{m:g}" for m in sorted({ps.values[k] for k in model.adhesion_params}))
+    step(0.0, "straight-running stability: eigenvalues and Hopf points")
     eqs = {
         fr: linear.equilibrium_stability(model, ps, lo, hi, friction=fr, speeds_ms=speeds * KMH)
         for fr in ("excluded", "included")
     }
     hopf = eqs["excluded"].hopf_points + eqs["included"].hopf_points
     eq_curves = [_curve(eqs[fr]) for fr in ("included", "excluded")]
-    step(0.1)
-
+    step(0.1, f"continuation at μ = {mu_text}: limit-cycle branches")
     rep = cont.stability_report(
         model, ps, max(lo, linear.HOPF_V_MIN), hi, equilibrium=eqs["included"], n_probe=n_probe
     )
-    step(0.7 if fold_names else 1.0)
+    step(0.7 if fold_names else 1.0, "limit-cycle branches done")
     branches: list[CycleBranchReport] = []
     for k, br in enumerate(rep.branches):
         branches += _split(model, br, k)
@@ -260,7 +282,19 @@ def run_analysis(
     ]
     curves: list[FoldCurveReport] = []
     for i, (si, edge, unit, factor) in enumerate(fold_names):
+        step(0.7 + 0.3 * i / len(fold_names), f"fold curve in (speed, {edge}) at μ = {mu_text}")
         for fc in cont.fold_curves(model, ps, si, lo, hi, report=rep):
+            tips = [
+                FoldTipReport(
+                    "tip",
+                    float(t.value / factor),
+                    float(t.speed / KMH),
+                    float(t.period_s),
+                    bool(t.converged),
+                    t.message,
+                )
+                for t in fold_curve_tips(model, ps, fc, refine_tip)
+            ]
             curves.append(
                 FoldCurveReport(
                     edge,
@@ -269,9 +303,10 @@ def run_analysis(
                     [float(q / factor) for q in fc.value],
                     cont.STATUS_CODES[fc.status],
                     fc.message,
+                    tips,
                 )
             )
-        step(0.7 + 0.3 * (i + 1) / len(fold_names))
+        step(0.7 + 0.3 * (i + 1) / len(fold_names), f"fold curve in (speed, {edge}) done")
     units = {}
     for name in model.output_names[len(model.wheels) :]:
         units[name] = edge_output(model.output_units.get(name, "-"))[0]

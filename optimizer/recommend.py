@@ -38,7 +38,8 @@ from .verify import design_report, hopf_points, margin_info, sensitivities
 
 __all__ = ["recommend", "recommend_case"]
 
-Progress = Callable[[float], None]
+#: progress(fraction, phase=None): fraction done 0..1 and what is being done, in words.
+Progress = Callable[..., None]
 
 
 def _check_speeds(speeds_kmh: Sequence[float]) -> tuple[float, float]:
@@ -84,14 +85,16 @@ def recommend(
     out = []
     n = len(cases)
     for k, mu in enumerate(cases):
+        mu_text = ", ".join(f"{m:g}" for m in sorted(set(mu)))
 
-        def sub(f: float, k: int = k) -> None:
+        def sub(f: float, phase: str | None = None, k: int = k, mu_text: str = mu_text) -> None:
             if progress is not None:
-                progress((k + max(0.0, min(1.0, f))) / n)
+                where = f"case {k + 1}/{n} (μ = {mu_text})"
+                progress((k + max(0.0, min(1.0, f))) / n, f"{where}: {phase}" if phase else where)
 
         out.append(recommend_case(model, ps, mu, bounds, (lo, hi), opts, sub, seed))
     if progress is not None:
-        progress(1.0)
+        progress(1.0, "done")
     return out
 
 
@@ -180,7 +183,7 @@ def recommend_case(
 ) -> Recommendation:
     """One adhesion case (mu: one value per adhesion parameter); see :func:`recommend`."""
     t0 = time.perf_counter()
-    prog = progress or (lambda f: None)
+    prog = progress or (lambda f, phase=None: None)
     ps_case = model.with_adhesion(ps, mu)
     space = build_space(model, ps_case, bounds, opts.weights, opts.min_caster_deg)
     S = CaseSearch(model, ps_case, space, opts, speeds_kmh, seed)
@@ -188,18 +191,23 @@ def recommend_case(
     stage_s: dict[str, float] = {}
     tick = [time.perf_counter()]
 
-    def lap(name: str, frac: float) -> None:
+    def lap(name: str, frac: float, next_phase: str) -> None:
         now = time.perf_counter()
         stage_s[name] = stage_s.get(name, 0.0) + now - tick[0]
         tick[0] = now
-        prog(frac)
+        prog(frac, next_phase)
 
+    prog(0.0, "linear stability and the Hopf margin over the design box (IPOPT)")
     extra = S.linear_stage()
-    lap("linear", 0.08)
+    lap(
+        "linear",
+        0.08,
+        f"sampling {opts.n_samples} Sobol designs and {len(extra)} guided ones (full-model sweeps)",
+    )
     S.sampling_stage(extra)
-    lap("sampling", 0.3)
+    lap("sampling", 0.3, "refining the design (line search and polishing)")
     chosen, how = _choose(S)
-    lap("refine", 0.65)
+    lap("refine", 0.65, "verifying: full-model sweep and stability report (continuation)")
     # one ensemble for the designs certainly verified: candidate, nominal, margin-first
     batch, labels = [chosen.d, space.nominal], ["verify", "before"]
     if _margin_first_design(S) is not None and not S.margin_ok(chosen.margin):
@@ -208,15 +216,15 @@ def recommend_case(
     S.run(np.array(batch), labels, opts.verify, screen=False)
     cert = certify(S, chosen)
     final = cert.candidate
-    lap("certify", 0.8)
+    lap("certify", 0.8, "the nominal design: full-model sweep and stability report")
     before = S.run(space.nominal, "before", opts.verify, screen=False)[0]
     before_stab = S.stability(space.nominal)
     rep_after = _report(S, final, cert.stability, lin_in)
     rep_before = _report(S, before, before_stab, lin_in)
-    lap("before_and_reports", 0.9)
+    lap("before_and_reports", 0.9, "the margin-first alternative")
     margin_met = rep_after.margin.met
     mf = None if margin_met else _margin_first(S, lin_in)
-    lap("margin_first", 0.95)
+    lap("margin_first", 0.95, "sensitivities and the summary")
     status, message = _status(S, how, cert, rep_before, rep_after, mf)
     sens = sensitivities(S.lin, space, final.d, S.check_v, rep_after.hopf_points)
     hm = HopfMarginResult(
@@ -232,7 +240,7 @@ def recommend_case(
     )
     rec = space.edge(final.d)
     nom = space.edge(space.nominal)
-    prog(1.0)
+    prog(1.0, "done")
     return Recommendation(
         model=model.name,
         mu=[float(v) for v in mu],

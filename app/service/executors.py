@@ -4,9 +4,9 @@
 objects and learns what happens through the :class:`JobSink` it was started with. Contract:
 
 * ``submit(task)`` queues the task; the executor later calls, from any thread,
-  ``sink.job_started(id)``, any number of ``sink.job_progress(id, fraction)``, and exactly one
-  of ``job_succeeded(id, result)`` / ``job_failed(id, reason, error_type)`` /
-  ``job_cancelled(id)`` — unless it is shut down first.
+  ``sink.job_started(id)``, any number of ``sink.job_progress(id, fraction, phase)`` (phase:
+  what is being done, or None), and exactly one of ``job_succeeded(id, result)`` /
+  ``job_failed(id, reason, error_type)`` / ``job_cancelled(id)`` — unless it is shut down first.
 * ``cancel(id)`` must reach the running function: its ``cancel_check()`` turns True, and an
   executor may stop a function that ignores it (the local pool kills the worker process after a
   grace period). A task still queued is dropped and reported cancelled.
@@ -66,7 +66,7 @@ class JobSink(Protocol):
 
     def job_started(self, job_id: str) -> None: ...
 
-    def job_progress(self, job_id: str, fraction: float) -> None: ...
+    def job_progress(self, job_id: str, fraction: float, phase: str | None = None) -> None: ...
 
     def job_succeeded(self, job_id: str, result: dict | str) -> None: ...
 
@@ -154,8 +154,8 @@ class ThreadExecutor(Executor):
                 self._running.add(task.job_id)
             sink.job_started(task.job_id)
 
-            def progress(f: float) -> None:
-                sink.job_progress(task.job_id, f)
+            def progress(f: float, phase: str | None = None) -> None:
+                sink.job_progress(task.job_id, f, phase)
 
             limit = self.job_timeout_s
             deadline = time.monotonic() + limit if limit > 0 else None
@@ -438,7 +438,7 @@ class LocalProcessExecutor(Executor):
                 w.run_deadline = time.monotonic() + self.job_timeout_s
             sink.job_started(job_id)
         elif op == "progress":
-            sink.job_progress(job_id, msg[2])
+            sink.job_progress(job_id, msg[2], msg[3] if len(msg) > 3 else None)
         else:
             w.task, w.cancel_deadline, w.run_deadline = None, None, None
             _report(sink, job_id, (op, *msg[2:]))

@@ -36,8 +36,9 @@ __all__ = [
     "cancellable",
 ]
 
-#: Progress callback given to a job function: fraction of the work done, 0..1.
-ProgressCallback = Callable[[float], None]
+#: Progress callback given to a job function: ``progress(fraction, phase=None)``, fraction of
+#: the work done 0..1 and, optionally, what is being done in words ("sampling 32 designs").
+ProgressCallback = Callable[..., None]
 #: Cancel check given to a job function: True once cancellation was requested.
 CancelCheck = Callable[[], bool]
 
@@ -143,8 +144,8 @@ def cancellable(progress: ProgressCallback, cancel_check: CancelCheck) -> Progre
     if cancel_check():
         raise Cancelled
 
-    def cb(fraction: float) -> None:
-        progress(fraction)
+    def cb(fraction: float, phase: str | None = None) -> None:
+        progress(fraction, phase)
         if cancel_check():
             raise Cancelled
 

@@ -182,8 +182,8 @@ class JobManager:
         if self.store.mark_running(job_id):
             self.notifier.notify(job_id)
 
-    def job_progress(self, job_id: str, fraction: float) -> None:
-        if self.store.set_progress(job_id, fraction):
+    def job_progress(self, job_id: str, fraction: float, phase: str | None = None) -> None:
+        if self.store.set_progress(job_id, fraction, phase):
             self.notifier.notify(job_id)
 
     def job_succeeded(self, job_id: str, result: dict | str) -> None:

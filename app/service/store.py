@@ -271,7 +271,8 @@ class JobStore:
     def mark_running(self, job_id: str) -> bool:
         return self._transition(job_id, "running", ["queued"], started_at=_now())
 
-    def set_progress(self, job_id: str, fraction: float) -> bool:
+    def set_progress(self, job_id: str, fraction: float, phase: str | None = None) -> bool:
+        """Record progress; ``phase`` (what is being done) becomes the event's message."""
         fraction = min(1.0, max(0.0, float(fraction))) if math.isfinite(fraction) else 0.0
         with self._write, self.engine.begin() as conn:
             res = conn.execute(
@@ -281,7 +282,7 @@ class JobStore:
             )
             if res.rowcount != 1:
                 return False
-            self._event(conn, job_id, "progress")
+            self._event(conn, job_id, "progress", phase)
             return True
 
     def complete(self, job_id: str, result: dict | str) -> bool:

@@ -95,7 +95,7 @@ def _run_one(
     request: dict,
 ) -> bool:
     """Run one job; return True if the worker should exit afterwards."""
-    state = {"cancel": False, "stop": False, "last": 0.0}
+    state: dict = {"cancel": False, "stop": False, "last": 0.0, "phase": None}
 
     def send(msg: tuple) -> None:
         try:
@@ -117,11 +117,13 @@ def _run_one(
             os._exit(0)
         return state["cancel"]
 
-    def progress(fraction: float) -> None:
+    def progress(fraction: float, phase: str | None = None) -> None:
         now = time.monotonic()
-        if fraction >= 1.0 or now - state["last"] >= interval:
+        new_phase = phase is not None and phase != state["phase"]
+        if fraction >= 1.0 or new_phase or now - state["last"] >= interval:
             state["last"] = now
-            send(("progress", job_id, float(fraction)))
+            state["phase"] = phase if phase is not None else state["phase"]
+            send(("progress", job_id, float(fraction), state["phase"]))
         cancel_check()
 
     send(("started", job_id))

@@ -278,7 +278,12 @@ def branch_from_hopf(
         a[: cyc.nx] = cyc.W * xr / np.linalg.norm(cyc.W * xr)
         z_s, _ = correct(cyc, z, a, float(a @ z), None, s, max_iter=s.hopf_start_max_iter)
         if z_s is None:
-            return Branch([], [], BRANCH_FAILED, f"no small cycle near the Hopf point (ε = {eps})")
+            return Branch(
+                [],
+                [],
+                BRANCH_FAILED,
+                f"no small cycle near the Hopf point (amplitude {math.degrees(eps):.3g} deg)",
+            )
         pts.append(z_s)
         T = z_s[cyc.nx]
     start = _start_point(cyc, pts[1], cyc.weights(s), pts[1] - pts[0])

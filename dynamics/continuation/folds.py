@@ -8,7 +8,7 @@ bound the region where several attractors coexist. Speeds are m/s, parameters SI
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -31,7 +31,7 @@ from .results import (
 from .settings import DEFAULT, TINY, ContinuationSettings
 from .systems import CycleSystem, FoldSystem
 
-__all__ = ["ParamName", "continue_fold", "fold_curves"]
+__all__ = ["ParamName", "continue_fold", "fold_curves", "edge_text"]
 
 #: A design parameter: its SI name, a group of names moved together, or "mu" (adhesion).
 ParamName = str | Sequence[str]
@@ -71,10 +71,12 @@ class _FoldRun(Strategy):
         bounds: tuple[Bound, Bound],
         label: str,
         closure: CurveClosure | None,
+        edge: Callable[[float], str] | None = None,
     ) -> None:
         self.bounds = bounds
         self.label = label
         self.closure = closure
+        self.edge = edge or (lambda q: f"{label} = {q:.4g}")
         self.iv, self.iq = bounds[0].index, bounds[1].index
 
     def stop(
@@ -85,16 +87,28 @@ class _FoldRun(Strategy):
         return None
 
     def lost(self, z: np.ndarray) -> str:
-        return f"lost at v = {z[self.iv] / KMH:.2f} km/h, {self.label} = {z[self.iq]:.4g}"
+        return f"lost at v = {z[self.iv] / KMH:.2f} km/h, {self.edge(z[self.iq])}"
 
     def reached(self, k: int, value: float, pts: list[PacPoint]) -> str:
         where = ""
         if pts:
             z = pts[-1].z
-            where = (
-                f"{self.label} = {z[self.iq]:.4g}" if k == 0 else f"v = {z[self.iv] / KMH:.2f} km/h"
-            )
-        return f"reached {self.bounds[k].name} boundary at {where}"
+            where = self.edge(z[self.iq]) if k == 0 else f"v = {z[self.iv] / KMH:.2f} km/h"
+        name = "speed" if k == 0 else self.bounds[k].name
+        return f"reached {name} boundary at {where}"
+
+
+def edge_text(model: Model, param: ParamName) -> Callable[[float], str]:
+    """q (SI) -> "caster_deg = 7.13 deg" in the edge name and unit of the parameter ("μ = 0.6"
+    for the adhesion), for messages."""
+    _, idx = _param_indices(model, param)
+    if param in ("mu", "adhesion"):
+        return lambda q: f"μ = {q:.4g}"
+    specs = [model.params[i] for i in idx]
+    name = "+".join(s.edge_name for s in specs)
+    unit = specs[0].edge_unit or specs[0].unit
+    u = "" if unit in ("", "-") else f" {unit}"
+    return lambda q: f"{name} = {specs[0].to_edge(q):.4g}{u}"
 
 
 def _failed(label: str, model: Model, message: str) -> FoldCurve:
@@ -163,11 +177,11 @@ def continue_fold(
         return _failed(label, model, "start point: tangent failed")
     if t0[iq] < 0:
         t0 = -t0
-    bounds = (Bound(iv, v_min, v_max, "speed"), Bound(iq, lo, hi, label))
+    bounds = (Bound(iv, v_min, v_max, "speed"), Bound(iq, lo, hi, "parameter"))
 
     def strategy_for(forward: bool) -> _FoldRun:
         closure = CurveClosure(z, iv, iq, q0, qs, s) if forward else None
-        return _FoldRun(bounds, label, closure)
+        return _FoldRun(bounds, label, closure, edge_text(model, param))
 
     up, down = run_both_ways(
         fs, PacPoint(z, t0, None), omega, strategy_for, s.fold_steps, s, J0=out[1]
@@ -180,12 +194,12 @@ def continue_fold(
         amps.append(orbit_amplitude(Y)[0])
         per.append(zz[cyc.nx])
     zs_a = np.array(zs)
+    edge_name = edge_text(model, param)(q0).split(" = ")[0]
     if down is None:
         msg, normal = up.message, up.normal
     else:
         msg = (
-            f"starting towards smaller {label}: {down.message}; "
-            f"towards larger {label}: {up.message}"
+            f"towards smaller {edge_name}: {down.message}; towards larger {edge_name}: {up.message}"
         )
         normal = up.normal and down.normal
     return FoldCurve(

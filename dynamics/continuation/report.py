@@ -69,17 +69,20 @@ def find_branches(
     hopf: bool = True,
     settings: ContinuationSettings = DEFAULT,
     **tuning: Any,
-) -> tuple[list[Branch], list[str]]:
+) -> tuple[list[Branch], list[str], int]:
     """All cycle branches found in [v_min, v_max] (m/s).
 
     Probes n_probe speeds with the ensemble simulator from each of probe_excitations_rad for
     t_probe s; every run that ends on a cycle not on a known branch seeds a shooting solve and
     a two-way continuation. Then, if ``hopf``, every Hopf point of x = 0 without a branch
     ending near it starts a branch. tuning: fields of ``settings`` to override (n_probe,
-    excitations_rad, t_probe, ds, max_points, ...). Returns (branches, notes).
+    excitations_rad, t_probe, ds, max_points, ...). Returns (branches, notes, lost): lost counts
+    the probes that failed or ended on a cycle that shooting could not converge (a cycle may be
+    missing); a probe still settling at the end of its record is not counted.
     """
     s = settings.with_(**tuning)
     notes: list[str] = []
+    lost = 0
     branches: list[Branch] = []
     hopf_pts = equilibrium.hopf if equilibrium is not None else []
     margin = s.probe_margin * (v_max - v_min)
@@ -99,6 +102,7 @@ def find_branches(
         a_i = amp_last[i, :nw]
         if not res.ok[i]:
             notes.append(f"probe at {v / KMH:.1f} km/h: {res.message[i]}")
+            lost += 1
             continue
         if a_i.max() < decayed or a_i.max() < s.probe_decaying_ratio * amp_prev[i, :nw].max():
             continue  # decayed or decaying
@@ -107,11 +111,13 @@ def find_branches(
         t, X, msg = trajectory(model, res.xf[i], P[i], s.probe_record_s, record_every=1)
         seed = seed_from_trajectory(model, t, X, P[i]) if msg == "ok" else None
         if seed is None or not seed.ok:
+            # not lost: a probe that did not settle on a cycle within the record (decaying)
             notes.append(f"probe at {v / KMH:.1f} km/h: no seed ({seed.message if seed else msg})")
             continue
         orb = shoot(model, ps, v, seed.x0, seed.period_s, max_iter=s.probe_shoot_max_iter)
         if not orb.converged:
             notes.append(f"probe at {v / KMH:.1f} km/h: shooting failed ({orb.message})")
+            lost += 1
             continue
         if _on_branches(
             branches, v, orb.amplitude, orb.period_s, s.orbit_match_rtol, s.orbit_match_period_rtol
@@ -140,7 +146,7 @@ def find_branches(
             br = branch_from_hopf(model, ps, vh, v_min, v_max, hopf=hopf_pts, settings=s)
             branches.append(br)
             notes.append(f"branch from Hopf point {vh / KMH:.2f} km/h: {br.message}")
-    return branches, notes
+    return branches, notes, lost
 
 
 def coexistence_kmh(
@@ -225,20 +231,20 @@ def stability_report(
     trigger threshold in [v_min, v_max] (m/s). equilibrium: straight running's linear stability
     with friction as in ps (:func:`dynamics.linear.equilibrium_stability`; computed on n_eq speeds
     when not given). tuning: fields of ``settings`` to override (n_probe, excitations_rad,
-    t_probe, n_eq, ds, max_points, ...). status "complete" if every branch is complete, else
-    "incomplete"."""
+    t_probe, n_eq, ds, max_points, ...). status "complete" if every branch is complete and every
+    probe that ended on a cycle gave a branch, else "incomplete" (a cycle may be missing)."""
     if not (0 <= v_min < v_max):
         raise ParameterError("speed", f"need 0 <= v_min < v_max, got {v_min}, {v_max}")
     s = settings.with_(**tuning)
     t0 = time.perf_counter()
     eq = equilibrium or equilibrium_stability(model, ps, v_min, v_max, s.n_eq)
-    branches, notes = find_branches(model, ps, v_min, v_max, eq, hopf=hopf, settings=s)
+    branches, notes, lost = find_branches(model, ps, v_min, v_max, eq, hopf=hopf, settings=s)
     co = coexistence_kmh(branches, eq, v_min, v_max, s)
     thr = trigger_threshold(branches, eq)
     special = [sp for br in branches for sp in br.special]
     folds = sorted(sp.speed_kmh for sp in special if sp.kind == "LPC")
     bad = [br for br in branches if br.status != BRANCH_COMPLETE]
-    status = BRANCH_INCOMPLETE if bad else BRANCH_COMPLETE
+    status = BRANCH_INCOMPLETE if bad or lost else BRANCH_COMPLETE
     msg = "; ".join(notes) if notes else "no cycles found"
     return StabilityReport(
         model.name,

@@ -54,7 +54,8 @@ def seed_from_trajectory(
             np.zeros(model.nx),
             0.0,
             False,
-            f"not settled on a cycle (range {r1:.3g} -> {r2:.3g} over the record)",
+            f"not settled on a cycle (kingpin peak-to-peak {math.degrees(r1):.3g} -> "
+            f"{math.degrees(r2):.3g} deg over the record)",
         )
     c = yj - 0.5 * (yj.max() + yj.min())
     idx = np.nonzero((c[:-1] < 0) & (c[1:] >= 0))[0]

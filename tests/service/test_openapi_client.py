@@ -98,7 +98,7 @@ def test_every_response_field_is_described_and_concretely_typed(app):
     for path, ops in spec["paths"].items():
         for method, op in ops.items():
             for code, resp in op["responses"].items():
-                for media, body in resp.get("content", {}).items():
+                for body in resp.get("content", {}).values():
                     for key in ("schema", "itemSchema"):
                         if key in body:
                             _field_problems(

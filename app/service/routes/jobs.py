@@ -8,7 +8,9 @@ refers to a type built at run time.)
 """
 
 import asyncio
+import time
 from collections.abc import AsyncIterable
+from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Header, Query
@@ -35,7 +37,7 @@ from ..responses import (
     job_status,
 )
 from ..schemas import JobEvent, JobPage, JobStatus, job_result_type
-from ..store import JobStore
+from ..store import EventRecord, JobRecord, JobStore
 
 __all__ = ["router", "registry_router"]
 
@@ -130,39 +132,93 @@ async def stream_job_events(
     after: After = None,
 ) -> AsyncIterable[JobEvent]:
     """Events `state` and `progress`, each with `id:` = its per-job sequence number and
-    data = a JobEvent (JSON). The history is replayed first (after Last-Event-ID), then new
-    events as they happen; the stream ends after the terminal state event (done, failed,
-    cancelled, interrupted). Idle streams get a comment ping every 15 s."""
+    data = a JobEvent (JSON): progress events carry the phase (what is being done), the
+    elapsed time and an estimate of the time left. The history is replayed first (after
+    Last-Event-ID), then new events as they happen; while a job runs and nothing new happens,
+    the latest progress is repeated every second with fresh times (`heartbeat`: true), so the
+    stream is never silent for more than about 1 s. The stream ends after the terminal state
+    event (done, failed, cancelled, interrupted)."""
     store = manager.store
     seq = max(int(last_event_id) if last_event_id else 0, after or 0)
     ev = manager.notifier.subscribe(job.id)
+    last: JobEvent | None = None
+    sent = time.monotonic()
     try:
         while True:
             ev.clear()
             rows = await run_in_threadpool(store.events_after, job.id, seq)
+            cur = await run_in_threadpool(store.get, job.id) if rows else None
             for r in rows:
                 seq = r.seq
-                data = JobEvent(
-                    seq=r.seq,
-                    job_id=r.job_id,
-                    type=r.type,
-                    state=r.state,
-                    progress=r.progress,
-                    message=r.message,
-                    at=r.at,
-                )
-                yield ServerSentEvent(data=data, event=r.type, id=str(r.seq))
+                last = _event(r, cur.started_at if cur else None)
+                yield ServerSentEvent(data=last, event=r.type, id=str(r.seq))
+                sent = time.monotonic()
             if rows:
                 continue
             cur = await run_in_threadpool(store.get, job.id)
             if cur is None or (cur.state in TERMINAL_STATES and seq >= cur.event_seq):
                 return
+            if cur.state == "running" and time.monotonic() - sent >= HEARTBEAT_S:
+                beat = _heartbeat(last, cur, seq)
+                yield ServerSentEvent(data=beat, event="progress", id=str(seq))
+                sent = time.monotonic()
             try:
-                await asyncio.wait_for(ev.wait(), 1.0)
+                await asyncio.wait_for(ev.wait(), HEARTBEAT_S / 2)
             except TimeoutError:
                 pass
     finally:
         manager.notifier.unsubscribe(job.id, ev)
+
+
+#: Longest silence of a running job's event stream (s): the latest progress is repeated then.
+HEARTBEAT_S = 1.0
+
+
+def _times(at: datetime, started: datetime | None, f: float) -> tuple[float | None, float | None]:
+    """(elapsed_s, eta_s) at ``at`` for progress ``f`` of a job started at ``started``."""
+    if started is None:
+        return None, None
+    elapsed = max(0.0, (at - started).total_seconds())
+    eta = elapsed * (1.0 - f) / f if f >= 0.02 else None
+    return elapsed, (max(0.0, eta) if eta is not None else None)
+
+
+def _event(r: EventRecord, started: datetime | None) -> JobEvent:
+    """The JobEvent of a stored event (progress: its phase and times)."""
+    progress = r.type == "progress"
+    elapsed, eta = _times(r.at, started, r.progress) if progress else (None, None)
+    return JobEvent(
+        seq=r.seq,
+        job_id=r.job_id,
+        type=r.type,
+        state=r.state,
+        progress=r.progress,
+        message=r.message,
+        at=r.at,
+        phase=r.message if progress else None,
+        elapsed_s=elapsed,
+        eta_s=eta,
+    )
+
+
+def _heartbeat(last: JobEvent | None, cur: JobRecord, seq: int) -> JobEvent:
+    """The latest progress again, with the times of now."""
+    now = datetime.now(UTC)
+    elapsed, eta = _times(now, cur.started_at, cur.progress)
+    phase = last.phase if last is not None else None
+    return JobEvent(
+        seq=max(seq, 1),
+        job_id=cur.id,
+        type="progress",
+        state=cur.state,
+        progress=cur.progress,
+        message=phase,
+        at=now,
+        phase=phase,
+        elapsed_s=elapsed,
+        eta_s=eta,
+        heartbeat=True,
+    )
 
 
 @router.delete(

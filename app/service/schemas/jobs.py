@@ -9,7 +9,7 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import BaseModel, Field, create_model
 
 from ..jobs import JOB_STATES, KindRegistry
-from .common import OUT, camel
+from .common import OUT, camel, unit_extra
 
 __all__ = [
     "JobStateLit",
@@ -167,12 +167,46 @@ class JobEvent(BaseModel):
         examples=[0.5],
     )
     message: str | None = Field(
-        description="Reason of a failed/cancelled/interrupted state, "
-        "else null. Example: 'cancelled by request'.",
+        description="Reason of a failed/cancelled/interrupted state, the phase of a progress "
+        "event, else null. Example: 'cancelled by request'.",
         examples=[None],
     )
     at: datetime = Field(
         description=f"Time of the event (UTC). Example: {_T_EX}.", examples=[_T_EX]
+    )
+    phase: str | None = Field(
+        default=None,
+        description=(
+            "What the job is doing (progress events), in words. Example: 'case 1/2 (μ = 0.6): "
+            "sampling 32 designs'."
+        ),
+        examples=["case 1/2 (μ = 0.6): sampling 32 designs"],
+    )
+    elapsed_s: float | None = Field(
+        default=None,
+        ge=0.0,
+        description="Running time so far (s); null before the job started. Example: 12.5.",
+        examples=[12.5],
+        json_schema_extra=unit_extra("s"),
+    )
+    eta_s: float | None = Field(
+        default=None,
+        ge=0.0,
+        description=(
+            "Estimated time left (s), from the progress so far (elapsed × (1 − f) / f); null "
+            "until 2 % is done. Example: 40."
+        ),
+        examples=[40.0],
+        json_schema_extra=unit_extra("s"),
+    )
+    heartbeat: bool = Field(
+        default=False,
+        description=(
+            "True for a repeat of the latest progress with fresh elapsed_s and eta_s, sent when "
+            "nothing new happened for 1 s (not stored; its id is the latest event's). Example: "
+            "false."
+        ),
+        examples=[False],
     )
 
 
