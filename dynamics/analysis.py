@@ -19,6 +19,7 @@ import numpy as np
 from . import continuation as cont
 from . import linear
 from .errors import ParameterError
+from .explain import explain_analysis
 from .fold_tips import TipRefiner, fold_curve_tips
 from .metrics import intervals_from_mask
 from .model import Model
@@ -35,6 +36,7 @@ __all__ = [
     "FoldCurveReport",
     "FoldTipReport",
     "run_analysis",
+    "report_from_dict",
 ]
 
 
@@ -150,6 +152,7 @@ class AnalysisReport:
     message: str = ""
     parameters: dict[str, float] = field(default_factory=dict)
     wall_seconds: float = 0.0
+    explanation: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -310,7 +313,7 @@ def run_analysis(
     units = {}
     for name in model.output_names[len(model.wheels) :]:
         units[name] = edge_output(model.output_units.get(name, "-"))[0]
-    return AnalysisReport(
+    report = AnalysisReport(
         model=model.name,
         mu=[ps.values[k] for k in model.adhesion_params],
         speed_range_kmh=[float(speeds[0]), float(speeds[-1])],
@@ -329,3 +332,12 @@ def run_analysis(
         parameters=ps.edge_dict(),
         wall_seconds=time.perf_counter() - t0,
     )
+    report.explanation = explain_analysis(report)
+    return report
+
+
+def report_from_dict(data: dict) -> AnalysisReport:
+    """An :class:`AnalysisReport` from its JSON form (``to_dict()``, a job's result)."""
+    from .dataload import from_dict
+
+    return from_dict(AnalysisReport, data)

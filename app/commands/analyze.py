@@ -64,6 +64,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     for fc in rep.fold_curves:
         lo, hi = min(fc.value), max(fc.value)
         print(f"  fold curve in (speed, {fc.param}): {fc.param} {lo:.3g}-{hi:.3g} {fc.unit}")
+        for t in fc.special_points:
+            how = "refined" if t.refined else "estimated"
+            print(
+                f"    tip: {fc.param} = {t.value:.6g} {fc.unit} at {t.speed_kmh:.2f} km/h ({how})"
+            )
+    print(f"  status: {rep.status}")
+    for line in rep.explanation:
+        print(f"  {line}")
     return 0
 
 

@@ -25,6 +25,7 @@ from dynamics.analysis import (
     CyclePointReport,
     EquilibriumCurve,
     FoldCurveReport,
+    FoldTipReport,
     HopfPointReport,
     SpecialPointReport,
 )
@@ -276,7 +277,10 @@ document(
             "'m/s^2'}."
         ),
         "branch_messages": "How each continued branch ended. Example: ['closed loop (isola)'].",
-        "status": "'ok', or 'partial' when a branch was lost (see branch_messages). Example: 'ok'.",
+        "status": (
+            "'ok', or 'partial' when a branch or a probe's cycle was lost, so a cycle may be "
+            "missing (see message). Example: 'ok'."
+        ),
         "message": (
             "Summary of the branch search. Example: 'branch seeded at 13.8 km/h: closed loop'."
         ),
@@ -286,6 +290,12 @@ document(
         "wall_seconds": (
             "s",
             "Wall-clock time of the analysis. Unit: {unit}. Example: 2.3.",
+        ),
+        "explanation": (
+            "The report in plain sentences for engineers (stability of straight running with "
+            "and without friction, the cycles, coexistence, trigger). Example: ['Straight "
+            "running (kingpin friction included) is stable at every speed from 1 to 120 "
+            "km/h: ...']."
         ),
     },
 )
@@ -401,6 +411,30 @@ document(
         ),
         "value": "Parameter values along the curve, edge unit. Example: [2.5, 0.74, 2.5].",
         "status": "0 when both ends ended normally, else 1 (count). Example: 0.",
-        "message": "How the curve ended. Example: 'reached the parameter bound'.",
+        "message": (
+            "How the curve ended, in edge units. Example: 'towards larger caster_deg: reached "
+            "speed boundary at caster_deg = 6.616 deg'."
+        ),
+        "special_points": (
+            "Turning points of the curve with respect to the parameter (kind 'tip'), e.g. the "
+            "smallest caster with coexisting cycles, with their speed."
+        ),
+    },
+)
+document(
+    FoldTipReport,
+    {
+        "kind": "'tip': the curve turns back in the parameter. Example: 'tip'.",
+        "value": "Parameter value at the tip, edge unit of the curve's param. Example: 0.74.",
+        "speed_kmh": ("km/h", "Speed of the tip. Unit: {unit}. Example: 29.27."),
+        "period_s": ("s", "Period of the cycle there. Unit: {unit}. Example: 0.42."),
+        "refined": (
+            "Located by Newton on the fold-of-the-fold system (bool); false: estimated from the "
+            "computed points (see message). Example: false."
+        ),
+        "message": (
+            "How it was located. Example: 'estimated from the computed curve (parabola through "
+            "3 points); not refined by Newton'."
+        ),
     },
 )
