@@ -19,7 +19,10 @@ GET       /v1/jobs/{job_id}/events          stream_job_events     jobs
 DELETE    /v1/jobs/{job_id}                 cancel_job            jobs
 POST      /v1/jobs/{job_id}/resubmit        resubmit_job          jobs
 GET       /healthz                          get_health            health
+GET       /v1/jobs/{job_id}/report          get_job_report        jobs
 ========  ================================  ====================  ===========
+
+``/docs`` (Swagger UI) and ``/redoc`` are served from vendored assets (no CDN).
 
 The POST routes are generated from the job kind registry: a kind appears when it is
 registered (analysis and recommendation once their numerics exist). The web form
@@ -52,7 +55,7 @@ from .limits import BodyLimit, SyncRunner
 from .manager import JobManager
 from .openapi import TAGS, TITLE, description, install_openapi
 from .preflight import check_store
-from .routes import health, jobs, models
+from .routes import docs, health, jobs, models
 from .routes import kinds as kind_routes
 from .settings import Settings
 from .store import JobStore
@@ -119,6 +122,8 @@ def create_app(
         generate_unique_id_function=lambda route: route.name,
         separate_input_output_schemas=False,
         openapi_tags=TAGS,
+        docs_url=None,  # /docs and /redoc from vendored assets (routes/docs.py)
+        redoc_url=None,
     )
     app.state.service = service
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
@@ -128,6 +133,7 @@ def create_app(
     app.include_router(jobs.router)
     app.include_router(kind_routes.kind_router(registry, sync_limits))
     app.include_router(health.router)
+    app.include_router(docs.router)
     _include_web(app)
     install_openapi(app, registry)
     return app
