@@ -101,7 +101,8 @@ class NonlinearMetrics:
     failed_length_kmh: measure of speeds with a failed (diverged) case. violation_kmh: measure
     of the union of those speeds, violating_speeds_kmh: the speeds themselves; the shimmy goals
     hold on this grid iff there is none (``shimmy_ok``). cases: simulated cases; unconverged:
-    cases not converged within t_max.
+    cases not converged within t_max. axle_amplitude_deg: axle -> [speed][excitation] steady
+    amplitude (max over the axle's wheels, None where the case failed): the amplitude curves.
     """
 
     amplitude_deg: float
@@ -117,6 +118,7 @@ class NonlinearMetrics:
     cases: int
     unconverged: int
     failures: list[str] = field(default_factory=list)
+    axle_amplitude_deg: dict[str, list[list[float | None]]] = field(default_factory=dict)
 
     @property
     def shimmy_ok(self) -> bool:
@@ -197,12 +199,18 @@ class Evaluator:
             a = np.where(valid[:, :, None], amp[i], 0.0)
             coex: dict[str, list[list[float]]] = {}
             swing: dict[str, float] = {}
+            curves: dict[str, list[list[float | None]]] = {}
             any_coex = np.zeros(ns, dtype=bool)
             for axle, wheels in model.axles.items():
                 idx = [model.wheels.index(w) for w in wheels]
                 flag = protocol_coexistence(a[:, :, idx], valid)
                 coex[axle] = intervals_from_mask(list(speeds), flag)
                 swing[axle] = float(a[:, :, idx].max())
+                top = a[:, :, idx].max(axis=2)
+                curves[axle] = [
+                    [float(top[k, e]) if valid[k, e] else None for e in range(ne)]
+                    for k in range(ns)
+                ]
                 any_coex |= flag
             over = a.max(axis=(1, 2)) > self.limit
             bad = ~valid.all(axis=1)
@@ -228,6 +236,7 @@ class Evaluator:
                     cases=ns * ne,
                     unconverged=int(np.sum(~conv[i] & valid)),
                     failures=fails,
+                    axle_amplitude_deg=curves,
                 )
             )
         return out

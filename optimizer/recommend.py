@@ -218,7 +218,7 @@ def recommend_case(
     final = cert.candidate
     lap("certify", 0.8, "the nominal design: full-model sweep and stability report")
     before = S.run(space.nominal, "before", opts.verify, screen=False)[0]
-    before_stab = S.stability(space.nominal)
+    before_stab = S.stability(space.nominal, _fold_params(model, space))
     rep_after = _report(S, final, cert.stability, lin_in)
     rep_before = _report(S, before, before_stab, lin_in)
     lap("before_and_reports", 0.9, "the margin-first alternative")
@@ -317,6 +317,16 @@ def _warnings(rep: DesignReport, speeds_kmh: tuple[float, float]) -> list[str]:
             f"The stability report of the recommended design is {stab.status}: {stab.message}"
         )
     return out
+
+
+def _fold_params(model: Model, space) -> tuple[str, ...]:
+    """The design variable whose fold curve (speed, variable) the nominal design's stability
+    report adds, for the design review: the caster angle when it is designed, else the first
+    design variable."""
+    names = dict(zip(space.names, space.edge_names))
+    if model.caster_param in names:
+        return (names[model.caster_param],)
+    return tuple(space.edge_names[:1])
 
 
 def _margin_first_design(S: CaseSearch) -> np.ndarray | None:

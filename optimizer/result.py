@@ -13,12 +13,15 @@ from typing import Any
 
 import numpy as np
 
+from dynamics.analysis import AnalysisReport
+
 from .options import RecommendOptions
 
 __all__ = [
     "HopfInfo",
     "MarginInfo",
     "SweepGrid",
+    "AmplitudeCurves",
     "ThresholdSummary",
     "StabilitySummary",
     "DesignReport",
@@ -104,6 +107,17 @@ class SweepGrid(_Dict):
 
 
 @dataclass
+class AmplitudeCurves(_Dict):
+    """Steady amplitude vs speed of the verification sweep: speeds (km/h), excitations (deg),
+    axle -> [speed index][excitation index] max amplitude of the axle's wheels (deg; None where
+    the case failed)."""
+
+    speeds_kmh: list[float]
+    excitations_deg: list[float]
+    axles: dict[str, list[list[float | None]]]
+
+
+@dataclass
 class ThresholdSummary(_Dict):
     """Smallest trigger amplitude (deg, max over the wheels) of the unstable cycle, the speed
     (km/h) where it is smallest and the speed span [lo, hi] (km/h) of the threshold curve."""
@@ -120,7 +134,8 @@ class StabilitySummary(_Dict):
     status: "ok", "partial" (a branch or a probe was lost: the report may miss a cycle; see
     message) or "failed"; ok: status == "ok". coexistence_kmh: [[lo, hi]] km/h with more than
     one attractor (None when failed); folds_kmh: folds of cycles (km/h); threshold: see
-    :class:`ThresholdSummary`; elapsed_s: its wall time (s); source: the function that made it.
+    :class:`ThresholdSummary`; elapsed_s: its wall time (s); source: the function that made it;
+    report: the full stability report (branches, Hopf points, fold curves) for the plots.
     """
 
     ok: bool
@@ -131,6 +146,7 @@ class StabilitySummary(_Dict):
     elapsed_s: float | None
     source: str | None
     status: str = "ok"
+    report: AnalysisReport | None = None
 
 
 @dataclass
@@ -163,6 +179,7 @@ class DesignReport(_Dict):
     stability_report: StabilitySummary | None
     goals: dict[str, bool]
     distance: float
+    amplitude_curves: AmplitudeCurves | None = None
 
 
 @dataclass

@@ -440,12 +440,16 @@ class CaseSearch:
         return tuple(np.round(d, 12))
 
     # ------------------------------------------------------------------ helpers
-    def stability(self, d: np.ndarray) -> StabilitySummary | None:
-        """Stability-report summary at design d (None when switched off or unavailable)."""
+    def stability(
+        self, d: np.ndarray, fold_params: tuple[str, ...] = ()
+    ) -> StabilitySummary | None:
+        """Stability-report summary at design d (None when switched off or unavailable), with
+        fold curves in (speed, each of fold_params)."""
         flag = self.opts.stability_report
         if flag is False or flag == "off":
             return None
-        return stability_summary(self.model, self.space.apply(self.ps, d), self.lo, self.hi)
+        ps_d = self.space.apply(self.ps, d)
+        return stability_summary(self.model, ps_d, self.lo, self.hi, fold_params)
 
     def why(self, c: Candidate) -> str:
         """Plain-language reason why c misses the active goals."""

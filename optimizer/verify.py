@@ -22,6 +22,7 @@ from dynamics.units import KMH
 from .evaluate import NonlinearMetrics
 from .linear import EigenPair, LinearDesign
 from .result import (
+    AmplitudeCurves,
     DesignReport,
     HopfInfo,
     HopfSpeedSensitivity,
@@ -148,13 +149,14 @@ def sensitivities(
 
 
 def stability_summary(
-    model: Model, ps_d: ParamSet, lo_kmh: float, hi_kmh: float
+    model: Model, ps_d: ParamSet, lo_kmh: float, hi_kmh: float, fold_params: tuple[str, ...] = ()
 ) -> StabilitySummary:
     """The stability report (:func:`dynamics.analysis.run_analysis`) summarised (see
-    :class:`StabilitySummary`). A failed report is returned as data (status "failed", its
-    reason)."""
+    :class:`StabilitySummary`), with fold curves in (speed, each of fold_params) when asked. A
+    failed report is returned as data (status "failed", its reason)."""
     try:
-        return _from_analysis(run_analysis(model, ps_d, [lo_kmh, hi_kmh]), model)
+        rep = run_analysis(model, ps_d, [lo_kmh, hi_kmh], fold_params=fold_params)
+        return _from_analysis(rep, model)
     except Exception as exc:  # noqa: BLE001 - a failed analysis is reported as data
         return StabilitySummary(
             ok=False,
@@ -187,6 +189,7 @@ def _from_analysis(rep, model: Model) -> StabilitySummary:
         elapsed_s=float(rep.wall_seconds),
         source="dynamics.analysis.run_analysis",
         status=rep.status,
+        report=rep,
     )
 
 
@@ -222,4 +225,7 @@ def design_report(
         stability_report=stab,
         goals=goals,
         distance=float(space.distance(d)[0]),
+        amplitude_curves=AmplitudeCurves(
+            list(sp), list(excitations), dict(getattr(nl, "axle_amplitude_deg", {}))
+        ),
     )

@@ -13,6 +13,7 @@ from __future__ import annotations
 from optimizer.evaluate import Fidelity
 from optimizer.options import RecommendOptions
 from optimizer.result import (
+    AmplitudeCurves,
     DesignReport,
     EvaluationCounts,
     HopfInfo,
@@ -149,6 +150,22 @@ document(
         ),
         "goals": "Goal -> met (bool) for this design. Example: {'no_coexistence': true}.",
         "distance": "Weighted relative change from nominal (dimensionless). Example: 0.",
+        "amplitude_curves": (
+            "Steady amplitude vs speed per axle and excitation from the verification sweep "
+            "(the design review's amplitude curves)."
+        ),
+    },
+)
+document(
+    AmplitudeCurves,
+    {
+        "speeds_kmh": ("km/h", "The speed grid. Unit: {unit}. Example: [5.0, 5.5, 6.0]."),
+        "excitations_deg": ("deg", "Initial excitations. Unit: {unit}. Example: [2, 10]."),
+        "axles": (
+            "deg",
+            "Axle -> [speed index][excitation index] steady amplitude (max over its wheels), "
+            "null where the case failed. Unit: {unit}. Example: {'axle1': [[0.0, 3.1]]}.",
+        ),
     },
 )
 document(
@@ -245,6 +262,10 @@ document(
         "threshold": "The trigger threshold summarised; null when there is no unstable cycle.",
         "elapsed_s": ("s", "Wall time of the report. Unit: {unit}. Example: 2.1."),
         "source": "Function that made it. Example: 'dynamics.analysis.run_analysis'.",
+        "report": (
+            "The full stability report of the design (branches, Hopf points, fold curves for "
+            "the nominal design); null when failed."
+        ),
     },
 )
 document(
