@@ -15,6 +15,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from app.cli import _mu, _overrides, _Progress
     from dynamics.analysis import run_analysis
 
+    if args.report:
+        from app.report import report_format
+
+        report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
     ps = model.param_set(_overrides(args.set))
     speeds = parse_range(args.speeds, "speeds")
@@ -33,6 +37,18 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         if rep.fold_curves:  # the design-plane boundary goes beside it: NAME-folds.png
             p = Path(args.plot)
             plot_fold_curves(rep, p.with_name(f"{p.stem}-folds{p.suffix}"))
+    if args.report:
+        from app.report import write_report
+
+        request = {
+            "model": model.name,
+            "preset": None,
+            "parameters": _overrides(args.set),
+            "mu": _mu(args.mu),
+            "fold_params": folds,
+        }
+        path = write_report(args.report, "analysis", request, rep.to_dict())
+        print(f"report: {path}", file=sys.stderr)
     if args.json:
         json.dump(rep.to_dict(), sys.stdout)
         sys.stdout.write("\n")
@@ -88,5 +104,8 @@ def register(sub, add_common) -> None:
         "--plot",
         help="write the bifurcation diagram to FILE.png or .svg (and the "
         "fold curves to FILE-folds.png)",
+    )
+    p.add_argument(
+        "--report", metavar="FILE", help="write the stability report to FILE.pdf or FILE.html"
     )
     p.set_defaults(func=cmd_analyze)

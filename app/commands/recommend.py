@@ -97,6 +97,10 @@ def _options(args: argparse.Namespace) -> dict:
 def cmd_recommend(args: argparse.Namespace) -> int:
     from app.cli import _overrides, _Progress
 
+    if args.report:
+        from app.report import report_format
+
+        report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
     ps = model.param_set(_overrides(args.set))
     cases = parse_mu_cases(args.mu) or [[ps.values[n] for n in model.adhesion_params]]
@@ -107,8 +111,20 @@ def cmd_recommend(args: argparse.Namespace) -> int:
         res = recommend(model, ps, cases, bounds or None, speeds, _options(args), bar, args.seed)
     finally:
         bar.close()
+    out = {"recommendations": [r.to_dict() for r in res]}  # the API's result body
+    if args.report:
+        from app.report import write_report
+
+        request = {
+            "model": model.name,
+            "preset": None,
+            "parameters": _overrides(args.set),
+            "mu_cases": cases,
+            "speeds_kmh": {"lo": speeds[0], "hi": speeds[1]},
+        }
+        path = write_report(args.report, "recommendation", request, out)
+        print(f"report: {path}", file=sys.stderr)
     if args.json:
-        out = {"recommendations": [r.to_dict() for r in res]}  # the API's result body
         json.dump(out, sys.stdout, allow_nan=False)
         sys.stdout.write("\n")
     else:
@@ -204,5 +220,10 @@ def register(subparsers, add_common) -> None:
         "--no-stability-report",
         action="store_true",
         help="skip the folds-of-cycles stability report",
+    )
+    p.add_argument(
+        "--report",
+        metavar="FILE",
+        help="write the design-review report to FILE.pdf or FILE.html",
     )
     p.set_defaults(func=cmd_recommend)

@@ -18,6 +18,7 @@ __all__ = [
     "JOB_RESULT",
     "JOB_EVENTS",
     "JOB_RESUBMIT",
+    "JOB_REPORT",
     "job_url",
     "E400",
     "E404",
@@ -40,6 +41,7 @@ JOB = "/jobs/{job_id}"
 JOB_RESULT = JOB + "/result"
 JOB_EVENTS = JOB + "/events"
 JOB_RESUBMIT = JOB + "/resubmit"
+JOB_REPORT = JOB + "/report"
 
 
 def job_url(path: str, job_id: str) -> str:
@@ -112,6 +114,7 @@ def job_links(job_id: str) -> JobLinks:
         result=job_url(JOB_RESULT, job_id),
         events=job_url(JOB_EVENTS, job_id),
         resubmit=job_url(JOB_RESUBMIT, job_id),
+        report=job_url(JOB_REPORT, job_id),
     )
 
 

@@ -7,6 +7,22 @@ import { validate, buildRequest, fieldFor, fillForm } from "./form-request.js";
 import { show } from "./form-results.js";
 
 // ------------------------------------------------------------------ progress
+/** "1 min 20 s" from seconds. */
+export function duration(s) {
+  if (s === null || s === undefined || !Number.isFinite(s)) return "";
+  const t = Math.round(s);
+  return t >= 60 ? Math.floor(t / 60) + " min " + String(t % 60).padStart(2, "0") + " s" : t + " s";
+}
+/** The phase and time estimate of a progress event (JobEvent: phase, elapsed_s, eta_s). */
+export function showPhase(d) {
+  const el = $("#phase");
+  if (!el || !d) return;
+  const parts = [];
+  if (d.phase) parts.push(d.phase);
+  if (d.elapsed_s !== null && d.elapsed_s !== undefined) parts.push(duration(d.elapsed_s) + " elapsed");
+  if (d.eta_s !== null && d.eta_s !== undefined) parts.push("about " + duration(d.eta_s) + " left");
+  el.textContent = parts.join(" · ");
+}
 export function setProgress(f, announce) {
   const pct = Math.max(0, Math.min(100, Math.round((f || 0) * 100)));
   progressEl.value = pct;
@@ -121,6 +137,7 @@ export function follow(id, kind, fromLink) {
     let d;
     try { d = JSON.parse(ev.data); } catch (e) { return; }
     if (typeof d.progress === "number") setProgress(d.progress, d.state === "running" ? LABEL[kind] + " running" : null);
+    if (ev.type === "progress") showPhase(d);
     if (ev.type === "state") onState(id, kind, d.state, d.message);
   };
   es.addEventListener("progress", onEvent);
@@ -148,6 +165,7 @@ export async function onState(id, kind, st, message) {
   else if (st === "running") say(LABEL[kind] + ": running…");
   if (!TERMINAL.includes(st)) return;
   closeStream();
+  if ($("#phase")) $("#phase").textContent = "";
   const fromLink = state.job.fromLink;
   state.job = null;
   if (st === "done") {

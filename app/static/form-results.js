@@ -19,6 +19,11 @@ export function show(kind, res) {
       P.draw($("#plot-sweep"), P.sweepFigure(res, m));
     } else if (kind === "analysis") {
       $("#ra-caption").textContent = P.analysisCaption(res);
+      $("#ra-explain").replaceChildren(...P.analysisExplanation(res).map((t) => {
+        const p = document.createElement("p");
+        p.textContent = t;
+        return p;
+      }));
       P.draw($("#plot-analysis"), P.analysisFigure(res, m));
     } else if (kind === "recommendation") {
       $("#rr-caption").textContent = P.recommendationCaption(res);
@@ -42,8 +47,19 @@ export function show(kind, res) {
   }
   $$(".plot", art).forEach((div) => { if (div.data) div.dataset.traces = String(div.data.length); });
   art.dataset.jobId = res.job_id || "";
+  reportLinks(kind, res.job_id);
   art.dataset.rendered = String(Date.now());
   if (art.scrollIntoView) art.scrollIntoView({ block: "nearest" });
+}
+/** The report download links of a result: shown for a job (the report is the job's). */
+export function reportLinks(kind, jobId) {
+  $$('[data-report="' + kind + '"]').forEach((a) => {
+    if (!jobId || !API.jobs.report) { a.hidden = true; a.removeAttribute("href"); return; }
+    a.href = jobPath("report", jobId) + "?format=" + a.dataset.format;
+    a.setAttribute("download", "shimmy-" + kind + "-" + jobId + "." + a.dataset.format);
+    a.hidden = false;
+  });
+  $$('[data-report-hint="' + kind + '"]').forEach((h) => { h.hidden = Boolean(jobId); });
 }
 // ------------------------------------------------------------------ before/after sweeps
 export const sleep = (ms) => new Promise((res) => setTimeout(res, ms));

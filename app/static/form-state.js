@@ -10,7 +10,7 @@ export const PAGE = readJSON("shimmy-page");
  *  events, cancel: path with {job_id}}, form: path, terminal_states: [...]}. */
 export const API = readJSON("shimmy-api");
 export const TERMINAL = API.terminal_states;
-/** Path of a job route ("status", "result", "events", "cancel") for job `id`. */
+/** Path of a job route ("status", "result", "events", "cancel", "report") for job `id`. */
 export const jobPath = (route, id) => API.jobs[route].replace("{job_id}", encodeURIComponent(id));
 
 export const form = $("#design-form");

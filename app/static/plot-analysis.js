@@ -1,7 +1,20 @@
 /* The stability report's figure and caption. */
 import {
-  STABLE, UNSTABLE, axleLabel, num, muLabel, axleGroups, rows, yname, ykey, baseLayout, axisStyle, shade, intervalsText,
+  STABLE, UNSTABLE, STRAIGHT, NOFRICTION, axleLabel, num, muLabel, axleGroups, rows, yname, ykey, baseLayout, axisStyle,
+  shade, intervalsText,
 } from "./plot-base.js";
+
+/** Complement of stable intervals within [lo, hi]: where straight running is unstable. */
+export function unstableIntervals(eq, lo, hi) {
+  const out = [];
+  let cur = lo;
+  ((eq && eq.stable_kmh) || []).slice().sort((a, b) => a[0] - b[0]).forEach(([a, b]) => {
+    if (a > cur) out.push([cur, Math.min(a, hi)]);
+    cur = Math.max(cur, b);
+  });
+  if (cur < hi) out.push([cur, hi]);
+  return out.filter(([a, b]) => b > a);
+}
 
 // ------------------------------------------------------------------ analysis
 export function axleAmp(amps, ws) {
@@ -41,7 +54,7 @@ export function analysisFigure(res, model) {
       data.push({
         type: "scatter", mode: "lines", x: xs, y: ys, xaxis: "x", yaxis: ya,
         name: "straight running, stable", legendgroup: "eq-stable", showlegend: once("eq-stable"),
-        line: { color: STABLE, width: 3 }, hovertemplate: "straight running stable<br>%{x:.4g} km/h<extra></extra>",
+        line: { color: STRAIGHT, width: 3 }, hovertemplate: "straight running stable<br>%{x:.4g} km/h<extra></extra>",
       });
       const ux = [], uy = [];
       let cur = vlo;
@@ -50,7 +63,7 @@ export function analysisFigure(res, model) {
         data.push({
           type: "scatter", mode: "lines", x: ux, y: uy, xaxis: "x", yaxis: ya,
           name: "straight running, unstable", legendgroup: "eq-unstable", showlegend: once("eq-unstable"),
-          line: { color: UNSTABLE, width: 3, dash: "dash" }, hovertemplate: "straight running unstable<br>%{x:.4g} km/h<extra></extra>",
+          line: { color: STRAIGHT, width: 3, dash: "dot" }, hovertemplate: "straight running unstable<br>%{x:.4g} km/h<extra></extra>",
         });
       }
     }
@@ -64,9 +77,10 @@ export function analysisFigure(res, model) {
       const key = b.stable ? "stable" : "unstable";
       data.push({
         type: "scatter", mode: "lines", x: xs, y: ys, xaxis: "x", yaxis: ya,
+        customdata: b.points.map((p) => (p.period_s > 0 ? 1 / p.period_s : null)),
         name: b.stable ? "stable limit cycles" : "unstable limit cycles", legendgroup: key, showlegend: once(key),
         line: { color: b.stable ? STABLE : UNSTABLE, dash: b.stable ? "solid" : "dash", width: 2.2 },
-        hovertemplate: (b.stable ? "stable" : "unstable") + " cycle (branch " + b.branch + ")<br>%{x:.4g} km/h: %{y:.4g}°<extra></extra>",
+        hovertemplate: (b.stable ? "stable" : "unstable") + " cycle (branch " + b.branch + ")<br>%{x:.4g} km/h: %{y:.4g}° at %{customdata:.3g} Hz<extra></extra>",
       });
     });
     // folds of cycles and other special points, at the nearest branch end (the junction)
@@ -87,19 +101,31 @@ export function analysisFigure(res, model) {
         hovertemplate: (fold ? "fold" : kind) + " at %{x:.4g} km/h<extra></extra>",
       });
     });
-    // Hopf points of straight running (amplitude 0)
+    // Hopf points of straight running (amplitude 0): ▲ stability lost, ▼ regained
     ["excluded", "included"].forEach((fr) => {
-      const hp = (r.hopf_points || []).filter((h) => h.friction === fr && h.speed_kmh >= vlo && h.speed_kmh <= vhi);
-      if (!hp.length) return;
-      data.push({
-        type: "scatter", mode: "markers", x: hp.map((h) => h.speed_kmh), y: hp.map(() => 0), xaxis: "x", yaxis: ya,
-        name: "Hopf, friction " + fr, legendgroup: "hopf-" + fr, showlegend: once("hopf-" + fr),
-        customdata: hp.map((h) => [h.frequency_hz, h.direction.replace(/_/g, " "), h.kind || "?"]),
-        marker: { symbol: fr === "excluded" ? "diamond" : "diamond-open", size: 11, color: "#2b8a3e", line: { width: 1.5, color: "#2b8a3e" } },
-        hovertemplate: "Hopf (friction " + fr + ") %{x:.4g} km/h<br>%{customdata[0]:.3g} Hz, %{customdata[1]}, %{customdata[2]}<extra></extra>",
-        cliponaxis: false,
+      ["stability_lost", "stability_regained"].forEach((dir) => {
+        const hp = (r.hopf_points || []).filter((h) => h.friction === fr && h.direction === dir && h.speed_kmh >= vlo && h.speed_kmh <= vhi);
+        if (!hp.length) return;
+        const lost = dir === "stability_lost";
+        const key = "hopf-" + fr + "-" + dir;
+        data.push({
+          type: "scatter", mode: "markers", x: hp.map((h) => h.speed_kmh), y: hp.map(() => 0), xaxis: "x", yaxis: ya,
+          name: "Hopf, friction " + fr + ", stability " + (lost ? "lost ▲" : "regained ▼"), legendgroup: key, showlegend: once(key),
+          customdata: hp.map((h) => [h.frequency_hz, h.direction.replace(/_/g, " "), h.kind || "?"]),
+          marker: { symbol: (lost ? "triangle-up" : "triangle-down") + (fr === "excluded" ? "-open" : ""), size: 12, color: "#2b8a3e", line: { width: 1.8, color: "#2b8a3e" } },
+          hovertemplate: "Hopf (friction " + fr + ") %{x:.4g} km/h<br>%{customdata[0]:.3g} Hz, %{customdata[1]}, %{customdata[2]}<extra></extra>",
+          cliponaxis: false,
+        });
       });
     });
+    const exEq = (r.equilibrium || []).find((e) => e.friction === "excluded");
+    unstableIntervals(exEq, vlo, vhi).forEach(([a, b]) => shapes.push({
+      type: "rect", xref: "x", yref: ya + " domain", x0: a, x1: b, y0: 0, y1: 0.08, fillcolor: NOFRICTION, line: { width: 0 }, layer: "below",
+    }));
+    if (exEq && once("nofriction")) {
+      data.push({ type: "scatter", mode: "markers", x: [null], y: [null], xaxis: "x", yaxis: ya, name: "unstable without friction (grey band)",
+        marker: { symbol: "square", size: 12, color: NOFRICTION }, hoverinfo: "skip" });
+    }
     shapes.push(...shade(r.coexistence_kmh, ya, 0));
     layout[ykey(k)] = axisStyle({ domain: doms[k], title: { text: "amplitude (deg)" }, rangemode: "tozero", anchor: "x" });
     annotations.push({
@@ -130,9 +156,14 @@ export function analysisFigure(res, model) {
 }
 export function analysisCaption(res) {
   const r = res.result;
-  const h = (r.hopf_points || []).filter((p) => p.friction === "excluded").map((p) => num(p.speed_kmh, 4));
+  const h = (r.hopf_points || []).filter((p) => p.friction === "excluded").map((p) => num(p.speed_kmh, 4) + (p.direction === "stability_lost" ? " ▲" : " ▼"));
   return muLabel(r.mu) + ", " + num(r.speed_range_kmh[0], 4) + "–" + num(r.speed_range_kmh[1], 4) + " km/h. Folds at " +
     ((r.folds_kmh || []).map((v) => num(v, 4)).join(", ") || "none") + " km/h; Hopf (friction excluded) at " +
-    (h.join(", ") || "none") + " km/h. Stable solid, unstable dashed; amplitude of the largest wheel per axle; shaded: coexistence. " +
-    "Trigger threshold: smallest kingpin disturbance that starts shimmy. Status " + r.status + (r.message ? ": " + r.message : "") + ".";
+    (h.join(", ") || "none") + " km/h (▲ stability lost, ▼ regained). Cycles: stable solid, unstable dashed, amplitude of the largest wheel " +
+    "per axle; straight running dark grey at 0; red shading: coexistence; grey band: unstable without friction. " +
+    "Trigger threshold: smallest kingpin disturbance that starts shimmy. Status: " + r.status + ".";
+}
+/** The report in plain sentences (AnalysisReport.explanation). */
+export function analysisExplanation(res) {
+  return (res.result && res.result.explanation) || [];
 }

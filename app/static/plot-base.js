@@ -7,8 +7,12 @@ export const SYMBOLS = ["circle", "square", "diamond", "triangle-up", "cross", "
 export const SHADE = "rgba(240, 160, 0, 0.18)";
 export const STABLE = "#1d5bbf";
 export const UNSTABLE = "#d9480f";
+/** Straight running's own colour (distinct from the cycles' blue and orange). */
+export const STRAIGHT = "#343a40";
+/** Speeds where straight running is unstable with friction excluded. */
+export const NOFRICTION = "rgba(90, 100, 115, 0.16)";
 export const CONFIG = {
-  responsive: true, displaylogo: false, scrollZoom: false,
+  responsive: true, displaylogo: false, scrollZoom: false, displayModeBar: "hover",
   modeBarButtonsToRemove: ["select2d", "lasso2d"],
   toImageButtonOptions: { format: "png", scale: 2 },
 };
@@ -28,10 +32,18 @@ export function num(x, digits) {
   if (a !== 0 && (a >= 1e6 || a < 1e-3)) return x.toExponential(Math.max(0, d - 2)).replace("e+", "e");
   return String(+x.toPrecision(d));
 }
-/** Like num, but amplitudes below 1e-6 (numerically zero) read "≈0". */
-export function amp(x, digits) {
-  if (x !== null && x !== undefined && Number.isFinite(x) && Math.abs(x) < 1e-6) return "≈0";
+/** Kingpin amplitudes below the resolution (deg; the sweep protocol's tolerance) print as 0. */
+export const AMP_RESOLUTION = 1e-3;
+/** Like num, but amplitudes below the resolution (numerically zero) print as "0". */
+export function amp(x, digits, resolution) {
+  const res = resolution || AMP_RESOLUTION;
+  if (x !== null && x !== undefined && Number.isFinite(x) && Math.abs(x) < res) return "0";
   return num(x, digits);
+}
+/** Speed intervals [[lo, hi], ...] as "14.5–54.2 km/h, ..." ("none" when empty). */
+export function kmhIntervals(ivs, digits) {
+  const list = (ivs || []).map(([a, b]) => num(a, digits || 3) + "–" + num(b, digits || 3));
+  return list.length ? list.join(", ") + " km/h" : "none";
 }
 export function muLabel(mu) {
   if (!Array.isArray(mu)) return "μ " + num(mu, 3);
@@ -69,7 +81,8 @@ export function yname(k) { return k === 0 ? "y" : "y" + (k + 1); }
 export function ykey(k) { return k === 0 ? "yaxis" : "yaxis" + (k + 1); }
 export function baseLayout(extra) {
   return Object.assign({
-    margin: { l: 64, r: 16, t: 28, b: 48 },
+    margin: { l: 64, r: 44, t: 28, b: 48 },
+    modebar: { orientation: "v" },
     font: { family: "system-ui, -apple-system, Segoe UI, Roboto, DejaVu Sans, sans-serif", size: 12, color: "#1b2430" },
     paper_bgcolor: "#ffffff", plot_bgcolor: "#ffffff",
     hovermode: "closest",

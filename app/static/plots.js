@@ -8,7 +8,7 @@ import {
 } from "./plot-base.js";
 
 export { draw, muLabel, num } from "./plot-base.js";
-export { analysisFigure, analysisCaption } from "./plot-analysis.js";
+export { analysisFigure, analysisCaption, analysisExplanation } from "./plot-analysis.js";
 export { recommendationTable, recommendationFigure, recommendationCaption } from "./plot-recommendation.js";
 export { CSV } from "./csv.js";
 

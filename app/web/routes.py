@@ -72,6 +72,7 @@ def script_api(app: FastAPI, kinds: KindRegistry) -> dict[str, Any]:
             "result": job("get_job_result"),
             "events": job("stream_job_events"),
             "cancel": job("cancel_job"),
+            "report": job("get_job_report"),
         },
         "form": app.url_path_for("web_form"),
         "terminal_states": [s for s in JOB_STATES if s in TERMINAL_STATES],

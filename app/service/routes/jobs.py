@@ -13,7 +13,7 @@ from collections.abc import AsyncIterable
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Header, Query
+from fastapi import APIRouter, Header, Path, Query, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 from fastapi.sse import EventSourceResponse, ServerSentEvent
@@ -28,6 +28,7 @@ from ..responses import (
     E503_JOBS,
     JOB,
     JOB_EVENTS,
+    JOB_REPORT,
     JOB_RESUBMIT,
     JOB_RESULT,
     JOBS,
@@ -219,6 +220,98 @@ def _heartbeat(last: JobEvent | None, cur: JobRecord, seq: int) -> JobEvent:
         eta_s=eta,
         heartbeat=True,
     )
+
+
+ReportFormat = Annotated[
+    Literal["html", "pdf"],
+    Query(
+        description="Report format: html (one self-contained page) or pdf. Example: pdf.",
+        examples=["pdf"],
+    ),
+]
+
+_REPORT_MEDIA = {
+    "text/html": {
+        "schema": {
+            "type": "string",
+            "description": "A self-contained HTML page (figures embedded as PNG, 200 dpi).",
+        }
+    },
+    "application/pdf": {
+        "schema": {
+            "type": "string",
+            "format": "binary",
+            "description": "A PDF (A4; figures as 200 dpi images with captions).",
+        }
+    },
+}
+_REPORT_RESPONSES: dict[int | str, dict[str, Any]] = {
+    200: {"content": _REPORT_MEDIA, "description": "The design-review report."},
+    404: E404,
+    409: E409,
+    422: E422,
+}
+_REPORT_DOC = (
+    "The design-review report of a finished analysis or recommendation job: the vehicle "
+    "variant (every parameter that differs from its preset), the model and its spec version, "
+    "per adhesion case the bifurcation diagrams before and after, the fold curves with the "
+    "design points, the amplitude curves and the table of recommended values with margins, "
+    "coexistence intervals and max swing, the robust-design audit and calibration fit when "
+    "present, the assumptions and known departures from the papers, the software version, job "
+    "id and date. 409 until the job is done, or for a kind without a report."
+)
+
+
+async def _report(job: JobRecord, store: JobStore, fmt: str) -> Response:
+    from app.report import FORMATS, REPORT_KINDS, render
+
+    if job.state != "done":
+        raise Conflict(f"job {job.id} is {job.state}; its report exists once it is done")
+    if job.kind not in REPORT_KINDS:
+        raise Conflict(f"{job.kind} jobs have no design-review report ({', '.join(REPORT_KINDS)})")
+    result = await run_in_threadpool(store.get_result, job.id)
+    if result is None:
+        raise Conflict(f"job {job.id} has no stored result")
+    body = await run_in_threadpool(
+        render, fmt, job.kind, job.request, result, job.id, job.finished_at
+    )
+    name = f"shimmy-{job.kind}-{job.id}.{fmt}"
+    return Response(
+        body,
+        media_type=FORMATS[fmt],
+        headers={"Content-Disposition": f'attachment; filename="{name}"'},
+    )
+
+
+@router.get(
+    JOB_REPORT,
+    name="get_job_report",
+    response_class=Response,
+    responses=_REPORT_RESPONSES,
+    summary="Design-review report (HTML or PDF)",
+    description=_REPORT_DOC,
+)
+async def get_job_report(job: JobDep, store: StoreDep, format: ReportFormat = "html") -> Response:
+    return await _report(job, store, format)
+
+
+@router.get(
+    JOB_REPORT + ".{fmt}",
+    name="get_job_report_file",
+    response_class=Response,
+    responses=_REPORT_RESPONSES,
+    summary="Design-review report as a file name (.html or .pdf)",
+    description=_REPORT_DOC,
+)
+async def get_job_report_file(
+    job: JobDep,
+    store: StoreDep,
+    fmt: Annotated[
+        Literal["html", "pdf"],
+        Path(description="File type: html or pdf. Example: pdf.", examples=["pdf"]),
+    ],
+) -> Response:
+    return await _report(job, store, fmt)
 
 
 @router.delete(

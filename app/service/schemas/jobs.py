@@ -63,6 +63,12 @@ class JobLinks(BaseModel):
         "again. Example: /v1/jobs/{id}/resubmit.",
         examples=["/v1/jobs/3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b/resubmit"],
     )
+    report: str = Field(
+        default="",
+        description="The design-review report once done (analysis and recommendation jobs), "
+        "?format=html or pdf. Example: /v1/jobs/{id}/report?format=pdf.",
+        examples=["/v1/jobs/3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b/report"],
+    )
 
 
 _ID_EX = "3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b"
