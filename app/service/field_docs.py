@@ -417,7 +417,8 @@ document(
         ),
         "special_points": (
             "Turning points of the curve with respect to the parameter (kind 'tip'), e.g. the "
-            "smallest caster with coexisting cycles, with their speed."
+            "smallest caster with coexisting cycles, with their speed. Example: [{'kind': 'tip', "
+            "'value': 0.74, 'speed_kmh': 29.27, 'refined': false, ...}]."
         ),
     },
 )

@@ -6,7 +6,7 @@
   NaN/Infinity in the body, every failed case listed with its reason, within the sync bound.
   The same through a job (``Prefer: respond-async``): done with a result or failed with a reason.
 * Out-of-range, non-finite and mistyped values of every numeric field answer 422 naming the
-  field (``parameters.<edge name>``, ``mu.value``, ``speeds_kmh.list.0``, ...).
+  field as the user wrote it (``parameters.<edge name>``, ``mu``, ``speeds_kmh.0``, ...).
 * Stiff and degenerate corners (largest stiffnesses, smallest inertias, extreme speed and
   excitation) answer promptly with reported case failures.
 * The per-case wall-time cap reaches the numerics (sync, thread jobs, process-pool jobs).
@@ -28,6 +28,8 @@ from hypothesis import strategies as st
 
 pytest.importorskip("fastapi")
 from fastapi.testclient import TestClient  # noqa: E402
+
+from app.service.edge_errors import UNION_TAGS  # noqa: E402
 from pydantic import BaseModel, ConfigDict  # noqa: E402
 
 from app.service import Settings, create_app  # noqa: E402
@@ -329,11 +331,14 @@ def test_out_of_range_non_finite_and_mistyped_values_are_422_naming_the_field(ap
     r = c.post("/v1/sweeps", content=raw, headers={"content-type": "application/json"})
     assert r.status_code == 422, (raw, r.status_code, r.text)
     fields = [d["field"] for d in strict_json(r.text)["detail"]]
+    # the field as the user wrote it: no union tags (mu.value -> mu, speeds_kmh.list.0 -> ...0)
+    edge = ".".join(p for p in field.split(".") if p not in UNION_TAGS)
     if field.startswith(("mu", "speeds")):  # a union: a wrong type may be named at the union
-        expected = {field, field.rsplit(".", 1)[0], field.split(".")[0]}
+        expected = {edge, edge.rsplit(".", 1)[0], edge.split(".")[0]}
     else:
-        expected = {field}
+        expected = {edge}
     assert expected & set(fields), (raw, fields)
+    assert not UNION_TAGS & {p for f in fields for p in f.split(".")}, fields
 
 
 # --------------------------------------------------------------------------- per-case cap

@@ -158,20 +158,20 @@ def test_request_schema_is_generated_from_the_param_specs(tmp_path):
         (sweep_body(parameters={"caster_deg": 11.0}), "parameters.caster_deg"),
         (sweep_body(parameters={"caster_deg": "2.5"}), "parameters.caster_deg"),  # wrong type
         (sweep_body(parameters={"caster_deg": True}), "parameters.caster_deg"),
-        (sweep_body(mu=1.5), "mu.value"),  # out-of-range μ
-        (sweep_body(mu=0.0), "mu.value"),
-        (sweep_body(mu=[0.8, 0.8]), "mu.per_wheel"),  # neither one nor one per wheel
-        (sweep_body(mu=[0.8, 0.8, 0.8, 2.0]), "mu.per_wheel.3"),
+        (sweep_body(mu=1.5), "mu"),  # out-of-range μ
+        (sweep_body(mu=0.0), "mu"),
+        (sweep_body(mu=[0.8, 0.8]), "mu"),  # neither one nor one per wheel
+        (sweep_body(mu=[0.8, 0.8, 0.8, 2.0]), "mu.3"),
         (sweep_body(mu="0.8"), "mu"),
-        (sweep_body(speeds_kmh={"lo": 0, "hi": 400, "step": 0.001}), "speeds_kmh.range"),
+        (sweep_body(speeds_kmh={"lo": 0, "hi": 400, "step": 0.001}), "speeds_kmh"),
         (
             sweep_body(speeds_kmh={"lo": 0, "hi": 400, "step": 0.04}, excitations_deg=[2, 10]),
             "speeds_kmh",
         ),  # 10001 × 2 cases: oversized grid
-        (sweep_body(speeds_kmh=[50.0] * (MAX_CASES + 1)), "speeds_kmh.list"),
-        (sweep_body(speeds_kmh={"lo": 50, "hi": 40, "step": 1}), "speeds_kmh.range"),
-        (sweep_body(speeds_kmh=[500.0]), "speeds_kmh.list.0"),
-        (sweep_body(speeds_kmh=[]), "speeds_kmh.list"),
+        (sweep_body(speeds_kmh=[50.0] * (MAX_CASES + 1)), "speeds_kmh"),
+        (sweep_body(speeds_kmh={"lo": 50, "hi": 40, "step": 1}), "speeds_kmh"),
+        (sweep_body(speeds_kmh=[500.0]), "speeds_kmh.0"),
+        (sweep_body(speeds_kmh=[]), "speeds_kmh"),
         (sweep_body(excitations_deg=[0.0]), "excitations_deg.0"),
         (sweep_body(excitations_deg=[60.0]), "excitations_deg.0"),
         (sweep_body(preset="no_such_preset"), "preset"),

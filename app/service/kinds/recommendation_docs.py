@@ -62,17 +62,39 @@ document(
         "distance": (
             "Weighted relative change from nominal (dimensionless, 0 = unchanged). Example: 2.96."
         ),
-        "before": "Re-verified metrics of the nominal design (full-model sweep).",
-        "after": "Re-verified metrics of the recommended design (full-model sweep).",
-        "hopf_margin": "The Hopf margin of the recommendation, with its definition.",
+        "before": (
+            "Re-verified metrics of the nominal design (full-model sweep). Example: "
+            "{'max_amplitude_deg': 9.19, 'margin': {...}, ...}."
+        ),
+        "after": (
+            "Re-verified metrics of the recommended design (full-model sweep). Example: "
+            "{'max_amplitude_deg': 0.0, 'margin': {...}, ...}."
+        ),
+        "hopf_margin": (
+            "The Hopf margin of the recommendation, with its definition. Example: {'achieved': "
+            "-0.81, 'nominal': -1.07, 'required': 0.05, ...}."
+        ),
         "margin_first": (
             "The alternative design that comes closest to the Hopf margin when the "
-            "recommendation does not meet it; null when it does."
+            "recommendation does not meet it; null when it does. Example: {'design': "
+            "{'caster_deg': 0.75, ...}, 'achieved': -0.30, ...}."
         ),
-        "sensitivities": "How the margin and the Hopf speeds move with each design variable.",
-        "local_check": "Moves of the recommendation toward nominal, one per variable, checked.",
-        "samples": "Every evaluated design, in evaluation order.",
-        "pareto": "Non-dominated samples in (distance, amplitude, coexistence length).",
+        "sensitivities": (
+            "How the margin and the Hopf speeds move with each design variable. Example: "
+            "{'margin_per_unit': {'caster_deg': -0.28}, ...}."
+        ),
+        "local_check": (
+            "Moves of the recommendation toward nominal, one per variable, checked. Example: "
+            "[{'variable': 'caster_deg', 'broken': ['margin'], ...}]."
+        ),
+        "samples": (
+            "Every evaluated design, in evaluation order. Example: [{'stage': 'nominal', "
+            "'margin': -0.64, ...}]."
+        ),
+        "pareto": (
+            "Non-dominated samples in (distance, amplitude, coexistence length). Example: "
+            "[{'distance': 0.0, 'amplitude_deg': 0.0, ...}]."
+        ),
         "goals": (
             "Goal -> met (bool) for the recommendation: no_coexistence, amplitude_under_limit, "
             "margin, min_caster, in_bounds. Example: {'margin': true}."
@@ -83,10 +105,19 @@ document(
             "'verification_failed' (see message). Example: 'ok'."
         ),
         "message": "Why, in words, with units. Example: 'Every hard goal met closest to nominal.'.",
-        "solvers": "Every solver call (IPOPT, ...) with its status and time.",
+        "solvers": (
+            "Every solver call (IPOPT, ...) with its status and time. Example: [{'solver': "
+            "'ipopt', 'status': 'Solve_Succeeded', ...}]."
+        ),
         "model_evaluations": "Simulated cases in all (count). Example: 2680.",
-        "evaluation_counts": "The work done, by kind and by stage.",
-        "options": "The optimizer options used (the request's goals and the defaults).",
+        "evaluation_counts": (
+            "The work done, by kind and by stage. Example: {'simulated_cases': 2680, "
+            "'stage_seconds': {...}, ...}."
+        ),
+        "options": (
+            "The optimizer options used (the request's goals and the defaults). Example: "
+            "{'amplitude_limit_deg': 1.0, 'n_samples': 32, ...}."
+        ),
         "seed": "Sobol scrambling seed (integer). Example: 0.",
         "wall_seconds": ("s", "Wall time of this case. Unit: {unit}. Example: 19.3."),
         "warnings": (
@@ -129,12 +160,21 @@ document(
         ),
         "failed_cases": "Cases of the sweep without an amplitude, with the reason. Example: [].",
         "unconverged_cases": "Cases that did not converge within the time cap (count). Example: 0.",
-        "sweep": "The verification sweep: grid, excitations, cases, fidelity.",
-        "hopf_points": "Friction-excluded Hopf points of straight running, with sensitivities.",
-        "hopf_points_friction_included": (
-            "Hopf points of straight running with the friction law linearised as is."
+        "sweep": (
+            "The verification sweep: grid, excitations, cases, fidelity. Example: {'speeds_kmh': "
+            "[5, 100, 0.5], 'excitations_deg': [2, 10], 'cases': 382, 'fidelity': 'verify'}."
         ),
-        "margin": "The friction-excluded Hopf margin of this design.",
+        "hopf_points": (
+            "Friction-excluded Hopf points of straight running, with sensitivities. Example: "
+            "[{'speed_kmh': 11.63, 'direction': 'stability_lost', ...}]."
+        ),
+        "hopf_points_friction_included": (
+            "Hopf points of straight running with the friction law linearised as is. Example: []."
+        ),
+        "margin": (
+            "The friction-excluded Hopf margin of this design. Example: {'achieved': 0.05, "
+            "'unstable_kmh': [], ...}."
+        ),
         "fold_coexistence_kmh": (
             "km/h",
             "Speed intervals [lo, hi] with more than one attractor from the stability report "
@@ -142,17 +182,20 @@ document(
         ),
         "trigger_threshold_deg": (
             "Smallest disturbance that triggers shimmy (the unstable cycle), from the stability "
-            "report; null when there is none."
+            "report; null when there is none. Example: {'min_deg': 2.48, 'at_speed_kmh': "
+            "34.7, 'speeds_kmh': [14.5, 54.2]}."
         ),
         "stability_report": (
             "The stability report of this design summarised (status 'ok', 'partial' or "
-            "'failed'); null when it did not run."
+            "'failed'); null when it did not run. Example: {'status': 'ok', "
+            "'coexistence_kmh': [[14.5, 54.2]], ...}."
         ),
         "goals": "Goal -> met (bool) for this design. Example: {'no_coexistence': true}.",
         "distance": "Weighted relative change from nominal (dimensionless). Example: 0.",
         "amplitude_curves": (
             "Steady amplitude vs speed per axle and excitation from the verification sweep "
-            "(the design review's amplitude curves)."
+            "(the design review's amplitude curves). Example: {'speeds_kmh': [5.0, 5.5], "
+            "'excitations_deg': [2, 10], 'axles': {'axle1': [[0.0, 0.0], [0.0, 3.1]]}}."
         ),
     },
 )
@@ -259,12 +302,16 @@ document(
             "Unit: {unit}. Example: [[14.5, 54.2]].",
         ),
         "folds_kmh": ("km/h", "Folds of cycles. Unit: {unit}. Example: [14.51, 54.22]."),
-        "threshold": "The trigger threshold summarised; null when there is no unstable cycle.",
+        "threshold": (
+            "The trigger threshold summarised; null when there is no unstable cycle. Example: "
+            "{'min_deg': 2.48, 'at_speed_kmh': 34.7, 'speeds_kmh': [14.5, 54.2]}."
+        ),
         "elapsed_s": ("s", "Wall time of the report. Unit: {unit}. Example: 2.1."),
         "source": "Function that made it. Example: 'dynamics.analysis.run_analysis'.",
         "report": (
             "The full stability report of the design (branches, Hopf points, fold curves for "
-            "the nominal design); null when failed."
+            "the nominal design); null when failed. Example: {'model': 'dual_axle_9dof', "
+            "'cycle_branches': [...], ...}."
         ),
     },
 )
@@ -290,7 +337,9 @@ document(
     {
         "design": f"{DESIGN_VALUES}: the margin-first design. Example: {{'caster_deg': 0.75}}.",
         "achieved": ("1/s", "Its Hopf margin. Unit: {unit}. Example: 0.031."),
-        "report": "Its re-verified metrics (full-model sweep).",
+        "report": (
+            "Its re-verified metrics (full-model sweep). Example: {'max_amplitude_deg': 0.0, ...}."
+        ),
         "message": (
             "How it was found. Example: 'largest friction-excluded margin in the box: 0.031 1/s "
             "(required 0.05); IPOPT Solve_Succeeded'."
@@ -395,7 +444,10 @@ document(
             "km/h",
             "Speed where the margin is evaluated. Unit: {unit}. Example: 39.",
         ),
-        "hopf_speed_kmh_per_unit": "Per Hopf point, its speed's gradient.",
+        "hopf_speed_kmh_per_unit": (
+            "Per Hopf point, its speed's gradient. Example: [{'speed_kmh': 11.63, 'per_unit': "
+            "{'caster_deg': -2.45}, ...}]."
+        ),
         "units": "Edge name -> unit of its sensitivity. Example: {'caster_deg': 'per deg'}.",
         "method": "How they were computed. Example: 'implicit-function theorem ...'.",
     },
@@ -452,9 +504,18 @@ document(
         ),
         "hopf_scan_max_kmh": ("km/h", "Hopf points reported up to. Unit: {unit}. Example: 200."),
         "stability_report": "Run the stability report: true, false or 'auto'. Example: 'auto'.",
-        "sampling": "Simulation fidelity of the sampling stage.",
-        "refine": "Simulation fidelity of the refinement stage.",
-        "verify": "Simulation fidelity of the re-verification (the sweep protocol).",
+        "sampling": (
+            "Simulation fidelity of the sampling stage. Example: {'name': 'sampling', "
+            "'speed_step_kmh': 5.0, ...}."
+        ),
+        "refine": (
+            "Simulation fidelity of the refinement stage. Example: {'name': 'refine', "
+            "'speed_step_kmh': 2.5, ...}."
+        ),
+        "verify": (
+            "Simulation fidelity of the re-verification (the sweep protocol). Example: {'name': "
+            "'verify', 'speed_step_kmh': 0.5, ...}."
+        ),
         "nthreads": "Simulator threads (count); null: all cores. Example: null.",
     },
 )

@@ -59,7 +59,7 @@ def compute(run: Any, request: dict, fields: set[str], cancel_check: Any) -> Any
     """The synchronous computation (in a SyncRunner thread); numerical failures answer 422,
     a computation stopped at the sync deadline (:class:`Cancelled`) goes back to the runner."""
     try:
-        result = run(request, lambda f: None, cancel_check)
+        result = run(request, lambda f, phase=None: None, cancel_check)
         encode_json(result)  # NaN/inf never reach a response
         return result
     except ParameterError as exc:
