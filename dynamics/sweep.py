@@ -98,13 +98,15 @@ def run_sweep(
     dt: float = DT,
     t_min: float = 30.0,
     t_max: float = 120.0,
-    progress: Callable[[float], None] | None = None,
+    progress: Callable[..., None] | None = None,
     nthreads: int | None = None,
     chunk_cases: int | None = None,
     max_seconds: float = 0.0,
 ) -> SweepReport:
     """Run the sweep protocol; see :class:`SweepReport` for the result. max_seconds: wall-time
-    cap per case and simulated stage (0: none); a case over it fails with its reason."""
+    cap per case and simulated stage (0: none); a case over it fails with its reason.
+    progress(fraction, phase) is called after each chunk of cases, phase saying how many are
+    done."""
     t0 = time.perf_counter()
     speeds = [float(v) for v in speeds_kmh]
     excs = [float(a) for a in excitations_deg]
@@ -128,6 +130,9 @@ def run_sweep(
     x0, p = grid.x0, grid.p
 
     chunk = chunk_cases or max(16, int(math.ceil(n / 20)))
+    what = f"simulating {n} cases ({len(speeds)} speeds × {len(excs)} excitations)"
+    if progress is not None:
+        progress(0.0, f"{what}: 0 done")
     parts = []
     for k in range(0, n, chunk):
         parts.append(
@@ -143,7 +148,7 @@ def run_sweep(
             )
         )
         if progress is not None:
-            progress(min(1.0, (k + chunk) / n))
+            progress(min(1.0, (k + chunk) / n), f"{what}: {min(n, k + chunk)} done")
     amp = np.concatenate(
         [s.amplitude if model.amplitude_measure == "max_abs" else s.half_p2p for s in parts]
     )

@@ -74,7 +74,7 @@ def test_recommendation_job_over_http_matches_the_cli(tmp_path):
         env={**os.environ, "SHIMMY_THREADS": "1"},
     )
     assert out.returncode == 0, out.stderr
-    cli = json.loads(out.stdout)
+    cli = json.loads(out.stdout)["recommendations"]  # the API's result body
     assert _strip(served[0]) == _strip(cli[0])
     # the evidence is there: re-verified metrics after the change, margin with its verdict
     assert (
