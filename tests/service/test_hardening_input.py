@@ -28,11 +28,10 @@ from hypothesis import strategies as st
 
 pytest.importorskip("fastapi")
 from fastapi.testclient import TestClient  # noqa: E402
-
-from app.service.edge_errors import UNION_TAGS  # noqa: E402
 from pydantic import BaseModel, ConfigDict  # noqa: E402
 
 from app.service import Settings, create_app  # noqa: E402
+from app.service.edge_errors import UNION_TAGS  # noqa: E402
 from app.service.executors import LocalProcessExecutor, ThreadExecutor  # noqa: E402
 from app.service.jobs import JobKind, KindRegistry  # noqa: E402
 from app.service.kinds import sweep as sweep_kind  # noqa: E402

@@ -14,6 +14,7 @@ import pytest
 
 from tests.support.server import LiveServer
 
+from .test_report_and_progress import check_pdf
 from .test_service_e2e import read_sse
 
 pytestmark = pytest.mark.slow
@@ -52,6 +53,15 @@ def test_recommendation_job_over_http_matches_the_cli(tmp_path):
         progress = [e["progress"] for e in events if e["type"] == "progress"]
         assert progress and progress == sorted(progress) and progress[-1] == 1.0
         served = c.get(f"/v1/jobs/{job_id}/result").json()["result"]["recommendations"]
+        # the design-review report: HTML with the figures embedded, the PDF with as many
+        html = c.get(f"/v1/jobs/{job_id}/report", params={"format": "html"}, timeout=300).text
+        figures = html.count("<figure>")
+        assert figures >= 3  # bifurcation diagrams before and after, amplitude curves
+        for needle in ("Case 1: μ = 0.4", "Hopf margin", "Before and after", "spec", job_id):
+            assert needle in html, needle
+        pdf = c.get(f"/v1/jobs/{job_id}/report.pdf", timeout=300)
+        (tmp_path / "r.pdf").write_bytes(pdf.content)
+        check_pdf(tmp_path / "r.pdf", tmp_path, figures)
     assert len(served) == 1
 
     exe = Path(sys.executable).with_name("shimmy")
