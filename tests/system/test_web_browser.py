@@ -3,9 +3,11 @@ browser download) against a real `shimmy serve` on a loopback port with a tempor
 
 Covers: the form built from GET /v1/models, client-side validation that sends nothing, a server
 422 shown next to its field, a sweep plot with one trace per wheel and excitation, the stability
-report plot, a real recommendation job (smallest budget the schema allows, one μ) followed over
-server-sent events to 100 %, its table, downloads, the shareable job link, cancel, the narrow
-layout. Screenshots go to test-output/screenshots/.
+report plot, a real recommendation job (smallest budget the schema allows, μ = 0.6) followed over
+server-sent events to 100 %, its table with both margins, the margin-first design, the friction
+warning and coexistence intervals, downloads (the design-review PDF too), the shareable job link,
+cancel, the narrow layout reaching Run, /docs and /redoc with the network blocked, a page without
+independently scrolling columns. Screenshots go to test-output/screenshots/.
 """
 
 from __future__ import annotations
@@ -211,8 +213,10 @@ def test_form_is_generated_from_the_model_schema(page, server, catalogue):
     page.locator("#model").select_option(MODEL)
     page.locator(f'.params[data-model="{MODEL}"] details[data-group="stiffness"] summary').click()
     page.evaluate("() => document.getElementById('sec-params').scrollIntoView({block: 'start'})")
-    # at 1280×800 the page itself does not scroll: inputs and outputs scroll on their own
-    assert page.evaluate("() => document.documentElement.scrollHeight <= window.innerHeight + 1")
+    # one page that scrolls as a whole (it prints and screenshots whole); Run stays in view
+    assert page.evaluate("() => document.documentElement.scrollHeight > window.innerHeight")
+    run = page.locator("#run").bounding_box()
+    assert 0 <= run["y"] < 800, run
     shot(page, "form.png")
 
 
@@ -361,16 +365,17 @@ def test_recommendation_job_progress_table_and_link(page, server, catalogue):
     assert page.locator("#goal-n_samples").get_attribute("data-min") == str(smallest)
     page.locator("#goals summary").click()
     fill(page, "#goal-n_samples", str(smallest))
-    fill(page, "#speed-lo", "30")
-    fill(page, "#speed-hi", "80")
+    fill(page, f"#mu-{MODEL}-0-all", "0.6")  # μ = 0.6: coexistence and no reachable margin
+    fill(page, "#speed-lo", "10")
+    fill(page, "#speed-hi", "60")
     t0 = time.monotonic()
     with page.expect_response(lambda r: r.url.endswith("/v1/recommendations")) as resp:
         page.click("#run-recommendation")
     assert resp.value.status == 202, resp.value.text()
     job = resp.value.json()["id"]
     body = resp.value.request.post_data_json
-    assert body["mu_cases"] == [0.8] and body["options"]["n_samples"] == smallest
-    assert body["speeds_kmh"] == {"lo": 30, "hi": 80} and body["bounds"] is None
+    assert body["mu_cases"] == [0.6] and body["options"]["n_samples"] == smallest
+    assert body["speeds_kmh"] == {"lo": 10, "hi": 60} and body["bounds"] is None
     assert page.locator("#cancel").is_enabled()
     seen = []
     deadline = time.monotonic() + 240
@@ -396,6 +401,30 @@ def test_recommendation_job_progress_table_and_link(page, server, catalogue):
         assert float(cell) == pytest.approx(rec["recommended"][var], rel=1e-3)
     margin = rows.first.locator('td[data-col="hopf-margin"] strong').inner_text()
     assert float(margin) == pytest.approx(rec["hopf_margin"]["achieved"], rel=1e-2)
+    # both margins, defined where they are shown
+    nominal = rows.first.locator('[data-role="margin-nominal"]').inner_text()
+    assert float(nominal.split()[-1]) == pytest.approx(rec["hopf_margin"]["nominal"], rel=1e-2)
+    definition = page.locator('[data-role="margin-definition"]').inner_text()
+    assert "−max Re λ" in definition and "friction excluded" in definition
+    # the margin-first alternative the message mentions
+    assert rec["margin_first"] is not None, rec["status"]
+    mf = page.locator('[data-role="margin-first"]').inner_text()
+    assert all(var in mf for var in rec["margin_first"]["design"]) and "Hopf margin" in mf
+    assert f"{rec['margin_first']['achieved']:.3g}"[:4] in mf
+    # the plain warning: the design relies on kingpin friction (straight running unstable
+    # with friction excluded inside the operating range)
+    assert rec["after"]["margin"]["unstable_kmh"], rec["after"]["margin"]
+    warning = page.locator('[data-role="warning"]').first.inner_text()
+    assert "relies on kingpin friction between" in warning and "km/h" in warning
+    # coexistence as intervals in km/h (nominal: the band of two attractors), not as a width
+    coex = rows.first.locator('td[data-col="coexistence"]').inner_text()
+    (lo, hi) = rec["before"]["protocol_coexistence_kmh"]["axle1"][0]
+    assert f"{lo:.3g}–{hi:.3g} km/h" in coex, coex
+    # the design-review report downloads (PDF)
+    with page.expect_download() as dl:
+        page.click("#report-pdf")
+    assert Path(dl.value.path()).read_bytes()[:5] == b"%PDF-"
+    assert dl.value.suggested_filename == f"shimmy-recommendation-{job}.pdf"
     traces_rec = traces(page, "plot-recommendation")
     assert {t["name"] for t in traces_rec} >= {
         "coexistence, before",
@@ -426,7 +455,7 @@ def test_recommendation_job_progress_table_and_link(page, server, catalogue):
     other.wait_for_selector("#rec-values")
     assert other.locator("#rec-values tbody tr").count() == 1
     assert other.locator("#goal-n_samples").input_value() == str(smallest)
-    assert other.locator("#speed-lo").input_value() == "30"
+    assert other.locator("#speed-lo").input_value() == "10"
     other.close()
 
 
@@ -443,6 +472,20 @@ def test_narrow_window(browser, server):
     for sel in ("#run-sweep", "#run-analysis", "#run-recommendation", "#cancel"):
         box = pg.locator(sel).bounding_box()
         assert box["x"] >= 0 and box["x"] + box["width"] <= 390, sel
+    # Run is reachable without scrolling past the whole form: the buttons ride along at the
+    # bottom of the window, on top of the form, whatever the scroll position
+    form_end = pg.evaluate(
+        "() => document.getElementById('design-form').getBoundingClientRect().bottom"
+    )
+    for y in (0, int(form_end / 2), int(form_end) - 844):
+        pg.evaluate(f"window.scrollTo(0, {y})")
+        for kind in ("sweep", "analysis", "recommendation"):
+            box = pg.locator(f"#quick-run-{kind}").bounding_box()
+            assert box and 0 <= box["y"] and box["y"] + box["height"] <= 844, (y, kind, box)
+            cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+            hit = pg.evaluate(f"document.elementFromPoint({cx}, {cy}).id")
+            assert hit == f"quick-run-{kind}", (y, kind, hit)
+    pg.evaluate("window.scrollTo(0, 0)")
     pg.locator("#run").scroll_into_view_if_needed()
     shot(pg, "narrow.png")
     if query:  # the table becomes one block per case: nothing to scroll sideways
@@ -476,3 +519,56 @@ def test_cancel_a_running_job(page, server):
     assert state == "cancelled"
     assert page.locator("#run-sweep").is_enabled() and not page.locator("#cancel").is_enabled()
     assert not page.locator("#result-sweep").is_visible()
+
+
+def test_docs_render_offline(browser, server):
+    """/docs (Swagger UI) and /redoc render the operations with every other origin blocked."""
+    ctx = browser.new_context(viewport=DESKTOP)
+    blocked: list[str] = []
+
+    def only_local(route):
+        if route.request.url.startswith(server.url):
+            route.continue_()
+        else:
+            blocked.append(route.request.url)
+            route.abort()
+
+    ctx.route("**/*", only_local)
+    pg = ctx.new_page()
+    pg.goto(server.url + "/docs")
+    pg.wait_for_selector(".opblock", timeout=30_000)
+    ops = pg.locator(".opblock").count()
+    assert ops >= 10, ops
+    assert pg.locator("text=Run a speed sweep").count() >= 1
+    shot(pg, "docs.png")
+    pg.goto(server.url + "/redoc")
+    pg.wait_for_function(
+        "() => [...document.querySelectorAll('h2')].some(h => h.textContent.includes('Run a speed "
+        "sweep'))",
+        timeout=30_000,
+    )
+    shot(pg, "redoc.png")
+    ctx.close()
+    assert not [u for u in blocked if "cdn" in u or "fonts" in u], blocked
+
+
+def test_page_prints_whole_and_the_toolbar_leaves_titles_free(page, server):
+    """No independently scrolling column hides results; the model list is not cut off."""
+    open_form(page, server)
+    scrollers = page.evaluate(
+        "() => [...document.querySelectorAll('*')].filter(e => { const s = getComputedStyle(e);"
+        " return /(auto|scroll)/.test(s.overflowY) && e.scrollHeight > e.clientHeight + 1; })"
+        ".map(e => e.id || e.className)"
+    )
+    assert scrollers == [], scrollers
+    sel = page.locator("#model")
+    width = page.evaluate(
+        "() => { const s = document.getElementById('model'); const c = document.createElement('canvas')"
+        ".getContext('2d'); c.font = getComputedStyle(s).font; return Math.max(...[...s.options]"
+        ".map(o => c.measureText(o.text).width)); }"
+    )
+    assert sel.bounding_box()["width"] >= width + 24, (sel.bounding_box(), width)
+    config = page.evaluate(
+        "() => import('/static/plot-base.js').then(m => [m.CONFIG, m.baseLayout()])"
+    )
+    assert config[0]["displayModeBar"] == "hover" and config[1]["modebar"]["orientation"] == "v"

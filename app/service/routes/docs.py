@@ -23,18 +23,30 @@ SWAGGER_CSS = f"{_VENDOR}/swagger-ui/swagger-ui.css"
 FAVICON = f"{_VENDOR}/swagger-ui/favicon-32x32.png"
 REDOC_JS = f"{_VENDOR}/redoc/redoc.standalone.js"
 OAUTH2_REDIRECT = "/docs/oauth2-redirect"
+#: The docs pages load nothing from elsewhere (ReDoc's "powered by" logo points at a CDN).
+CSP = (
+    "default-src 'self'; script-src 'self' 'unsafe-inline'; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data:; worker-src 'self' blob:; connect-src 'self'; font-src 'self' data:"
+)
+
+
+def _local(resp: HTMLResponse) -> HTMLResponse:
+    resp.headers["Content-Security-Policy"] = CSP
+    return resp
 
 
 @router.get("/docs", name="swagger_ui")
 def swagger_ui(request: Request) -> HTMLResponse:
     """Swagger UI for the OpenAPI document, from local assets."""
-    return get_swagger_ui_html(
-        openapi_url=request.app.openapi_url,
-        title=f"{request.app.title} — API reference",
-        oauth2_redirect_url=OAUTH2_REDIRECT,
-        swagger_js_url=SWAGGER_JS,
-        swagger_css_url=SWAGGER_CSS,
-        swagger_favicon_url=FAVICON,
+    return _local(
+        get_swagger_ui_html(
+            openapi_url=request.app.openapi_url,
+            title=f"{request.app.title} — API reference",
+            oauth2_redirect_url=OAUTH2_REDIRECT,
+            swagger_js_url=SWAGGER_JS,
+            swagger_css_url=SWAGGER_CSS,
+            swagger_favicon_url=FAVICON,
+        )
     )
 
 
@@ -46,10 +58,12 @@ def swagger_ui_redirect() -> HTMLResponse:
 @router.get("/redoc", name="redoc")
 def redoc(request: Request) -> HTMLResponse:
     """ReDoc for the OpenAPI document, from local assets (no web fonts)."""
-    return get_redoc_html(
-        openapi_url=request.app.openapi_url,
-        title=f"{request.app.title} — ReDoc",
-        redoc_js_url=REDOC_JS,
-        redoc_favicon_url=FAVICON,
-        with_google_fonts=False,
+    return _local(
+        get_redoc_html(
+            openapi_url=request.app.openapi_url,
+            title=f"{request.app.title} — ReDoc",
+            redoc_js_url=REDOC_JS,
+            redoc_favicon_url=FAVICON,
+            with_google_fonts=False,
+        )
     )
