@@ -156,6 +156,22 @@ def _extra(result: dict, key: str, title: str) -> Section | None:
     return sec
 
 
+#: Columns of a Hopf-point table (the first names the design or the friction treatment).
+HOPF_COLUMNS = ["friction", "speed (km/h)", "frequency (Hz)", "direction", "kind"]
+
+
+def _hopf_row(first: str, h: dict) -> list[str]:
+    """A Hopf point (JSON form) as a table row."""
+    kind = h.get("kind") or "–"
+    return [
+        first,
+        _n(h["speed_kmh"], 4),
+        _n(h["frequency_hz"], 3),
+        h["direction"].replace("_", " "),
+        kind,
+    ]
+
+
 def _case_tables(r: dict) -> list[Table]:
     b, a = r["before"], r["after"]
     rows = [
@@ -211,24 +227,12 @@ def _case_tables(r: dict) -> list[Table]:
     metrics.append(["stability report", *stab])
     out = [values, Table("Before and after", ["metric", "nominal", "recommended"], metrics)]
     hopf = [
-        [
-            w,
-            _n(h["speed_kmh"], 4),
-            _n(h["frequency_hz"], 3),
-            h["direction"].replace("_", " "),
-            str(h.get("kind") or "–"),
-        ]
+        _hopf_row(w, h)
         for w, rep in (("nominal", b), ("recommended", a))
         for h in rep["hopf_points"]
     ]
     if hopf:
-        out.append(
-            Table(
-                "Hopf points, friction excluded",
-                ["design", "speed (km/h)", "frequency (Hz)", "direction", "kind"],
-                hopf,
-            )
-        )
+        out.append(Table("Hopf points, friction excluded", ["design", *HOPF_COLUMNS[1:]], hopf))
     mf = r.get("margin_first")
     if mf:
         rows = [[k, _n(v, 6)] for k, v in mf["design"].items()]
@@ -275,6 +279,12 @@ def _recommendation(model, request: dict, result: dict, sections: list[Section])
         sections.append(sec)
 
 
+def _add_table(sec: Section, caption: str, columns: list[str], rows: list[list[str]]) -> None:
+    """Add a table to the section when it has rows."""
+    if rows:
+        sec.tables.append(Table(caption, columns, rows))
+
+
 def _analysis(model, request: dict, result: dict, sections: list[Section]) -> None:
     rep = report_from_dict(result)
     sec = Section(
@@ -285,24 +295,8 @@ def _analysis(model, request: dict, result: dict, sections: list[Section]) -> No
     sec.paragraphs.extend(rep.explanation)
     if rep.status != "ok":
         sec.warnings.append(f"Partial report: {rep.message}")
-    hopf = [
-        [
-            h.friction,
-            _n(h.speed_kmh, 4),
-            _n(h.frequency_hz, 3),
-            h.direction.replace("_", " "),
-            str(h.kind or "–"),
-        ]
-        for h in rep.hopf_points
-    ]
-    if hopf:
-        sec.tables.append(
-            Table(
-                "Hopf points of straight running",
-                ["friction", "speed (km/h)", "frequency (Hz)", "direction", "kind"],
-                hopf,
-            )
-        )
+    hopf = [_hopf_row(h.friction, vars(h)) for h in rep.hopf_points]
+    _add_table(sec, "Hopf points of straight running", HOPF_COLUMNS, hopf)
     sec.tables.append(
         Table(
             "Coexistence and folds",
@@ -324,14 +318,7 @@ def _analysis(model, request: dict, result: dict, sections: list[Section]) -> No
         for fc in rep.fold_curves
         for t in fc.special_points
     ]
-    if tips:
-        sec.tables.append(
-            Table(
-                "Tips of the fold curves",
-                ["parameter", "value", "unit", "speed (km/h)", "how"],
-                tips,
-            )
-        )
+    _add_table(sec, "Tips of the fold curves", ["parameter", "value", "unit", "speed", "how"], tips)
     sec.figures.append(
         Figure("Bifurcation diagram", lambda: figures.analysis(rep, request.get("preset")))
     )

@@ -18,29 +18,6 @@ def app(tmp_path_factory):
     return create_app(Settings(data_dir=d, sync_limits={"sweep": 4}), executor=ThreadExecutor())
 
 
-def _untyped(schema, comps, path, seen, out):
-    """Collect paths of schemas that accept anything ({} / Any), following $refs."""
-    if isinstance(schema, bool):
-        return
-    if "$ref" in schema:
-        name = schema["$ref"].rsplit("/", 1)[1]
-        if name not in seen:
-            seen.add(name)
-            _untyped(comps[name], comps, name, seen, out)
-        return
-    keys = set(schema) - {"title", "description", "examples", "default", "deprecated"}
-    if not keys:
-        out.append(path)
-    for key in ("anyOf", "oneOf", "allOf", "prefixItems"):
-        for k, sub in enumerate(schema.get(key, [])):
-            _untyped(sub, comps, f"{path}/{key}[{k}]", seen, out)
-    for key in ("items", "additionalProperties", "contentSchema"):
-        if isinstance(schema.get(key), dict):
-            _untyped(schema[key], comps, f"{path}/{key}", seen, out)
-    for name, sub in schema.get("properties", {}).items():
-        _untyped(sub, comps, f"{path}.{name}", seen, out)
-
-
 def test_operation_ids_are_unique_and_readable_and_responses_typed(app):
     spec = app.openapi()
     comps = spec["components"]["schemas"]
@@ -56,14 +33,14 @@ def test_operation_ids_are_unique_and_readable_and_responses_typed(app):
                 for media, body in content.items():
                     schema = body.get("schema", body.get("itemSchema"))
                     assert schema is not None, f"{method} {path} {code} {media}"
-                    _untyped(schema, comps, f"{method} {path} {code}", set(), untyped)
+                    _field_problems(schema, comps, f"{method} {path} {code}", set(), untyped)
     assert len(ids) == len(set(ids)), ids
     assert untyped == []
 
 
 def _field_problems(schema, comps, path, seen, out):
-    """Response fields without a description, and bare objects (a map or object whose values
-    accept anything), following $refs."""
+    """Response fields without a description, untyped schemas ({}) and bare objects (a map or
+    object whose values accept anything), following $refs."""
     if isinstance(schema, bool):
         if schema:
             out.append(f"{path}: accepts anything")
@@ -74,6 +51,8 @@ def _field_problems(schema, comps, path, seen, out):
             seen.add(name)
             _field_problems(comps[name], comps, name, seen, out)
         return
+    if not set(schema) - {"title", "description", "examples", "default", "deprecated"}:
+        out.append(f"{path}: untyped (accepts anything)")
     if schema.get("type") == "object" and "properties" not in schema:
         extra = schema.get("additionalProperties", True)
         if extra is True or extra == {}:

@@ -144,7 +144,7 @@ def test_sweep_shows_shimmy_only_on_the_unstable_side(env, report):
 
 
 def test_recommend_returns_a_status_and_a_shimmy_free_design(env):
-    (rec,) = run_json(env, "recommend --model towed_wheel --mu 0.8")
+    (rec,) = run_json(env, "recommend --model towed_wheel --mu 0.8")["recommendations"]
     assert rec["model"] == "towed_wheel" and rec["status"] in ("ok", "nominal_ok")
     assert rec["design_variables"] == ["e", "k"]
     assert rec["bounds"] == {"e": [0.02, 0.25], "k": [200.0, 5000.0]}
@@ -164,6 +164,15 @@ def test_live_service_lists_the_plugin_and_the_form_offers_it(env, tmp_path):
         assert {"dual_axle_9dof", "whole_vehicle_7dof", "towed_wheel"} <= set(models)
         tw = models["towed_wheel"]
         assert tw["wheels"] == ["psi"] and tw["adhesion_params"] == ["mu"]
+        # the catalogue shows the declared design box, no caster, and the skipped plug-in
+        assert tw["design_bounds"] == {"e": [0.02, 0.25], "k": [200.0, 5000.0]}
+        assert tw["caster_param"] is None and models["dual_axle_9dof"]["caster_param"] == "caster"
+        skipped = c.get("/v1/models", timeout=30).json()["skipped"]
+        assert [b["name"] for b in skipped] == ["broken_example"]
+        assert "deliberately broken" in skipped[0]["reason"]
+        doc = c.get("/openapi.json", timeout=30).json()["components"]["schemas"]
+        goal = doc["TowedWheelOptimizerGoals"]["properties"]["min_caster_deg"]["description"]
+        assert "binds nothing" in goal
         assert {p["name"] for p in tw["parameters"]} >= {"J", "k", "c", "e", "sigma", "M"}
         page = c.get("/", timeout=30)
         assert page.status_code == 200

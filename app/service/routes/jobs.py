@@ -184,7 +184,7 @@ def _times(at: datetime, started: datetime | None, f: float) -> tuple[float | No
     return elapsed, (max(0.0, eta) if eta is not None else None)
 
 
-def _event(r: EventRecord, started: datetime | None) -> JobEvent:
+def _event(r: EventRecord, started: datetime | None, heartbeat: bool = False) -> JobEvent:
     """The JobEvent of a stored event (progress: its phase and times)."""
     progress = r.type == "progress"
     elapsed, eta = _times(r.at, started, r.progress) if progress else (None, None)
@@ -199,27 +199,19 @@ def _event(r: EventRecord, started: datetime | None) -> JobEvent:
         phase=r.message if progress else None,
         elapsed_s=elapsed,
         eta_s=eta,
+        heartbeat=heartbeat,
     )
 
 
 def _heartbeat(last: JobEvent | None, cur: JobRecord, seq: int) -> JobEvent:
     """The latest progress again, with the times of now."""
-    now = datetime.now(UTC)
-    elapsed, eta = _times(now, cur.started_at, cur.progress)
     phase = last.phase if last is not None else None
-    return JobEvent(
-        seq=max(seq, 1),
-        job_id=cur.id,
-        type="progress",
-        state=cur.state,
-        progress=cur.progress,
-        message=phase,
-        at=now,
-        phase=phase,
-        elapsed_s=elapsed,
-        eta_s=eta,
-        heartbeat=True,
-    )
+    now = EventRecord(cur.id, max(seq, 1), "progress", cur.state, cur.progress, phase, _utcnow())
+    return _event(now, cur.started_at, heartbeat=True)
+
+
+def _utcnow() -> datetime:
+    return datetime.now(UTC)
 
 
 ReportFormat = Annotated[
