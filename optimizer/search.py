@@ -32,7 +32,7 @@ from scipy.stats import qmc
 from dynamics.linear import MARGIN_TOL
 from dynamics.model import Model
 from dynamics.params import ParamSet
-from dynamics.units import KMH
+from dynamics.units import KMH, fmt_intervals
 
 from .evaluate import Evaluator, Fidelity, NonlinearMetrics, speed_grid
 from .linear import LinearDesign
@@ -458,8 +458,8 @@ class CaseSearch:
             return f"margin {c.margin:.4g} 1/s below the required {self.eps:g}"
         parts = []
         if m.coexistence_length_kmh > 0:
-            iv = {a: ivs for a, ivs in m.coexistence_kmh.items() if ivs}
-            parts.append(f"protocol coexistence {iv} km/h")
+            iv = [f"{a} {fmt_intervals(ivs)}" for a, ivs in m.coexistence_kmh.items() if ivs]
+            parts.append(f"protocol coexistence {'; '.join(iv)}")
         if m.over_limit_length_kmh > 0:
             parts.append(
                 f"amplitude {m.amplitude_deg:.3g} deg above the limit over "
@@ -468,8 +468,13 @@ class CaseSearch:
         if m.failed_length_kmh > 0:
             parts.append(f"failed cases ({len(m.failures)})")
         if self.hard_margin() and not self.margin_ok(c.margin):
-            parts.append(f"margin {c.margin:.4g} < {self.eps:g} 1/s")
+            parts.append(f"margin {c.margin:.4g} 1/s < {self.eps:g} 1/s")
         return "; ".join(parts) or "no violation"
 
     def fmt(self, d: np.ndarray) -> str:
-        return ", ".join(f"{k}={v:.4g}" for k, v in self.space.edge(d).items())
+        """A design in words, each value with its edge unit: "caster_deg = 1.56 deg, ..."."""
+        units = {s.edge_name: s.edge_unit or s.unit for s in self.space.specs}
+        return ", ".join(
+            f"{k} = {v:.4g}" + ("" if units[k] in ("", "-") else f" {units[k]}")
+            for k, v in self.space.edge(d).items()
+        )
