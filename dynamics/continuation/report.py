@@ -217,8 +217,8 @@ def stability_report(
     v_max: float,
     *,
     hopf: bool = True,
-    equilibrium: EquilibriumStability | None = None,
     settings: ContinuationSettings = DEFAULT,
+    equilibrium: EquilibriumStability | None = None,
     **tuning: Any,
 ) -> StabilityReport:
     """Straight-running stability, all cycle branches, folds, coexistence intervals and the

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -158,16 +159,12 @@ def _first_return(
 
 
 def find_orbit(
-    model: Model,
-    ps: ParamSet,
-    speed: float,
-    excitation_rad: float = math.radians(10.0),
-    t_settle: float = 30.0,
-    t_record: float = 5.0,
-    tol: float = 1e-9,
+    model: Model, ps: ParamSet, speed: float, *, tol: float = 1e-9, **seeding: Any
 ) -> PeriodicOrbit:
-    """Attracting cycle reached from an initial excitation: simulation seed, then shooting."""
-    seed = seed_from_simulation(model, ps, speed, excitation_rad, t_settle, t_record)
+    """Attracting cycle reached from an initial excitation: a simulation seed
+    (:func:`seed_from_simulation` with ``seeding``: excitation_rad, t_settle, t_record, ...),
+    then shooting to ``tol``."""
+    seed = seed_from_simulation(model, ps, speed, **seeding)
     if not seed.ok:
         msg = f"no seed from simulation: {seed.message}"
         return failed_orbit(model, speed, seed.period_s, seed.x0, ORBIT_BAD_SEED, msg)
