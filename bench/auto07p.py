@@ -25,10 +25,11 @@ from __future__ import annotations
 import glob
 import os
 import re
+import resource
 import shutil
 import subprocess
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -57,6 +58,8 @@ __all__ = [
     "COMMON_CONSTANTS",
     "branch_constants",
     "fold_constants",
+    "ProcessTiming",
+    "timed_process",
     "run_auto",
     "parse_b",
 ]
@@ -112,10 +115,11 @@ class BranchRow:
 
 @dataclass
 class AutoRun:
-    """One AUTO run: wall_seconds of the process, exit code, the b./s./d. texts and stdout.
-    ok is False when the process failed; message then says why."""
+    """One AUTO run: wall_seconds and cpu_seconds of the process, exit code, the b./s./d.
+    texts and stdout. ok is False when the process failed; message then says why."""
 
     wall_seconds: float
+    cpu_seconds: float
     returncode: int
     b: str
     s: str
@@ -351,64 +355,27 @@ def write_dat(path: Path, t: np.ndarray, X: np.ndarray) -> None:
 
 
 #: Settings shared by the AUTO runs of the benchmark: NCOL 4 Gauss collocation points, mesh
-#: adaption every 3 steps, analytic Jacobians (JAC=1), Newton/LP tolerances tight enough that
-#: the fold location is limited by the mesh (NTST) alone, the period not in the arclength norm.
-COMMON_CONSTANTS: dict[str, object] = dict(
-    IPS=2,
-    NCOL=4,
-    IAD=3,
-    IPLT=0,
-    NBC=0,
-    NINT=0,
-    NPR=100000,
-    MXBF=0,
-    IID=2,
-    ITMX=8,
-    ITNW=7,
-    NWTN=3,
-    JAC=1,
-    EPSL=1e-8,
-    EPSU=1e-8,
-    EPSS=1e-6,
-    DSMIN=1e-4,
-    DSMAX=5.0,
-    IADS=1,
-    NPAR=11,
-    THL={11: 0.0},
-    THU={},
-)
+#: adaption every 3 steps, analytic Jacobians (JAC=1), the period not in the arclength norm,
+#: Newton tolerances 1e-8. DSMAX 2 and ITMX 20: with DSMAX 5 AUTO's fold test function jumps
+#: across the sharp fold at 10.95 km/h and its secant location stops up to 4e-3 km/h away (NTST
+#: 200) or gives up after 8 iterations (NTST 40: no LP labelled).
+COMMON_CONSTANTS: dict[str, object] = {
+    **dict(IPS=2, NCOL=4, IAD=3, IPLT=0, NBC=0, NINT=0, NPR=100000, MXBF=0, IID=2, NPAR=11),
+    **dict(ITMX=20, ITNW=7, NWTN=3, JAC=1, EPSL=1e-8, EPSU=1e-8, EPSS=1e-6),
+    **dict(DSMIN=1e-4, DSMAX=2.0, IADS=1, THL={11: 0.0}, THU={}),
+}
 
 
 def branch_constants(
-    ndim: int,
-    ntst: int,
-    v0_kmh: float,
-    v_min_kmh: float,
-    v_max_kmh: float,
-    dat: str = "start",
-    nmx: int = 600,
+    ndim: int, ntst: int, v0_kmh: float, v_min_kmh: float, v_max_kmh: float, nmx: int = 600
 ) -> dict[str, object]:
-    """Constants of the one-parameter run: the cycle branch in PAR(1) (km/h) from the dat orbit,
-    folds detected (ILP=1) and all Floquet-based tests on (ISP=2). The run stops at the speed
-    range or when the branch has come back to the start speed a second time (UZR at v0, STOP
-    UZ2: the first return is the other side of the isola), i.e. after one full loop."""
-    return dict(
-        NDIM=ndim,
-        IRS=0,
-        ILP=1,
-        ICP=[1, 11],
-        NTST=ntst,
-        ISP=2,
-        ISW=1,
-        NMX=nmx,
-        DS=0.5,
-        RL0=v_min_kmh,
-        RL1=v_max_kmh,
-        UZR={1: v0_kmh},
-        STOP=["UZ2"],
-        dat=dat,
-        **COMMON_CONSTANTS,
-    )
+    """Constants of the one-parameter run: the cycle branch in PAR(1) (km/h) from the orbit in
+    start.dat, folds detected (ILP=1), Floquet multipliers and their tests on (ISP=2). The run
+    stops at the speed range or when the branch comes back to the start speed a second time
+    (UZR at v0, STOP UZ2: the first return is the other side of the isola): one full loop."""
+    run = dict(NDIM=ndim, IRS=0, ILP=1, ICP=[1, 11], NTST=ntst, ISP=2, ISW=1, NMX=nmx, DS=0.5)
+    stop = dict(RL0=v_min_kmh, RL1=v_max_kmh, UZR={1: v0_kmh}, STOP=["UZ2"], dat="start")
+    return {**run, **stop, **COMMON_CONSTANTS}
 
 
 def fold_constants(
@@ -416,34 +383,62 @@ def fold_constants(
     ntst: int,
     label: int,
     ds: float,
-    v_min_kmh: float,
-    v_max_kmh: float,
-    q_min: float,
-    q_max: float,
+    bounds: tuple[float, float, float, float],
     nmx: int = 600,
 ) -> dict[str, object]:
     """Constants of the two-parameter run: the fold of cycles at ``label`` continued in
-    (PAR(1) km/h, PAR(2)) (ISW=2, ICP = 1, 2, 11) in the direction of ``ds``'s sign; stops
-    exactly on the speed and parameter bounds (UZSTOP). No Floquet multipliers (ISP=0)."""
-    pad = 0.01 * (v_max_kmh - v_min_kmh)
-    return dict(
-        NDIM=ndim,
-        IRS=label,
-        ILP=0,
-        ICP=[1, 2, 11],
-        NTST=ntst,
-        ISP=0,
-        ISW=2,
-        NMX=nmx,
-        DS=ds,
-        RL0=v_min_kmh - pad,
-        RL1=v_max_kmh + pad,
-        UZSTOP={1: [v_min_kmh, v_max_kmh], 2: [q_min, q_max]},
-        **COMMON_CONSTANTS,
-    )
+    (PAR(1) km/h, PAR(2)) with AUTO's extended system (ISW=2, ICP = 1, 2, 11), direction by the
+    sign of ds. bounds = (v_min_kmh, v_max_kmh, q_min, q_max): the run stops exactly on them
+    (UZSTOP). No Floquet multipliers (ISP=0). From a branch's LP label AUTO first only builds
+    the extended start (a few steps, EP); the curve itself is the restart from that EP."""
+    v_lo, v_hi, q_lo, q_hi = bounds
+    pad = 0.01 * (v_hi - v_lo)
+    run = dict(NDIM=ndim, IRS=label, ILP=0, ICP=[1, 2, 11], NTST=ntst, ISP=0, ISW=2, NMX=nmx)
+    stop = dict(DS=ds, RL0=v_lo - pad, RL1=v_hi + pad, UZSTOP={1: [v_lo, v_hi], 2: [q_lo, q_hi]})
+    return {**run, **stop, **COMMON_CONSTANTS}
 
 
 # --------------------------------------------------------------------------- runs and outputs
+@dataclass
+class ProcessTiming:
+    """A finished child process: exit code (-1: timed out), stdout + stderr, wall_seconds and
+    cpu_seconds (user + system of the child and its threads, from the kernel's accounting)."""
+
+    returncode: int
+    output: str
+    wall_seconds: float
+    cpu_seconds: float
+    message: str = ""
+
+
+def timed_process(
+    cmd: Sequence[str],
+    cwd: Path | None = None,
+    env: Mapping[str, str] | None = None,
+    timeout: float = 1800.0,
+) -> ProcessTiming:
+    """Run cmd to completion and time it (wall clock and CPU). Never raises on the child's
+    failure or a timeout: they are in returncode and message."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    try:
+        r = subprocess.run(
+            list(cmd),
+            cwd=cwd,
+            env=dict(env) if env is not None else None,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
+        rc, out, msg = r.returncode, r.stdout + r.stderr, ""
+    except subprocess.TimeoutExpired as e:
+        rc, out, msg = -1, str(e.stdout or ""), f"timed out after {timeout:.0f} s"
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    return ProcessTiming(rc, out, wall, cpu, msg)
+
+
 def run_auto(
     exe: Path,
     workdir: Path,
@@ -454,33 +449,32 @@ def run_auto(
 ) -> AutoRun:
     """Run the AUTO executable once in workdir with these constants (written as fort.2) and
     optionally a start solution (the text of an s. file, written as fort.3), with
-    OMP_NUM_THREADS=threads. Times the process (wall clock). Returns the b./s./d. outputs
-    (fort.7/8/9); failure is an AutoRun with ok False and a message, never an exception."""
+    OMP_NUM_THREADS=threads, timed as a process. Returns the b./s./d. outputs (fort.7/8/9);
+    failure is an AutoRun with ok False and a message, never an exception."""
     for f in ("fort.2", "fort.3", "fort.7", "fort.8", "fort.9"):
         (workdir / f).unlink(missing_ok=True)
     (workdir / "fort.2").write_text(constants_text(constants))
     if start is not None:
         (workdir / "fort.3").write_text(start)
     env = dict(os.environ, OMP_NUM_THREADS=str(int(threads)))
-    t0 = time.perf_counter()
-    try:
-        r = subprocess.run(
-            [str(exe)], cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout
-        )
-        rc, out, msg = r.returncode, r.stdout + r.stderr, ""
-    except subprocess.TimeoutExpired as e:
-        rc, out, msg = -1, str(e.stdout or ""), f"timed out after {timeout:.0f} s"
-    wall = time.perf_counter() - t0
+    pt = timed_process([str(exe)], cwd=workdir, env=env, timeout=timeout)
 
     def read(f: str) -> str:
         p = workdir / f
         return p.read_text() if p.is_file() else ""
 
     b, s, d = read("fort.7"), read("fort.8"), read("fort.9")
-    ok = rc == 0 and bool(b)
+    ok = pt.returncode == 0 and bool(b)
+    msg = pt.message
     if not ok and not msg:
-        msg = f"AUTO exited with {rc}: {out.strip()[-500:]}"
-    return AutoRun(wall, rc, b, s, d, out, ok, msg)
+        msg = f"AUTO exited with {pt.returncode}: {pt.output.strip()[-500:]}"
+    return AutoRun(pt.wall_seconds, pt.cpu_seconds, pt.returncode, b, s, d, pt.output, ok, msg)
+
+
+def _type_name(ty: int) -> str:
+    """Point type name; a two-parameter run adds tens to the code (-54: UZ on a fold curve)."""
+    base = ty % 10 if ty >= 0 else -((-ty) % 10)
+    return TYPE_NAMES.get(base, str(ty))
 
 
 def parse_b(text: str) -> list[BranchRow]:
@@ -502,5 +496,5 @@ def parse_b(text: str) -> list[BranchRow]:
             vals = [float(v.replace("D", "E")) for v in parts[4:]]
         except ValueError:
             continue
-        rows.append(BranchRow(br, pt, TYPE_NAMES.get(ty, str(ty)), lab, dict(zip(names, vals))))
+        rows.append(BranchRow(br, pt, _type_name(ty), lab, dict(zip(names, vals))))
     return rows
