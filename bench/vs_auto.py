@@ -8,19 +8,22 @@ shimmy's ``find_orbit`` at --start-kmh; AUTO reads it as a ``dat`` file).
 AUTO side (``bench/auto07p.py``): installed from Debian when missing, the equation file
 generated from the model's CasADi definition (FUNC and the analytic DFDU/DFDP in AUTO's units:
 PAR(1) = speed km/h, PAR(2) = caster deg), NCOL 4, OMP_NUM_THREADS=--threads, each run timed as
-a process. NTST is refined through --ntst; the reference is the finest mesh, the chosen NTST the
-smallest whose folds are within --tol-kmh of the reference. The fold curve is AUTO's LP
-continuation (ISW=2) from the fold, both directions, at the chosen NTST.
+a process. NTST is refined through --ntst; the reference is the last (finest) mesh, the chosen
+NTST the smallest from which every finer mesh has its folds within --tol-kmh of the reference.
+The fold curve is AUTO's LP continuation (ISW=2) from the fold, both ways, at the chosen NTST
+(three processes: AUTO's start of the extended system, then one run per direction).
 
 shimmy side: ``continue_cycles`` from the same orbit (the branch alone), ``run_analysis`` (the
-full stability report, what ``shimmy analyze`` does) and ``continue_fold`` in (speed, caster);
-each timed as ``wall_seconds`` of the work in this process (after a warm-up that loads the
-compiled kernels) and as a fresh process (interpreter start, imports and kernel loading
-included). SHIMMY_THREADS defaults to --threads for those processes.
+full stability report, what ``shimmy analyze`` does) and ``continue_fold`` in (speed, caster)
+from the upper fold; each timed as ``wall_seconds`` of the work in this process (after the
+warm-up by ``find_orbit`` that loads the compiled kernels) and as a fresh process (interpreter
+start, imports and kernel loading included; the report as the ``shimmy analyze`` CLI).
+SHIMMY_THREADS defaults to --threads for those processes.
 
-Speed-ups are AUTO's process time divided by shimmy's work time (> 1: shimmy is faster); the
-process-to-process ratios are in the JSON too. The AUTO build (gcc + gfortran link) is timed
-apart and not part of any ratio. Last line: JSON.
+Speed-ups are AUTO's process wall time divided by shimmy's work wall time (> 1: shimmy is
+faster); the ratios against shimmy's processes and of CPU seconds (user + system, all threads;
+less sensitive to a loaded machine) are in the JSON too. The AUTO build (gcc + gfortran link) is
+timed apart and in no ratio. Last line: JSON.
 
 Run: ``python bench/vs_auto.py [--mu 0.8] [--start-kmh 40] [--ntst 10,20,30,50,80,200]``
 """
@@ -411,6 +414,7 @@ def _benchmark(a, inst, wd: Path, model, ps) -> int:
         "folds_shimmy_kmh": folds_sh,
         "fold_diff_shimmy_vs_auto_reference_kmh": _diffs(folds_sh, ref["folds_kmh"]),
         "fold_diff_shimmy_vs_auto_chosen_kmh": _diffs(folds_sh, chosen["folds_kmh"]),
+        "folds_agree_to_tol": _agree(folds_sh, ref["folds_kmh"], a.tol_kmh),
         "auto_fold_extended_kmh": au_fold["fold_kmh"],
         "auto_branch_seconds": chosen["wall_seconds"],
         "auto_branch_cpu_seconds": chosen["cpu_seconds"],
@@ -453,6 +457,11 @@ def _benchmark(a, inst, wd: Path, model, ps) -> int:
 
 def _orbit_args(orbit) -> tuple[float, np.ndarray, float]:
     return orbit.speed, orbit.x0, orbit.period_s
+
+
+def _agree(a: list[float], b: list[float], tol: float) -> bool:
+    d = _max_diff(a, b)
+    return d is not None and d <= tol
 
 
 def _diffs(a: list[float], b: list[float]) -> list[float]:

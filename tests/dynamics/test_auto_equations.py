@@ -125,3 +125,30 @@ def test_compiles_against_autos_header(setup, tmp_path):
         text=True,
     )
     assert r.returncode == 0, r.stderr
+
+
+# Lines of AUTO-07p 0.9.2 b. files (fort.7) of this problem: a cycle branch (LP = type 5, UZ = -4)
+# and a fold curve (two-parameter codes: -54 = UZ, 59 = EP).
+B_BRANCH = """   0   NDIM=  22   IPS =   2   IRS =   0   ILP =   1
+   0    PT  TY  LAB    PAR(1)             L2-NORM            MAX U(1)           PERIOD
+  -1     1   9    1  4.0000000000E+001  2.0540796827E+000  5.1334826027E-002  5.7719480105E-001
+  -1     2   0    0  4.0499806990E+001  2.0403605109E+000  5.0760494914E-002  5.7547741552E-001
+  -1   -27   5    2  7.1872427173E+001  9.6501260320E-001  2.2281282702E-002  4.7057213339E-001
+   1    88  -4    3  4.0000000741E+001  4.6166817096E-001  1.2825819943E-002  5.2532453903E-001
+"""
+B_FOLD = """   0    PT  TY  LAB    PAR(1)             L2-NORM            PAR(2)              PERIOD
+  -2     5  59    6  7.1872439908E+001  9.6502195520E-001  2.5000000000E+000  4.7057262975E-001
+  -2    23 -54    7  9.9999999923E+001  9.1000000000E-001  4.6255033782E+000  4.5000000000E-001
+"""
+
+
+def test_parse_b_reads_types_labels_stability_and_named_columns():
+    rows = auto07p.parse_b(B_BRANCH)
+    assert [r.type for r in rows] == ["EP", "", "LP", "UZ"]
+    assert [r.label for r in rows] == [1, 0, 2, 3]
+    assert [r.stable for r in rows] == [False, False, True, False]
+    assert rows[2].values["PAR(1)"] == pytest.approx(71.872427173)
+    assert rows[2].values["MAX U(1)"] == pytest.approx(0.022281282702)
+    fold = auto07p.parse_b(B_FOLD)
+    assert [r.type for r in fold] == ["EP", "UZ"]
+    assert fold[1].values["PAR(2)"] == pytest.approx(4.6255033782)
