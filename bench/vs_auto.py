@@ -154,8 +154,8 @@ def _process(cmd: list[str], threads: int) -> tuple[auto.ProcessTiming, dict]:
 
 # --------------------------------------------------------------------------- AUTO side
 def _save(run: auto.AutoRun, wd: Path, tag: str) -> None:
-    """Keep a run's outputs as b.TAG, s.TAG, d.TAG (AUTO's names) for inspection (--keep)."""
-    for kind in ("b", "s", "d"):
+    """Keep a run's files as c.TAG, b.TAG, s.TAG, d.TAG (AUTO's names) for --keep."""
+    for kind in ("c", "b", "s", "d"):
         (wd / f"{kind}.{tag}").write_text(getattr(run, kind))
 
 
