@@ -283,6 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ntst", default="10,20,30,50,80,200", help="AUTO meshes; last = ref")
     ap.add_argument("--tol-kmh", type=float, default=1e-3, help="fold accuracy to reach")
     ap.add_argument("--threads", type=int, default=2, help="OMP_NUM_THREADS of AUTO")
+    ap.add_argument("--repeat", type=int, default=1, help="timed runs: the best of N")
     ap.add_argument("--keep", metavar="DIR", help="keep AUTO's files in DIR")
     ap.add_argument("--no-install", action="store_true", help="do not apt-get AUTO-07p")
     ap.add_argument("--shimmy-task", choices=("branch", "fold"), help=argparse.SUPPRESS)
@@ -350,7 +351,11 @@ def _shimmy_processes(a, wd: Path) -> dict[str, auto.ProcessTiming]:
         "fold": [*me, "--shimmy-task", "fold", "--start", str(wd / "fold.pkl")],
         "report": [cli, "analyze", "--mu", str(a.mu), "--speeds", speeds, "--json"],
     }
-    return {k: _process(cmd, a.threads)[0] for k, cmd in cmds.items()}
+    out = {}
+    for k, cmd in cmds.items():
+        runs = [_process(cmd, a.threads)[0] for _ in range(max(1, a.repeat))]
+        out[k] = min(runs, key=lambda r: r.wall_seconds)
+    return out
 
 
 def _benchmark(a, inst, wd: Path, model, ps) -> int:
@@ -376,6 +381,11 @@ def _benchmark(a, inst, wd: Path, model, ps) -> int:
     auto.write_dat(wd / "start.dat", *auto.orbit_samples(model, ps, *_orbit_args(orbit)))
     runs, table, ref, chosen = _refine(exe, wd, model.nx, a)
     n_ch = chosen["ntst"]
+    au_branch = _best(
+        a.repeat,
+        chosen,
+        lambda: auto_branch(exe, wd, model.nx, n_ch, a.start_kmh, v_lo, v_hi, a.threads)[1],
+    )
 
     # shimmy in this process (kernels loaded by find_orbit above)
     br, sh_branch = shimmy_branch(model, ps, orbit, v_lo, v_hi)
@@ -385,14 +395,19 @@ def _benchmark(a, inst, wd: Path, model, ps) -> int:
     fold = max(br.folds, key=lambda s: s.speed)  # the upper fold; its curve passes both
     with open(wd / "fold.pkl", "wb") as fh:
         pickle.dump((fold, br.scale), fh)
-    sh_fold = shimmy_fold(model, ps, fold, br.scale, v_lo, v_hi)
-    sh_report = shimmy_report(model, ps, a.mu, v_lo, v_hi)
+    sh_branch = _best(a.repeat, sh_branch, lambda: shimmy_branch(model, ps, orbit, v_lo, v_hi)[1])
+    sh_fold = _best(a.repeat, None, lambda: shimmy_fold(model, ps, fold, br.scale, v_lo, v_hi))
+    sh_report = _best(a.repeat, None, lambda: shimmy_report(model, ps, a.mu, v_lo, v_hi))
 
     # AUTO fold curve at the chosen mesh, from the same fold as shimmy's
     spec = model.params[model.index(FOLD_PARAM)]
     bounds = (v_lo, v_hi, spec.to_edge(spec.lo), spec.to_edge(spec.hi))
-    au_fold = auto_fold_curve(
-        exe, wd, model.nx, n_ch, runs[n_ch], sh_fold["start_fold_kmh"], bounds, a.threads
+    au_fold = _best(
+        a.repeat,
+        None,
+        lambda: auto_fold_curve(
+            exe, wd, model.nx, n_ch, runs[n_ch], sh_fold["start_fold_kmh"], bounds, a.threads
+        ),
     )
     print(f"AUTO fold curve (NTST {n_ch}): {au_fold['wall_seconds']:.2f} s; {au_fold['message']}")
     proc = _shimmy_processes(a, wd)
@@ -416,8 +431,9 @@ def _benchmark(a, inst, wd: Path, model, ps) -> int:
         "fold_diff_shimmy_vs_auto_chosen_kmh": _diffs(folds_sh, chosen["folds_kmh"]),
         "folds_agree_to_tol": _agree(folds_sh, ref["folds_kmh"], a.tol_kmh),
         "auto_fold_extended_kmh": au_fold["fold_kmh"],
-        "auto_branch_seconds": chosen["wall_seconds"],
-        "auto_branch_cpu_seconds": chosen["cpu_seconds"],
+        "repeat": a.repeat,
+        "auto_branch_seconds": au_branch["wall_seconds"],
+        "auto_branch_cpu_seconds": au_branch["cpu_seconds"],
         "auto_branch_steps": chosen["steps"],
         "shimmy_branch_seconds": sh_branch["wall_seconds"],
         "shimmy_branch_cpu_seconds": sh_branch["cpu_seconds"],
@@ -435,12 +451,14 @@ def _benchmark(a, inst, wd: Path, model, ps) -> int:
         "shimmy_fold_curve_process_seconds": proc["fold"].wall_seconds,
         "shimmy_fold_curve_ends_deg": sh_fold["ends"],
         "fold_curve_end_diff_deg": _end_diff(sh_fold["ends"], au_fold["ends"]),
-        "speedup_vs_auto_branch": _ratio(chosen["wall_seconds"], sh_branch["wall_seconds"]),
-        "speedup_vs_auto_branch_report": _ratio(chosen["wall_seconds"], sh_report["wall_seconds"]),
-        "speedup_vs_auto_branch_process": _ratio(
-            chosen["wall_seconds"], proc["branch"].wall_seconds
+        "speedup_vs_auto_branch": _ratio(au_branch["wall_seconds"], sh_branch["wall_seconds"]),
+        "speedup_vs_auto_branch_report": _ratio(
+            au_branch["wall_seconds"], sh_report["wall_seconds"]
         ),
-        "speedup_vs_auto_branch_cpu": _ratio(chosen["cpu_seconds"], sh_branch["cpu_seconds"]),
+        "speedup_vs_auto_branch_process": _ratio(
+            au_branch["wall_seconds"], proc["branch"].wall_seconds
+        ),
+        "speedup_vs_auto_branch_cpu": _ratio(au_branch["cpu_seconds"], sh_branch["cpu_seconds"]),
         "speedup_vs_auto_fold_curve": _ratio(au_fold["wall_seconds"], sh_fold["wall_seconds"]),
         "speedup_vs_auto_fold_curve_process": _ratio(
             au_fold["wall_seconds"], proc["fold"].wall_seconds
@@ -453,6 +471,19 @@ def _benchmark(a, inst, wd: Path, model, ps) -> int:
     _print_summary(out)
     print(json.dumps(out))
     return 0
+
+
+def _best(n: int, first: dict | None, run) -> dict:
+    """The best of n timings: ``first`` (an already timed result, or None) and further calls of
+    run() up to n in all; the result of the first with the smallest wall and CPU seconds and
+    the list of all wall times."""
+    outs = [first] if first is not None else []
+    outs += [run() for _ in range(max(1, n) - len(outs))]
+    best = dict(outs[0])
+    best["wall_seconds"] = min(o["wall_seconds"] for o in outs)
+    best["cpu_seconds"] = min(o["cpu_seconds"] for o in outs)
+    best["wall_seconds_all"] = [o["wall_seconds"] for o in outs]
+    return best
 
 
 def _orbit_args(orbit) -> tuple[float, np.ndarray, float]:
