@@ -267,6 +267,7 @@ class DaskRunner:
 
     def map(self, fn, items, progress=None, cancel=None):
         from distributed.client import FutureCancelledError
+        from distributed.comm.core import CommClosedError
 
         expect = identity(it.model for it in items if isinstance(it, Chunk))
         self.check_workers(expect)
@@ -276,10 +277,13 @@ class DaskRunner:
         while todo:
             try:
                 self._collect(fn, items, todo, expect, out, progress, cancel)
-            except FutureCancelledError as exc:
+            except (FutureCancelledError, CommClosedError) as exc:
+                # the scheduler went away: its futures are cancelled, or a gather in flight
+                # sees the connection close first (a race between the two)
                 done = f"{len(items) - len(todo)} of {len(items)} chunks done"
-                if exc.reason != "scheduler-connection-lost":
-                    raise ClusterError(f"Dask cancelled {exc.key} ({exc.reason}); {done}") from exc
+                reason = getattr(exc, "reason", "scheduler-connection-lost")
+                if reason != "scheduler-connection-lost":
+                    raise ClusterError(f"Dask cancelled {exc.key} ({reason}); {done}") from exc
                 lost += 1
                 if lost > self.restarts:
                     raise ClusterError(f"lost the Dask scheduler {lost} times; {done}") from exc
