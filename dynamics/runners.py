@@ -44,6 +44,7 @@ __all__ = [
     "ClusterStatus",
     "cluster_status",
     "get_runner",
+    "describe",
     "run_chunk",
     "make_chunks",
     "merge",
@@ -385,6 +386,18 @@ def cluster_status(address: str, timeout: float = 5.0) -> ClusterStatus:
         return ClusterStatus("unreachable", 0, f"scheduler {address}: {exc}", address)
     finally:
         client.close()
+
+
+def describe(runner: ChunkRunner) -> dict:
+    """Where a runner computes, for results and logs: {name, address, workers, fallback}; fallback
+    is the reason a configured cluster was not used (:func:`get_runner` with fallback), or None."""
+    status = getattr(runner, "fallback", None)
+    return {
+        "name": {DaskRunner: "dask", ProcessPoolRunner: "process-pool"}.get(type(runner), "inline"),
+        "address": getattr(runner, "address", None),
+        "workers": int(getattr(runner, "workers", 0) or 0) or None,
+        "fallback": status.message if status is not None else None,
+    }
 
 
 def get_runner(

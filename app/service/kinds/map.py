@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import base64
 import math
-import os
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
@@ -66,12 +65,24 @@ class MapSummary:
 
 
 @dataclass
+class RunnerInfo:
+    """Where the map's chunks ran: a Dask cluster, or in the job's worker process."""
+
+    name: str
+    address: str | None
+    workers: int | None
+    fallback: str | None
+
+
+@dataclass
 class MapResult:
     """Map job result: the summary and the arrays (max_amplitude_deg, amplitude_difference_deg,
-    coexistence; shape (axles, len(y), len(x))) as a base64 compressed .npz archive."""
+    coexistence; shape (axles, len(y), len(x))) as a base64 compressed .npz archive, and where
+    the chunks ran."""
 
     summary: MapSummary
     npz_base64: str
+    runner: RunnerInfo | None = None
 
 
 class _AxisBase(BaseModel):
@@ -177,14 +188,16 @@ def check(req: Any) -> None:
 def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) -> dict:
     """Job function: validated request dict -> MapResult as a dict."""
     from dynamics.maps import MapAxis, run_map
-    from dynamics.runners import InlineRunner, get_runner
+    from dynamics.runners import describe, get_runner
 
     req = _ADAPTER.validate_python(request)
     check(req)
     model, ps, mu = resolve(req)
     ps = model.with_adhesion(ps, mu)
-    # in the job's worker process the C kernel's threads use the cores; Dask when configured
-    runner = get_runner(None) if os.environ.get("DASK_SCHEDULER_ADDRESS") else InlineRunner()
+    # Dask when DASK_SCHEDULER_ADDRESS names a healthy cluster; otherwise (none configured, or
+    # unreachable, without workers, other code) in the job's worker process, where the C
+    # kernel's threads use the cores: the result says which and why (failover policy)
+    runner = get_runner("inline", fallback=True)
     try:
         x, y = MapAxis(req.x.name, req.x.values()), MapAxis(req.y.name, req.y.values())
         rep = run_map(
@@ -200,7 +213,11 @@ def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) ->
         )
     finally:
         runner.close()
-    return {"summary": rep.summary(), "npz_base64": base64.b64encode(rep.to_npz()).decode()}
+    return {
+        "summary": rep.summary(),
+        "npz_base64": base64.b64encode(rep.to_npz()).decode(),
+        "runner": describe(runner),
+    }
 
 
 KIND = register_kind(
@@ -216,7 +233,9 @@ KIND = register_kind(
         description=(
             "A parameter map (e.g. caster × μ at a speed, or caster × speed) of the max kingpin "
             "amplitude (deg), the amplitude difference between excitations (deg) and coexisting "
-            "attractors, per axle. Chunks go to a Dask cluster when DASK_SCHEDULER_ADDRESS is set. "
+            "attractors, per axle. Chunks go to a Dask cluster when DASK_SCHEDULER_ADDRESS names "
+            "a healthy one, else they run in the job's worker process (the result's runner says "
+            "which). "
             f"Work cap: {MAX_MAP_CASES} cases. Result: a summary and a compressed .npz archive."
         ),
         cost=None,
@@ -272,6 +291,19 @@ def _document() -> None:
             "npz_base64": "Compressed .npz archive (max_amplitude_deg, amplitude_difference_deg, "
             "coexistence; shape (axles, len(y), len(x)); x, y), base64. "
             "Example: 'UEsDBBQAAAAIA...'.",
+            "runner": "Where the chunks ran (Dask cluster or the job's worker process) and, when "
+            "a configured cluster was not used, why. Example: {'name': 'dask', ...}.",
+        },
+    )
+    document(
+        RunnerInfo,
+        {
+            "name": "'dask' (the cluster at DASK_SCHEDULER_ADDRESS) or 'inline' (the job's worker "
+            "process). Example: 'dask'.",
+            "address": "Scheduler address, when Dask. Example: 'tcp://10.0.0.5:8786'.",
+            "workers": "Worker threads of the cluster when the map started (count). Example: 64.",
+            "fallback": "Why the configured cluster was not used (unreachable, no workers, other "
+            "code), or null. Example: 'scheduler tcp://10.0.0.5:8786: Timed out'.",
         },
     )
 

@@ -8,7 +8,7 @@ from pydantic import BaseModel, Field
 
 from .common import OUT
 
-__all__ = ["ExecutorInfo", "SyncInfo", "Health"]
+__all__ = ["ExecutorInfo", "SyncInfo", "ClusterInfo", "Health"]
 
 
 class ExecutorInfo(BaseModel):
@@ -50,6 +50,26 @@ class SyncInfo(BaseModel):
     )
 
 
+class ClusterInfo(BaseModel):
+    """The Dask cluster named by DASK_SCHEDULER_ADDRESS (map chunks go there when it is ok)."""
+
+    model_config = OUT
+    address: str = Field(
+        description="Scheduler address. Example: tcp://10.0.0.5:8786.",
+        examples=["tcp://10.0.0.5:8786"],
+    )
+    state: Literal["ok", "unreachable", "no-workers", "mismatch"] = Field(
+        description="ok; unreachable; no-workers; mismatch (a worker runs other code). While it "
+        "is not ok, jobs run in the local worker processes instead. Example: ok.",
+        examples=["ok"],
+    )
+    workers: int = Field(description="Connected Dask workers (count). Example: 4.", examples=[4])
+    message: str = Field(
+        description="The reason, for people. Example: 4 workers at tcp://10.0.0.5:8786.",
+        examples=["4 workers at tcp://10.0.0.5:8786"],
+    )
+
+
 class Health(BaseModel):
     """Liveness and readiness."""
 
@@ -65,3 +85,7 @@ class Health(BaseModel):
         description="Job kinds offered. Example: [sweep].", examples=[["sweep"]]
     )
     version: str = Field(description="Service version. Example: 0.1.0.", examples=["0.1.0"])
+    cluster: ClusterInfo | None = Field(
+        default=None,
+        description="The Dask cluster when DASK_SCHEDULER_ADDRESS is set, else null.",
+    )

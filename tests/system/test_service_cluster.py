@@ -1,0 +1,91 @@
+"""The service on a cluster: /healthz reports the Dask scheduler named by DASK_SCHEDULER_ADDRESS,
+map chunks go there when it is healthy, and when it is not the job runs in the local worker
+process instead (the documented failover) with the same numbers and the reason in its result."""
+
+from __future__ import annotations
+
+import base64
+import io
+import socket
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from app.service.app import create_app
+from app.service.executors import ThreadExecutor
+from app.service.routes import health
+from app.service.settings import Settings
+
+distributed = pytest.importorskip("distributed")
+
+BODY = {
+    "model": "dual_axle_9dof",
+    "x": {"name": "caster_deg", "lo": 1.5, "hi": 2.5, "step": 1.0},
+    "y": {"name": "mu", "lo": 0.6, "hi": 0.8, "step": 0.2},
+    "speeds_kmh": [65.0],
+    "excitations_deg": [2.0, 10.0],
+}
+
+
+def _map_job(c: TestClient) -> dict:
+    jid = c.post("/v1/maps", json=BODY).json()["id"]
+    for _ in range(1200):
+        st = c.get(f"/v1/jobs/{jid}").json()
+        if st["state"] in ("done", "failed", "cancelled"):
+            break
+        time.sleep(0.1)
+    assert st["state"] == "done", st
+    return c.get(f"/v1/jobs/{jid}/result").json()["result"]
+
+
+def _arrays(res: dict) -> dict:
+    with np.load(io.BytesIO(base64.b64decode(res["npz_base64"]))) as z:
+        return {k: z[k] for k in ("max_amplitude_deg", "amplitude_difference_deg", "coexistence")}
+
+
+@pytest.fixture(scope="module")
+def local_result(tmp_path_factory) -> dict:
+    d = tmp_path_factory.mktemp("local")
+    with TestClient(create_app(Settings(data_dir=d), executor=ThreadExecutor())) as c:
+        assert c.get("/healthz").json()["cluster"] is None  # none configured
+        return _map_job(c)
+
+
+def test_healthy_cluster_takes_the_chunks_with_the_same_numbers(
+    tmp_path: Path, monkeypatch, local_result
+):
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cluster:
+        monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", cluster.scheduler_address)
+        health._probe.clear()
+        with TestClient(create_app(Settings(data_dir=tmp_path), executor=ThreadExecutor())) as c:
+            info = c.get("/healthz").json()["cluster"]
+            res = _map_job(c)
+    assert info["state"] == "ok" and info["workers"] == 2, info
+    assert info["address"] == cluster.scheduler_address
+    assert res["runner"]["name"] == "dask" and res["runner"]["fallback"] is None, res["runner"]
+    assert local_result["runner"]["name"] == "inline"
+    for k, a in _arrays(local_result).items():
+        assert np.array_equal(a, _arrays(res)[k]), k
+
+
+def test_unreachable_scheduler_fails_over_to_the_local_pool(
+    tmp_path: Path, monkeypatch, local_result
+):
+    with socket.socket() as s:  # a loopback port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", address)
+    health._probe.clear()
+    with TestClient(create_app(Settings(data_dir=tmp_path), executor=ThreadExecutor())) as c:
+        info = c.get("/healthz").json()
+        res = _map_job(c)
+    assert info["status"] == "ok"  # the service itself is healthy: it fails over
+    assert info["cluster"]["state"] == "unreachable" and info["cluster"]["workers"] == 0
+    assert address in info["cluster"]["message"]
+    assert res["runner"]["name"] == "inline" and address in res["runner"]["fallback"]
+    for k, a in _arrays(local_result).items():
+        assert np.array_equal(a, _arrays(res)[k]), k
