@@ -10,23 +10,29 @@ anything (``shimmy serve`` prints ``shimmy: error: <reason>`` and exits 2):
   **read-only** for that (immutable when there is no write-ahead log to replay), so a damaged
   file is left exactly as it was (never reset, never "repaired", no -wal/-shm files created
   beside it): the message says so and what to do;
-* the schema can be created (``database or disk is full``, ``readonly database``, an
-  unreachable PostgreSQL server ... are reported with the URL, without the password).
+* the schema is created or migrated to the newest revision (:mod:`app.service.migrate`; a
+  database written by a newer shimmy is refused and left untouched); ``database or disk is
+  full``, ``readonly database``, an unreachable PostgreSQL server ... are reported with the URL,
+  without the password.
 """
 
 from __future__ import annotations
 
 import errno
+import logging
 import os
 import sqlite3
 from pathlib import Path
 
 import sqlalchemy as sa
 
+from .migrate import upgrade
 from .settings import ConfigError, Settings
 from .store import JobStore
 
 __all__ = ["check_store", "sqlite_path"]
+
+log = logging.getLogger("shimmy.service")
 
 SQLITE_HEADER = b"SQLite format 3\x00"
 
@@ -124,14 +130,20 @@ def _check_sqlite_file(db: Path) -> None:
 
 
 def check_store(settings: Settings, store: JobStore) -> None:
-    """Run the checks above and create the schema; raise :class:`ConfigError` on a problem."""
+    """Run the checks above and create or migrate the schema; raise :class:`ConfigError` on a
+    problem."""
     db = sqlite_path(store.url)
     if db is not None:
         _check_dir(db.parent, settings.min_free_bytes)
         _check_sqlite_file(db)
     try:
-        store.create_schema()
+        done = upgrade(store.engine)
     except sa.exc.SQLAlchemyError as exc:
         where = db if db is not None else sa.engine.make_url(store.url).render_as_string(True)
         msg = str(getattr(exc, "orig", None) or exc).splitlines()[0]
         raise ConfigError(f"cannot open the job store {where}: {msg}") from None
+    if done.changed:
+        was = "empty" if done.before is None else f"at revision {done.before}"
+        legacy = " (made before migrations existed)" if done.legacy else ""
+        level = logging.INFO if done.before is None else logging.WARNING
+        log.log(level, "job store schema migrated: it was %s%s, now %s", was, legacy, done.after)

@@ -12,6 +12,10 @@ Guarantees:
 
 One service instance per database: at start-up the instance marks every ``running`` job
 ``interrupted`` (their worker processes died with the previous instance).
+
+Each job has an ``owner`` (the name of the user who submitted it; None in single-user mode and
+for jobs made before users existed). The schema is made and upgraded by the Alembic migrations
+(:mod:`app.service.migrate`); a change of these tables needs a new revision there.
 """
 
 from __future__ import annotations
@@ -57,6 +61,7 @@ jobs = sa.Table(
     sa.Column("resubmitted_from", sa.String(32)),
     sa.Column("resubmitted_as", sa.String(32)),
     sa.Column("event_seq", sa.Integer, nullable=False, default=0),
+    sa.Column("owner", sa.String(64), index=True),
 )
 
 results = sa.Table(
@@ -123,6 +128,7 @@ class JobRecord:
     resubmitted_from: str | None
     resubmitted_as: str | None
     event_seq: int
+    owner: str | None = None
 
     @classmethod
     def from_row(cls, row: Any) -> JobRecord:
@@ -143,6 +149,7 @@ class JobRecord:
             resubmitted_from=m["resubmitted_from"],
             resubmitted_as=m["resubmitted_as"],
             event_seq=int(m["event_seq"]),
+            owner=m["owner"],
         )
 
 
@@ -187,7 +194,11 @@ class JobStore:
 
     # ------------------------------------------------------------------ lifecycle
     def create_schema(self) -> None:
-        metadata.create_all(self.engine)
+        """Make or upgrade the schema to the newest revision (:func:`app.service.migrate.upgrade`;
+        :class:`~app.service.migrate.SchemaTooNew` when the database is newer than the code)."""
+        from .migrate import upgrade
+
+        upgrade(self.engine)
 
     def dispose(self) -> None:
         self.engine.dispose()
@@ -237,7 +248,14 @@ class JobStore:
             return True
 
     # ------------------------------------------------------------------ writes
-    def create(self, kind: str, request: dict, resubmitted_from: str | None = None) -> JobRecord:
+    def create(
+        self,
+        kind: str,
+        request: dict,
+        resubmitted_from: str | None = None,
+        owner: str | None = None,
+    ) -> JobRecord:
+        """A queued job of ``owner`` (None: nobody's, single-user mode)."""
         job_id = uuid.uuid4().hex
         now = _now()
         with self._write, self.engine.begin() as conn:
@@ -253,6 +271,7 @@ class JobStore:
                     cancel_requested=False,
                     resubmitted_from=resubmitted_from,
                     event_seq=0,
+                    owner=owner,
                 )
             )
             self._event(conn, job_id, "state")
@@ -366,9 +385,17 @@ class JobStore:
         return [JobRecord.from_row(r) for r in rows]
 
     def list(
-        self, limit: int, offset: int, state: str | None = None, kind: str | None = None
+        self,
+        limit: int,
+        offset: int,
+        state: str | None = None,
+        kind: str | None = None,
+        owner: str | None = None,
     ) -> tuple[list[JobRecord], int]:
+        """One page of jobs, newest first, and the total; ``owner``: only that user's."""
         cond = []
+        if owner is not None:
+            cond.append(jobs.c.owner == owner)
         if state is not None:
             cond.append(jobs.c.state == state)
         if kind is not None:
@@ -384,14 +411,14 @@ class JobStore:
             ).all()
         return [JobRecord.from_row(r) for r in rows], int(total or 0)
 
-    def count_active(self) -> int:
+    def count_active(self, owner: str | None = None) -> int:
+        """Queued and running jobs (``owner``: only that user's)."""
+        cond = [jobs.c.state.in_(["queued", "running"])]
+        if owner is not None:
+            cond.append(jobs.c.owner == owner)
         with self.engine.connect() as conn:
             return int(
-                conn.execute(
-                    sa.select(sa.func.count())
-                    .select_from(jobs)
-                    .where(jobs.c.state.in_(["queued", "running"]))
-                ).scalar()
+                conn.execute(sa.select(sa.func.count()).select_from(jobs).where(*cond)).scalar()
                 or 0
             )
 
