@@ -32,7 +32,14 @@ stopped) and is refused with 503 + Retry-After when ``sync_slots`` computations 
 + Retry-After; a job running longer than ``job_timeout_s`` is stopped and fails (JobTimeout);
 each simulated case has a wall-time cap of ``case_max_seconds``; a job store error answers 503
 with its reason (never a bare 500). Start-up problems of the job store (read-only or full data
-directory, damaged SQLite file) stop ``create_app`` with a :class:`ConfigError`.
+directory, damaged SQLite file, a schema newer than the code) stop ``create_app`` with a
+:class:`ConfigError`; an older schema is migrated (:mod:`app.service.migrate`).
+
+Access (:mod:`app.service.auth`): the job routes and the job kinds' POST routes need an API key
+(``Authorization: Bearer KEY``) once users exist; jobs belong to their submitter, another user's
+job answers 404, admins see every job. ``/v1/models``, ``/healthz``, the form and the docs are
+public. A key's submissions are rate limited and a user's queued + running jobs bounded (429 +
+Retry-After). CORS is closed unless ``cors_origins`` lists origins.
 """
 
 from __future__ import annotations
@@ -42,8 +49,10 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 from fastapi.concurrency import run_in_threadpool
+from fastapi.middleware.cors import CORSMiddleware
 
 from . import kinds as builtin_kinds
+from .auth import Authenticator
 from .deps import Service
 from .executors import Executor, LocalProcessExecutor
 from .handlers import FieldProblem, install_exception_handlers
@@ -52,10 +61,12 @@ from .limits import BodyLimit, SyncRunner
 from .manager import JobManager
 from .openapi import TAGS, TITLE, description, install_openapi
 from .preflight import check_store
+from .quotas import SubmissionRate
 from .routes import health, jobs, models
 from .routes import kinds as kind_routes
 from .settings import Settings
 from .store import JobStore
+from .users import Users
 
 __all__ = ["create_app", "FieldProblem"]
 
@@ -82,14 +93,31 @@ def _include_web(app: FastAPI) -> None:
     app.include_router(router, include_in_schema=False)
 
 
+def _cors(app: FastAPI, origins: tuple[str, ...]) -> None:
+    """CORS for ``origins`` (none: no CORS headers at all, browsers keep other origins out)."""
+    if origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=list(origins),
+            allow_methods=["GET", "POST", "DELETE"],
+            allow_headers=["Authorization", "Content-Type", "Prefer", "Last-Event-ID"],
+            expose_headers=["Location", "Retry-After", "WWW-Authenticate"],
+            allow_credentials=False,
+            max_age=600,
+        )
+
+
 def create_app(
     settings: Settings | None = None,
     executor: Executor | None = None,
     kinds: KindRegistry | None = None,
+    open_without_users: bool = True,
 ) -> FastAPI:
     """Build the service. settings: default from the environment. executor: where jobs run
     (default a :class:`LocalProcessExecutor` with ``settings.workers`` processes). kinds: job
-    kind registry (default the built-in kinds that are available)."""
+    kind registry (default the built-in kinds that are available). open_without_users: with no
+    users, serve the local user without keys (``shimmy serve`` passes False for a non-loopback
+    bind without ``--allow-unauthenticated``; such an app answers 401 until a user exists)."""
     settings = settings or Settings.from_env()
     registry = (kinds if kinds is not None else builtin_kinds.load()).copy()
     store = JobStore(settings.effective_database_url)
@@ -104,12 +132,19 @@ def create_app(
     service = Service(
         settings=settings,
         manager=JobManager(
-            store, executor, registry, settings.max_pending_jobs, run_options=run_options
+            store,
+            executor,
+            registry,
+            settings.max_pending_jobs,
+            run_options=run_options,
+            max_user_jobs=settings.max_user_jobs,
         ),
         kinds=registry,
         sync=SyncRunner(settings.sync_slots, settings.sync_queue, settings.sync_timeout_s),
         sync_limits=sync_limits,
         run_options=run_options,
+        auth=Authenticator(Users(store.engine), open_without_users),
+        rate=SubmissionRate(settings.rate_limit_per_min, settings.rate_limit_burst),
     )
     app = FastAPI(
         title=TITLE,
@@ -122,6 +157,7 @@ def create_app(
     )
     app.state.service = service
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    _cors(app, settings.cors_origins)
     install_exception_handlers(app)
     app.include_router(models.router)
     app.include_router(jobs.registry_router(registry))

@@ -3,6 +3,13 @@
 :func:`app.service.app.create_app` builds them once and stores them in a :class:`Service`
 (``app.state.service``); the handlers ask for them with ``Depends`` (the ``...Dep`` aliases),
 so routers are plain module-level :class:`fastapi.APIRouter` objects without closures.
+
+Who is asking: :func:`current_user` (``UserDep``) checks the API key (``Authorization: Bearer``,
+declared as the OpenAPI security scheme ``ApiKey``); every job router and the job kinds' router
+depend on it, so a route added to them is protected too. :func:`existing_job` (``JobDep``)
+answers 404 for a job the caller may not see, exactly as for one that does not exist;
+:func:`submitter` (``SubmitterDep``) is the caller of a submission, charged to their key's rate
+limit.
 """
 
 from __future__ import annotations
@@ -11,10 +18,13 @@ from dataclasses import dataclass
 from typing import Annotated, Any
 
 from fastapi import Depends, Path, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
+from .auth import Authenticator, User
 from .jobs import KindRegistry
 from .limits import SyncRunner
-from .manager import JobManager
+from .manager import JobManager, NotFound
+from .quotas import SubmissionRate
 from .settings import Settings
 from .store import JobRecord, JobStore
 
@@ -27,6 +37,9 @@ __all__ = [
     "get_kinds",
     "get_sync",
     "existing_job",
+    "current_user",
+    "submitter",
+    "bearer",
     "JOB_ID_PATTERN",
     "JobIdPath",
     "ServiceDep",
@@ -36,6 +49,8 @@ __all__ = [
     "KindsDep",
     "SyncDep",
     "JobDep",
+    "UserDep",
+    "SubmitterDep",
 ]
 
 
@@ -45,6 +60,7 @@ class Service:
 
     sync_limits: kind -> largest cost answered synchronously (settings over kind defaults).
     run_options: keyword options bound into every job function (the per-case wall-time cap).
+    auth: checks API keys; rate: the per-key submission rate limit.
     """
 
     settings: Settings
@@ -53,6 +69,8 @@ class Service:
     sync: SyncRunner
     sync_limits: dict[str, int]
     run_options: dict[str, Any]
+    auth: Authenticator
+    rate: SubmissionRate
 
     @property
     def store(self) -> JobStore:
@@ -106,9 +124,46 @@ JobIdPath = Annotated[
 ]
 
 
-def existing_job(job_id: JobIdPath, manager: ManagerDep) -> JobRecord:
-    """The job of the path (404 :class:`~app.service.manager.NotFound` if there is none)."""
-    return manager.get(job_id)
+bearer = HTTPBearer(
+    scheme_name="ApiKey",
+    bearerFormat="shimmy_<id>_<secret>",
+    description=(
+        "API key of a user (`shimmy users add NAME [--admin]` prints it once): "
+        "`Authorization: Bearer KEY`. A server without users (single-user mode, loopback "
+        "only unless started with --allow-unauthenticated) accepts requests without one."
+    ),
+    auto_error=False,
+)
+BearerDep = Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]
+
+
+def current_user(service: ServiceDep, creds: BearerDep) -> User:
+    """The caller (401 :class:`~app.service.auth.Unauthorized` without a valid key where one
+    is needed). A plain function: FastAPI runs it in a thread (store reads, scrypt)."""
+    return service.auth.authenticate(creds.credentials if creds is not None else None)
+
+
+UserDep = Annotated[User, Depends(current_user)]
+
+
+def existing_job(job_id: JobIdPath, manager: ManagerDep, user: UserDep) -> JobRecord:
+    """The job of the path (404 :class:`~app.service.manager.NotFound` if there is none, or if
+    it belongs to another user and the caller is no admin: the same answer, so a job's
+    existence is not revealed)."""
+    rec = manager.get(job_id)
+    if not user.sees(rec.owner):
+        raise NotFound(f"job {job_id} not found")
+    return rec
 
 
 JobDep = Annotated[JobRecord, Depends(existing_job)]
+
+
+def submitter(user: UserDep, service: ServiceDep) -> User:
+    """The caller of a submission, after taking one from their key's rate limit (429
+    :class:`~app.service.quotas.RateLimited` when it is exhausted)."""
+    service.rate.take(user.bucket)
+    return user
+
+
+SubmitterDep = Annotated[User, Depends(submitter)]

@@ -3,8 +3,11 @@ bare 500.
 
 * 422: pydantic's validation errors (cleaned: each names its field) and :class:`FieldProblem`
   (the service's own semantic checks);
+* 401 + ``WWW-Authenticate`` :class:`Unauthorized` (no, a wrong or a revoked key);
 * 404 :class:`NotFound`, 409 :class:`Conflict`, 503 + Retry-After :class:`Busy` (job queue
   full) and :class:`SyncBusy` (synchronous slots full), 504 :class:`SyncTimeout`;
+* 429 + Retry-After :class:`RateLimited` (a key's submission rate) and its subclass
+  ``TooManyJobs`` (a user's queued and running jobs);
 * 503 + Retry-After for a job store error (with its first line as the reason);
 * Starlette's HTTP errors as JSON, 405 with ``Allow`` listing every method of the path.
 """
@@ -23,8 +26,10 @@ from starlette.routing import compile_path
 
 from dynamics import ParameterError, list_models
 
+from .auth import Unauthorized
 from .limits import SyncBusy, SyncTimeout
 from .manager import Busy, Conflict, NotFound
+from .quotas import RateLimited
 
 __all__ = ["FieldProblem", "param_problem", "install_exception_handlers"]
 
@@ -98,6 +103,18 @@ async def _problem(request: Request, exc: FieldProblem) -> JSONResponse:
     return JSONResponse(status_code=422, content={"detail": [_entry(exc.loc, exc.msg, exc.type)]})
 
 
+async def _unauthorized(request: Request, exc: Unauthorized) -> JSONResponse:
+    return JSONResponse(
+        status_code=401,
+        content={"detail": exc.reason},
+        headers={"WWW-Authenticate": exc.challenge},
+    )
+
+
+async def _rate_limited(request: Request, exc: RateLimited) -> JSONResponse:
+    return _detail(429, str(exc), retry_after=exc.retry_after)
+
+
 async def _not_found(request: Request, exc: NotFound) -> JSONResponse:
     return _detail(404, str(exc))
 
@@ -136,6 +153,8 @@ async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
 HANDLERS = {
     RequestValidationError: _validation,
     FieldProblem: _problem,
+    Unauthorized: _unauthorized,
+    RateLimited: _rate_limited,
     NotFound: _not_found,
     Conflict: _conflict,
     Busy: _busy,

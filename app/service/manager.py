@@ -11,6 +11,7 @@ from typing import Any
 from .executors import Executor, Task
 from .jobs import TERMINAL_STATES, KindRegistry
 from .limits import bind_options
+from .quotas import TooManyJobs
 from .store import AlreadyResubmitted, JobRecord, JobStore, NonFiniteResult
 
 __all__ = ["JobManager", "Notifier", "Busy", "Conflict", "NotFound"]
@@ -71,6 +72,8 @@ class JobManager:
 
     run_options: keyword-only options bound to each kind's job function where the kind declares
     them in ``JobKind.run_options`` (``case_max_seconds``: the simulator's per-case time cap).
+    max_user_jobs: queued + running jobs one owner may have (0: no limit; jobs without an owner,
+    single-user mode, only count towards ``max_pending``).
     """
 
     def __init__(
@@ -81,8 +84,10 @@ class JobManager:
         max_pending: int = 200,
         notifier: Notifier | None = None,
         run_options: dict[str, Any] | None = None,
+        max_user_jobs: int = 0,
     ) -> None:
         self.store = store
+        self.max_user_jobs = max_user_jobs
         self.run_options = dict(run_options or {})
         self.executor = executor
         self.kinds = kinds
@@ -130,12 +135,27 @@ class JobManager:
         self.executor.submit(Task(rec.id, rec.kind, fn, rec.request))
 
     def submit(
-        self, kind_name: str, request: dict, resubmitted_from: str | None = None
+        self,
+        kind_name: str,
+        request: dict,
+        resubmitted_from: str | None = None,
+        owner: str | None = None,
     ) -> JobRecord:
+        """Queue a job of ``owner``; :class:`Busy` when the server's queue is full,
+        :class:`~app.service.quotas.TooManyJobs` when the owner's is."""
         with self._submit_lock:
             if self.store.count_active() >= self.max_pending:
                 raise Busy(f"{self.max_pending} jobs are queued or running; try again later")
-            rec = self.store.create(kind_name, request, resubmitted_from=resubmitted_from)
+            limit = self.max_user_jobs
+            if owner is not None and limit > 0 and self.store.count_active(owner) >= limit:
+                raise TooManyJobs(
+                    f"user {owner!r} has {limit} jobs queued or running, the most allowed "
+                    "(SHIMMY_MAX_USER_JOBS); wait for one to finish or cancel one",
+                    30,
+                )
+            rec = self.store.create(
+                kind_name, request, resubmitted_from=resubmitted_from, owner=owner
+            )
         self._dispatch(rec)
         return rec
 
@@ -155,7 +175,7 @@ class JobManager:
         return self.get(job_id)
 
     def resubmit(self, job_id: str) -> tuple[JobRecord, bool]:
-        """New job with the same kind and request; (job, created). Idempotent."""
+        """New job with the same kind, request and owner; (job, created). Idempotent."""
         rec = self.get(job_id)
         if rec.resubmitted_as is not None:
             return self.get(rec.resubmitted_as), False
@@ -167,7 +187,8 @@ class JobManager:
         if rec.kind not in self.kinds:
             raise Conflict(f"job kind {rec.kind!r} is not available in this server")
         try:
-            return self.submit(rec.kind, rec.request, resubmitted_from=job_id), True
+            new = self.submit(rec.kind, rec.request, resubmitted_from=job_id, owner=rec.owner)
+            return new, True
         except AlreadyResubmitted:
             return self.get(self.get(job_id).resubmitted_as or ""), False
 

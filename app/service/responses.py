@@ -20,10 +20,12 @@ __all__ = [
     "JOB_RESUBMIT",
     "job_url",
     "E400",
+    "E401",
     "E404",
     "E409",
     "E413",
     "E422",
+    "E429",
     "E503",
     "E503_JOBS",
     "E504",
@@ -49,7 +51,23 @@ def job_url(path: str, job_id: str) -> str:
 
 _BODY_LIMIT = Settings.__dataclass_fields__["max_body_bytes"].default
 
-E404: dict[str, Any] = {"model": ErrorResponse, "description": "No such job or model."}
+E401: dict[str, Any] = {
+    "model": ErrorResponse,
+    "headers": {
+        "WWW-Authenticate": {
+            "description": 'The scheme to use. Example: Bearer realm="shimmy".',
+            "schema": {"type": "string"},
+        }
+    },
+    "description": (
+        "No API key, or one that is malformed, unknown, wrong or revoked: send "
+        "`Authorization: Bearer KEY` (keys: `shimmy users add NAME`)."
+    ),
+}
+E404: dict[str, Any] = {
+    "model": ErrorResponse,
+    "description": "No such job or model (another user's job answers the same).",
+}
 E409: dict[str, Any] = {
     "model": ErrorResponse,
     "description": "The job is not in a state that allows this.",
@@ -78,6 +96,14 @@ E503_JOBS: dict[str, Any] = {
     "description": (
         "Too many jobs queued or running (max_pending_jobs), or the job store unavailable; retry "
         "after Retry-After s."
+    ),
+}
+E429: dict[str, Any] = {
+    "model": ErrorResponse,
+    "headers": RETRY_AFTER,
+    "description": (
+        "Too many submissions with this API key (rate_limit_per_min, rate_limit_burst), or the "
+        "user already has max_user_jobs jobs queued or running; retry after Retry-After s."
     ),
 }
 E504: dict[str, Any] = {
@@ -135,6 +161,7 @@ def job_status(rec: JobRecord) -> JobStatus:
         error=err,
         resubmitted_from=rec.resubmitted_from,
         resubmitted_as=rec.resubmitted_as,
+        owner=rec.owner,
         links=job_links(rec.id),
     )
 

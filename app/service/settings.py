@@ -60,6 +60,29 @@ def _sync_limits(env: str, text: str) -> dict[str, int]:
     return out
 
 
+def _flag(env: str, text: str) -> bool:
+    """``1/true/yes/on`` or ``0/false/no/off`` (any case)."""
+    t = text.strip().lower()
+    if t in ("1", "true", "yes", "on"):
+        return True
+    if t in ("0", "false", "no", "off", ""):
+        return False
+    raise ConfigError(f"{env} must be 1 or 0 (true/false, yes/no), got {text!r}")
+
+
+def _origins(env: str, text: str) -> tuple[str, ...]:
+    """``https://a.example,http://localhost:3000`` (or ``*``) -> the tuple of origins."""
+    out = tuple(o.strip().rstrip("/") for o in text.split(",") if o.strip())
+    for o in out:
+        scheme, sep, host = o.partition("://")
+        if o != "*" and not (scheme in ("http", "https") and sep and host and "/" not in host):
+            raise ConfigError(
+                f"{env}: each origin is scheme://host[:port] (or *), got {o!r}; "
+                "e.g. https://tools.example.org"
+            )
+    return out
+
+
 def _text_or_none(env: str, text: str) -> str | None:  # noqa: ARG001
     return text or None
 
@@ -177,6 +200,63 @@ class Settings:
         1024 * 1024,
         "free space (bytes) the data directory must have at start-up",
         _number(int),
+    )
+    allow_unauthenticated: bool = setting(
+        "SHIMMY_ALLOW_UNAUTHENTICATED",
+        False,
+        "with no users defined, serve without API keys even on a non-loopback address (as "
+        "`shimmy serve --allow-unauthenticated`); without it such a server refuses to start",
+        _flag,
+        shown="0",
+    )
+    max_user_jobs: int = setting(
+        "SHIMMY_MAX_USER_JOBS",
+        50,
+        "queued + running jobs one user may have (0: no limit); beyond, submissions answer 429 "
+        "with Retry-After",
+        _number(int),
+    )
+    rate_limit_per_min: float = setting(
+        "SHIMMY_RATE_LIMIT_PER_MIN",
+        120.0,
+        "submissions (POSTs that compute or queue work) per minute and API key, on average "
+        "(0: no limit); beyond, 429 with Retry-After",
+        _number(float),
+    )
+    rate_limit_burst: int = setting(
+        "SHIMMY_RATE_LIMIT_BURST",
+        30,
+        "submissions one API key may make at once before the per-minute rate applies",
+        _number(int),
+    )
+    cors_origins: tuple[str, ...] = setting(
+        "SHIMMY_CORS_ORIGINS",
+        (),
+        "comma-separated origins (`https://host[:port]`, or `*`) whose pages may call the API "
+        "from a browser; empty: CORS closed (only the service's own form)",
+        _origins,
+        shown="(none)",
+    )
+    limit_concurrency: int = setting(
+        "SHIMMY_LIMIT_CONCURRENCY",
+        100,
+        "connections + requests in progress beyond which uvicorn answers 503 at once (0: no "
+        "limit; every open event stream counts)",
+        _number(int),
+    )
+    timeout_keep_alive_s: float = setting(
+        "SHIMMY_TIMEOUT_KEEP_ALIVE_S",
+        5.0,
+        "seconds an idle keep-alive connection stays open",
+        _number(float),
+    )
+    header_timeout_s: float = setting(
+        "SHIMMY_HEADER_TIMEOUT_S",
+        10.0,
+        "seconds a client has to send a whole request (headers and body) from its first byte, "
+        "or from connecting; past it the connection is answered 408 and closed (slowloris; 0: "
+        "no limit)",
+        _number(float),
     )
 
     def __post_init__(self) -> None:

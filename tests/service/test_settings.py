@@ -35,12 +35,21 @@ def test_every_documented_variable_is_read():
     assert len(rows) == len(set(rows)) >= 12
     base = Settings.from_env({})
     assert base == Settings()  # an empty environment gives the declared defaults
+    special = {  # variables that are no numbers: a value and how it reads back
+        "SHIMMY_DATA_DIR": ("/srv/shimmy", "/srv/shimmy"),
+        "DATABASE_URL": ("sqlite:///x.db", "sqlite:///x.db"),
+        "SHIMMY_SYNC_LIMITS": ("sweep=3", "{'sweep': 3}"),
+        "SHIMMY_ALLOW_UNAUTHENTICATED": ("yes", "True"),
+        "SHIMMY_CORS_ORIGINS": (
+            "https://a.example, http://b:8080/",
+            "('https://a.example', 'http://b:8080')",
+        ),
+    }
     for var, name in rows:
-        value = {"SHIMMY_DATA_DIR": "/srv/shimmy", "DATABASE_URL": "sqlite:///x.db"}.get(var)
-        value = value or ("sweep=3" if var == "SHIMMY_SYNC_LIMITS" else "7")
+        value, shown = special.get(var, ("7", None))
         got = getattr(Settings.from_env({var: value}), name)
         assert got != getattr(base, name), var
-        assert str(got) in (value, "7.0", "{'sweep': 3}"), (var, got)
+        assert str(got) in (shown, value, "7.0"), (var, got)
         assert var in settings_module.__doc__
 
 

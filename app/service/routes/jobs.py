@@ -5,24 +5,30 @@ whose schema depends on the kind registry (the ``kind`` filter of ``GET /v1/jobs
 union of ``GET /v1/jobs/{id}/result``); their handlers, like all others, get the shared objects
 through ``Depends``. (No ``from __future__ import annotations`` here: the generated signature
 refers to a type built at run time.)
+
+Both routers depend on :func:`~app.service.deps.current_user` (401 without a valid key where
+one is needed), and every ``{job_id}`` route takes its job from ``JobDep`` (404 for another
+user's job); ``GET /v1/jobs`` lists the caller's own jobs (an admin's: everybody's).
 """
 
 import asyncio
 from collections.abc import AsyncIterable
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Header, Query
+from fastapi import APIRouter, Depends, Header, Query
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
-from ..deps import JobDep, KindsDep, ManagerDep, StoreDep
+from ..deps import JobDep, KindsDep, ManagerDep, StoreDep, SubmitterDep, UserDep, current_user
 from ..jobs import JOB_STATES, TERMINAL_STATES, KindRegistry
 from ..manager import Conflict
 from ..responses import (
+    E401,
     E404,
     E409,
     E422,
+    E429,
     E503_JOBS,
     JOB,
     JOB_EVENTS,
@@ -39,7 +45,10 @@ from ..store import JobStore
 
 __all__ = ["router", "registry_router"]
 
-router = APIRouter(prefix=V1, tags=["jobs"])
+#: What every job route has: a caller (401 without a valid key where one is needed).
+PROTECTED: dict[str, Any] = {"dependencies": [Depends(current_user)], "responses": {401: E401}}
+
+router = APIRouter(prefix=V1, tags=["jobs"], **PROTECTED)
 
 Limit = Annotated[
     int,
@@ -75,10 +84,15 @@ After = Annotated[
 
 
 def job_page(
-    store: JobStore, limit: int, offset: int, state: str | None, kind: str | None
+    store: JobStore,
+    limit: int,
+    offset: int,
+    state: str | None,
+    kind: str | None,
+    owner: str | None = None,
 ) -> JobPage:
-    """One page of jobs, newest first, filtered by state and kind."""
-    recs, total = store.list(limit, offset, state, kind)
+    """One page of jobs, newest first, filtered by state, kind and owner (None: all)."""
+    recs, total = store.list(limit, offset, state, kind, owner)
     nxt = offset + len(recs) if offset + len(recs) < total else None
     return JobPage(
         items=[job_status(r) for r in recs],
@@ -184,13 +198,20 @@ def cancel_job(job: JobDep, manager: ManagerDep) -> JobStatus:
     name="resubmit_job",
     status_code=202,
     response_model=JobStatus,
-    responses={202: {"headers": LOCATION}, 404: E404, 409: E409, 422: E422, 503: E503_JOBS},
+    responses={
+        202: {"headers": LOCATION},
+        404: E404,
+        409: E409,
+        422: E422,
+        429: E429,
+        503: E503_JOBS,
+    },
     summary="Run an interrupted (or failed/cancelled) job again",
 )
-def resubmit_job(job: JobDep, manager: ManagerDep) -> JSONResponse:
-    """Queues a new job with the same kind and request and links the two
+def resubmit_job(job: JobDep, manager: ManagerDep, _caller: SubmitterDep) -> JSONResponse:
+    """Queues a new job with the same kind, request and owner and links the two
     (resubmitted_from / resubmitted_as). Idempotent: a job already resubmitted answers with
-    the job that re-runs it."""
+    the job that re-runs it. Counts as a submission of the caller's key (rate limit)."""
     rec, _created = manager.resubmit(job.id)
     return accepted(rec)
 
@@ -198,7 +219,7 @@ def resubmit_job(job: JobDep, manager: ManagerDep) -> JSONResponse:
 def registry_router(kinds: KindRegistry) -> APIRouter:
     """``GET /v1/jobs`` (kind filter: the registered kinds) and ``GET /v1/jobs/{id}/result``
     (response: the union of the kinds' results)."""
-    r = APIRouter(prefix=V1, tags=["jobs"])
+    r = APIRouter(prefix=V1, tags=["jobs"], **PROTECTED)
     KindFilter = Annotated[
         Literal[tuple(kinds.names())] | None,  # type: ignore[valid-type]
         Query(description="Only jobs of this kind. Example: sweep.", examples=["sweep"]),
@@ -206,13 +227,15 @@ def registry_router(kinds: KindRegistry) -> APIRouter:
 
     def list_jobs(
         store: StoreDep,
+        user: UserDep,
         limit: Limit = 20,
         offset: Offset = 0,
         state: StateFilter = None,
         kind: KindFilter = None,
     ) -> JobPage:
-        """Jobs of every state; filter by state and kind; page with limit and offset."""
-        return job_page(store, limit, offset, state, kind)
+        """The caller's jobs (an admin's: everybody's) of every state; filter by state and
+        kind; page with limit and offset."""
+        return job_page(store, limit, offset, state, kind, None if user.admin else user.name)
 
     r.add_api_route(
         JOBS,

@@ -7,24 +7,40 @@ always a job. Each generated endpoint only declares its body type (the kind's re
 and hands over to :func:`sync_or_job` / :func:`submit_job`, which get the shared objects
 through ``Depends``. (No ``from __future__ import annotations`` here: the endpoint signatures
 refer to the kinds' request types.)
+
+Every route of :func:`kind_router` depends on :func:`~app.service.deps.submitter`: a valid key
+where one is needed (401) and one submission off that key's rate limit (429); a queued job
+belongs to the caller.
 """
 
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, Body, Header
+from fastapi import APIRouter, Body, Depends, Header
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 
 from dynamics import ParameterError, ShimmyError
 from dynamics.errors import Cancelled
 
-from ..deps import ManagerDep, Service, ServiceDep
+from ..auth import User
+from ..deps import ManagerDep, Service, ServiceDep, SubmitterDep, submitter
 from ..handlers import FieldProblem, param_problem
 from ..jobs import JobKind, KindRegistry
 from ..limits import bind_options
 from ..manager import JobManager
-from ..responses import E400, E413, E422, E503, E503_JOBS, E504, LOCATION, accepted
+from ..responses import (
+    E400,
+    E401,
+    E413,
+    E422,
+    E429,
+    E503,
+    E503_JOBS,
+    E504,
+    LOCATION,
+    accepted,
+)
 from ..schemas import JobStatus, dump_request
 from ..store import NonFiniteResult, encode_json
 
@@ -70,9 +86,11 @@ def compute(run: Any, request: dict, fields: set[str], cancel_check: Any) -> Any
         raise _computation_failed(exc) from None
 
 
-async def sync_or_job(kind: JobKind, body: Any, prefer: str | None, service: Service) -> Any:
+async def sync_or_job(
+    kind: JobKind, body: Any, prefer: str | None, service: Service, user: User
+) -> Any:
     """200 with the result when the request costs at most the kind's sync/async line (and no
-    ``respond-async`` is preferred), else 202 with the queued job."""
+    ``respond-async`` is preferred), else 202 with the queued job of ``user``."""
     request = checked(kind, body)
     wants_async = prefer is not None and "respond-async" in prefer.lower()
     limit = service.sync_limits[kind.name]
@@ -80,12 +98,13 @@ async def sync_or_job(kind: JobKind, body: Any, prefer: str | None, service: Ser
         run = bind_options(kind.run, kind.run_options, service.run_options)
         fields = set(type(body).model_fields)
         return await service.sync.run(lambda cancel: compute(run, request, fields, cancel))
-    return accepted(await run_in_threadpool(service.manager.submit, kind.name, request))
+    job = await run_in_threadpool(service.manager.submit, kind.name, request, owner=user.name)
+    return accepted(job)
 
 
-def submit_job(kind: JobKind, body: Any, manager: JobManager) -> JSONResponse:
-    """202 with the queued job."""
-    return accepted(manager.submit(kind.name, checked(kind, body)))
+def submit_job(kind: JobKind, body: Any, manager: JobManager, user: User) -> JSONResponse:
+    """202 with the queued job of ``user``."""
+    return accepted(manager.submit(kind.name, checked(kind, body), owner=user.name))
 
 
 def _body(kind: JobKind) -> Any:
@@ -111,8 +130,8 @@ def _add_route(router: APIRouter, kind: JobKind, endpoint: Any, how: str, **kw: 
 def _always_job_route(router: APIRouter, kind: JobKind) -> None:
     KindBody = _body(kind)
 
-    def submit(body: KindBody, manager: ManagerDep) -> JSONResponse:
-        return submit_job(kind, body, manager)
+    def submit(body: KindBody, manager: ManagerDep, user: SubmitterDep) -> JSONResponse:
+        return submit_job(kind, body, manager, user)
 
     _add_route(
         router,
@@ -126,6 +145,7 @@ def _always_job_route(router: APIRouter, kind: JobKind) -> None:
             400: E400,
             413: E413,
             422: E422,
+            429: E429,
             503: E503_JOBS,
         },
     )
@@ -134,8 +154,10 @@ def _always_job_route(router: APIRouter, kind: JobKind) -> None:
 def _sync_or_job_route(router: APIRouter, kind: JobKind, limit: int) -> None:
     KindBody = _body(kind)
 
-    async def submit(body: KindBody, service: ServiceDep, prefer: Prefer = None) -> Any:
-        return await sync_or_job(kind, body, prefer, service)
+    async def submit(
+        body: KindBody, service: ServiceDep, user: SubmitterDep, prefer: Prefer = None
+    ) -> Any:
+        return await sync_or_job(kind, body, prefer, service, user)
 
     _add_route(
         router,
@@ -160,6 +182,7 @@ def _sync_or_job_route(router: APIRouter, kind: JobKind, limit: int) -> None:
             400: E400,
             413: E413,
             422: E422,
+            429: E429,
             503: E503,
             504: E504,
         },
@@ -168,7 +191,7 @@ def _sync_or_job_route(router: APIRouter, kind: JobKind, limit: int) -> None:
 
 def kind_router(kinds: KindRegistry, sync_limits: dict[str, int]) -> APIRouter:
     """One POST route per kind; ``sync_limits`` (kind -> line) goes into the route docs."""
-    router = APIRouter()
+    router = APIRouter(dependencies=[Depends(submitter)], responses={401: E401})
     for kind in kinds:
         if kind.always_job:
             _always_job_route(router, kind)

@@ -121,6 +121,13 @@ class JobStatus(BaseModel):
         description=f"Id of the job that re-runs this one, or null. Example: {_ID_EX}.",
         examples=[None],
     )
+    owner: str | None = Field(
+        description=(
+            "Name of the user who submitted it; null in single-user mode and for jobs made "
+            "before users existed. Example: alice."
+        ),
+        examples=["alice"],
+    )
     links: JobLinks = Field(description="Related URLs. Example: {self: /v1/jobs/{id}, ...}.")
 
 
