@@ -176,6 +176,8 @@ PLUGINS = (
     "app.commands.serve",
     "app.commands.trajectory",
     "app.commands.map",
+    "app.commands.users",
+    "app.commands.db",
 )
 
 

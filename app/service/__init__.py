@@ -11,7 +11,9 @@ the handlers share, through ``Depends``), :mod:`.handlers` (exception handlers),
 document), :mod:`.schemas` (pydantic models), :mod:`.field_docs` (descriptions and units of the
 result dataclasses), :mod:`.settings`, and the job machinery (:mod:`.jobs`, :mod:`.kinds`,
 :mod:`.manager`, :mod:`.executors`, :mod:`.worker`, :mod:`.store`, :mod:`.limits`,
-:mod:`.preflight`). The names below are imported on first use, so that
+:mod:`.preflight`), access and limits (:mod:`.auth`, :mod:`.users`, :mod:`.quotas`,
+:mod:`.edge`) and the schema's life (:mod:`.migrate` with ``migrations/``, :mod:`.backup`).
+The names below are imported on first use, so that
 ``python -m app.service.settings`` does not load the app.
 """
 

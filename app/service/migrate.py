@@ -17,6 +17,7 @@ code expects at head (tests compare it with the migrated database).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -66,6 +67,8 @@ _LEGACY_COLUMNS = {
     "shimmy_job_results": {"job_id", "result", "created_at"},
     "shimmy_job_events": {"job_id", "seq", "type", "state", "progress", "message", "at"},
 }
+# Alembic narrates every step at INFO; upgrade() logs one line of its own instead.
+logging.getLogger("alembic").setLevel(logging.WARNING)
 _PG_LOCK_ID = 0x5348494D4D59  # "SHIMMY": one migrator at a time per PostgreSQL database
 
 

@@ -1,5 +1,6 @@
 """A live ``shimmy serve`` subprocess for system tests and the load benchmark: free port, own data
-dir, start / stop / kill -9, and the pids of its worker processes."""
+dir, start / stop / kill -9, the pids of its worker processes, and ``shimmy`` commands (users,
+db) on the same job store."""
 
 from __future__ import annotations
 
@@ -72,16 +73,41 @@ class LiveServer:
     def url(self) -> str:
         return f"http://127.0.0.1:{self.port}"
 
-    def start(self, timeout: float = 60.0) -> LiveServer:
-        self.port = free_port()
-        env = {
+    def _env(self) -> dict[str, str]:
+        return {
             **os.environ,
             "SHIMMY_DATA_DIR": str(self.data_dir),
             "SHIMMY_THREADS": "1",
             **self.env,
         }
+
+    @staticmethod
+    def _cmd() -> list[str]:
         exe = Path(sys.executable).with_name("shimmy")
-        cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "app.cli"]
+        return [str(exe)] if exe.exists() else [sys.executable, "-m", "app.cli"]
+
+    def shimmy(self, *args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+        """``shimmy ARGS`` on this server's job store (its environment); output captured."""
+        Path(self.data_dir).mkdir(parents=True, exist_ok=True)
+        return subprocess.run(
+            [*self._cmd(), *args],
+            env=self._env(),
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
+
+    def add_user(self, name: str, admin: bool = False) -> str:
+        """``shimmy users add NAME [--admin]``: the new user's API key."""
+        out = self.shimmy("users", "add", name, *(["--admin"] if admin else []))
+        if out.returncode != 0:
+            raise RuntimeError(f"shimmy users add {name}: {out.stderr}")
+        return out.stdout.strip()
+
+    def start(self, timeout: float = 60.0) -> LiveServer:
+        self.port = free_port()
+        env = self._env()
+        cmd = self._cmd()
         self.log_path = Path(self.data_dir) / f"server-{self.port}.log"
         Path(self.data_dir).mkdir(parents=True, exist_ok=True)
         log = open(self.log_path, "w")  # noqa: SIM115  (closed with the process)

@@ -208,7 +208,7 @@ def cancel_job(job: JobDep, manager: ManagerDep) -> JobStatus:
     },
     summary="Run an interrupted (or failed/cancelled) job again",
 )
-def resubmit_job(job: JobDep, manager: ManagerDep, _caller: SubmitterDep) -> JSONResponse:
+def resubmit_job(_caller: SubmitterDep, job: JobDep, manager: ManagerDep) -> JSONResponse:
     """Queues a new job with the same kind, request and owner and links the two
     (resubmitted_from / resubmitted_as). Idempotent: a job already resubmitted answers with
     the job that re-runs it. Counts as a submission of the caller's key (rate limit)."""
