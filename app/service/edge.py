@@ -87,7 +87,8 @@ class RequestTimeoutProtocol(H11Protocol):
             who,
             self.request_timeout_s,
         )
-        if self.cycle is None or not self.cycle.response_started:
+        cycle = self.cycle  # the previous request's on a keep-alive connection
+        if cycle is None or cycle.response_complete or not cycle.response_started:
             self.transport.write(_408)
         self.transport.close()
 
