@@ -1,5 +1,6 @@
-"""The OpenAPI document generates a working typed client (openapi-python-client, offline), and
-every operation has a unique readable id and a typed response schema."""
+"""The OpenAPI document generates a working typed client (openapi-python-client, offline) that
+authenticates with an API key (its ``AuthenticatedClient``, from the document's bearer security
+scheme), and every operation has a unique readable id and a typed response schema."""
 
 from __future__ import annotations
 
@@ -16,12 +17,15 @@ from fastapi.testclient import TestClient
 
 from app.service import Settings, create_app
 from app.service.executors import ThreadExecutor
+from app.service.users import Users
 
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory):
     d = tmp_path_factory.mktemp("oapi")
-    return create_app(Settings(data_dir=d, sync_limits={"sweep": 4}), executor=ThreadExecutor())
+    app = create_app(Settings(data_dir=d, sync_limits={"sweep": 4}), executor=ThreadExecutor())
+    app.state.test_key = Users(app.state.service.store.engine).add("client-user")
+    return app
 
 
 def _untyped(schema, comps, path, seen, out):
@@ -105,8 +109,21 @@ def test_generated_client_drives_a_sweep_and_a_job(app, tmp_path):
         get_job_result = importlib.import_module(api + "jobs.get_job_result")
 
         with TestClient(app) as http:
-            client = client_mod.Client(base_url="http://testserver")
-            client.set_httpx_client(http)
+            # the generated clients' own httpx.Client, on the app in-process
+            to_app = {"transport": http._transport}
+            base = "http://testserver"
+            client = client_mod.AuthenticatedClient(
+                base_url=base, token=app.state.test_key, httpx_args=to_app
+            )
+            anonymous = client_mod.Client(base_url=base, httpx_args=to_app)
+            wrong = client_mod.AuthenticatedClient(
+                base_url=base, token="shimmy_000000000000_" + "x" * 43, httpx_args=to_app
+            )
+            for c in (anonymous, wrong):
+                denied = get_job.sync_detailed("0" * 32, client=c)
+                assert denied.status_code == 401
+                assert denied.headers["www-authenticate"].startswith("Bearer")
+                assert isinstance(denied.parsed, models.ErrorResponse)
 
             catalogue = list_models.sync(client=client)
             assert isinstance(catalogue, models.ModelList)
@@ -134,7 +151,7 @@ def test_generated_client_drives_a_sweep_and_a_job(app, tmp_path):
             accepted = create_sweep.sync_detailed(client=client, body=big)
             assert accepted.status_code == 202
             job = accepted.parsed
-            assert isinstance(job, models.JobStatus)
+            assert isinstance(job, models.JobStatus) and job.owner == "client-user"
             deadline = time.monotonic() + 60
             while job.state not in ("done", "failed") and time.monotonic() < deadline:
                 time.sleep(0.05)

@@ -7,6 +7,10 @@ on random grids); sweeps of at most 2 cases run synchronously for real.
 Every operation of the schema, every built-in check but positive_data_acceptance. The number of
 cases run is counted per operation, recorded as the test property ``schemathesis_cases`` (in
 JUnit XML) and printed at the end of the module as one line: ``schemathesis: N cases ...``.
+
+With authentication on: the app has a user, and every case carries that user's API key (a
+schemathesis auth provider, so the ``ignored_auth`` check also replays protected operations
+without a key and with a wrong one and requires 401). The submission rate limit is off here.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from hypothesis import HealthCheck, seed, settings  # noqa: E402
 
 from app.service import Settings, create_app  # noqa: E402
 from app.service.executors import Executor, JobSink, Task  # noqa: E402
+from app.service.users import Users  # noqa: E402
 
 
 class FailFastExecutor(Executor):
@@ -45,10 +50,30 @@ class FailFastExecutor(Executor):
 
 _DATA = tempfile.mkdtemp(prefix="shimmy-schemathesis-")
 app = create_app(
-    Settings(data_dir=_DATA, sync_limits={"sweep": 2, "analysis": 0}, max_pending_jobs=10**6),
+    Settings(
+        data_dir=_DATA,
+        sync_limits={"sweep": 2, "analysis": 0},
+        max_pending_jobs=10**6,
+        max_user_jobs=0,
+        rate_limit_per_min=0,
+    ),
     executor=FailFastExecutor(),
 )
+KEY = Users(app.state.service.store.engine).add("fuzzer")
 schema = schemathesis.openapi.from_asgi("/openapi.json", app)
+
+
+@schema.auth()
+class ApiKey:
+    """Every case sends the fuzzer's key (``Authorization: Bearer KEY``)."""
+
+    def get(self, case, ctx):
+        return KEY
+
+    def set(self, case, data, ctx):
+        case.headers = {**(case.headers or {}), "Authorization": f"Bearer {data}"}
+
+
 SEED = 20241214
 CASES: Counter[str] = Counter()
 CHECKS = [
@@ -56,6 +81,12 @@ CHECKS = [
     for c in schemathesis.checks.CHECKS.get_all()
     if not isinstance(c, type) and c is not schemathesis.checks.positive_data_acceptance
 ]
+
+
+def test_authentication_is_on():
+    """The fuzzed app requires keys: without one a job route answers 401."""
+    assert app.state.service.auth.mode() == "keys"
+    assert "ignored_auth" in {c.__name__ for c in CHECKS}
 
 
 @pytest.fixture(scope="module", autouse=True)
