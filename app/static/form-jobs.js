@@ -1,6 +1,7 @@
 /* Running a request: submit, follow a job (server-sent events, polling as a fallback), cancel,
- * load results, progress and the shareable job link. */
+ * load results, progress and the shareable job link. Requests carry the API key (apiFetch). */
 import { $, $$, API, LABEL, TERMINAL, cancelBtn, form, jobPath, progressEl, progressText, state } from "./form-state.js";
+import { apiFetch, askForKey, openEvents } from "./form-auth.js";
 import { setError, clearServerErrors, say, showErrors, focusField } from "./form-messages.js";
 import { markChanged } from "./form-model.js";
 import { validate, buildRequest, fieldFor, fillForm } from "./form-request.js";
@@ -55,7 +56,7 @@ export async function run(kind) {
   state.abort = new AbortController();
   let r;
   try {
-    r = await fetch(API.kinds[kind], { method: "POST", headers, body: JSON.stringify(body), signal: state.abort.signal });
+    r = await apiFetch(API.kinds[kind], { method: "POST", headers, body: JSON.stringify(body), signal: state.abort.signal });
   } catch (e) {
     state.abort = null;
     setBusy(false);
@@ -101,6 +102,7 @@ export async function showHttpError(r, kind) {
     return;
   }
   const detail = body && typeof body.detail === "string" ? body.detail : r.statusText;
+  if (r.status === 401) { showErrors(askForKey(detail)); say("Not run: no valid API key."); return; }
   const retry = r.headers.get("Retry-After");
   const hint = (r.status === 503 || r.status === 504) && kind !== "recommendation"
     ? " Tick “Always queue as a job” to run it in the background." : "";
@@ -115,25 +117,22 @@ export function follow(id, kind, fromLink) {
   showShare(id);
   history.replaceState(null, "", "?job=" + id);
   say(LABEL[kind] + ": queued as job " + id.slice(0, 8) + "…");
-  const es = new EventSource(jobPath("events", id));
+  const es = openEvents(jobPath("events", id), {
+    onEvent(type, data) {
+      let d;
+      try { d = JSON.parse(data); } catch (e) { return; }
+      if (typeof d.progress === "number") setProgress(d.progress, d.state === "running" ? LABEL[kind] + " running" : null);
+      if (type === "state") onState(id, kind, d.state, d.message);
+    },
+    // reconnects by itself (with Last-Event-ID); an HTTP error or a lost server is final
+    onError() { if (state.es === es) { state.es = null; poll(id, kind); } },
+  });
   state.es = es;
-  const onEvent = (ev) => {
-    let d;
-    try { d = JSON.parse(ev.data); } catch (e) { return; }
-    if (typeof d.progress === "number") setProgress(d.progress, d.state === "running" ? LABEL[kind] + " running" : null);
-    if (ev.type === "state") onState(id, kind, d.state, d.message);
-  };
-  es.addEventListener("progress", onEvent);
-  es.addEventListener("state", onEvent);
-  es.onerror = () => {
-    // EventSource reconnects by itself (with Last-Event-ID); only a closed stream is final
-    if (es.readyState === EventSource.CLOSED && state.es === es) { state.es = null; poll(id, kind); }
-  };
 }
 export async function poll(id, kind) {
   while (state.job && state.job.id === id) {
     try {
-      const r = await fetch(jobPath("status", id), { headers: { Accept: "application/json" } });
+      const r = await apiFetch(jobPath("status", id));
       if (!r.ok) { setBusy(false); await showHttpError(r, kind); return; }
       const s = await r.json();
       setProgress(s.progress, s.state === "running" ? LABEL[kind] + " running" : null);
@@ -159,7 +158,7 @@ export async function onState(id, kind, st, message) {
   showErrors("The job was " + st + (message ? ": " + message : "") + ".");
 }
 export async function loadResult(id, fillIn) {
-  const r = await fetch(jobPath("result", id), { headers: { Accept: "application/json" } });
+  const r = await apiFetch(jobPath("result", id));
   if (!r.ok) { setBusy(false); await showHttpError(r, "sweep"); return; }
   const res = await r.json();
   if (fillIn) fillForm(res.kind, res.request);
@@ -172,7 +171,7 @@ export async function loadResult(id, fillIn) {
 export async function loadJob(id) {
   say("Loading job " + id + "…");
   let r;
-  try { r = await fetch(jobPath("status", id), { headers: { Accept: "application/json" } }); }
+  try { r = await apiFetch(jobPath("status", id)); }
   catch (e) { showErrors("Could not reach the server: " + e.message); return; }
   if (!r.ok) { await showHttpError(r, "sweep"); say("No job loaded."); return; }
   const s = await r.json();
@@ -190,7 +189,7 @@ export async function cancel() {
   cancelBtn.disabled = true;
   say(LABEL[kind] + ": cancelling…");
   try {
-    const r = await fetch(jobPath("cancel", id), { method: "DELETE", headers: { Accept: "application/json" } });
+    const r = await apiFetch(jobPath("cancel", id), { method: "DELETE" });
     if (r.status === 409) say(LABEL[kind] + ": already finished.");
     // the event stream brings the cancelled state
   } catch (e) { showErrors("Could not cancel: " + e.message); cancelBtn.disabled = false; }

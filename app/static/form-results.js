@@ -2,6 +2,7 @@
 import * as P from "./plots.js";
 import { $, $$, API, LABEL, MODELS, TERMINAL, jobPath, state } from "./form-state.js";
 import { showErrors } from "./form-messages.js";
+import { apiFetch } from "./form-auth.js";
 import { model } from "./form-model.js";
 
 // ------------------------------------------------------------------ results
@@ -49,7 +50,7 @@ export function show(kind, res) {
 export const sleep = (ms) => new Promise((res) => setTimeout(res, ms));
 /** A sweep's report: answered directly, or followed as a job until done. */
 export async function sweepResult(body, onProgress) {
-  const r = await fetch(API.kinds.sweep, { method: "POST", headers: { "Content-Type": "application/json", Accept: "application/json" }, body: JSON.stringify(body) });
+  const r = await apiFetch(API.kinds.sweep, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
   if (r.status === 200) return r.json();
   let d = null;
   try { d = await r.json(); } catch (e) { d = null; }
@@ -59,9 +60,9 @@ export async function sweepResult(body, onProgress) {
   }
   for (;;) {
     await sleep(600);
-    const st = await (await fetch(jobPath("status", d.id), { headers: { Accept: "application/json" } })).json();
+    const st = await (await apiFetch(jobPath("status", d.id))).json();
     onProgress(st.progress);
-    if (st.state === "done") return (await (await fetch(jobPath("result", d.id), { headers: { Accept: "application/json" } })).json()).result;
+    if (st.state === "done") return (await (await apiFetch(jobPath("result", d.id))).json()).result;
     if (TERMINAL.includes(st.state)) throw new Error("the sweep job was " + st.state + (st.error ? ": " + st.error.reason : ""));
   }
 }

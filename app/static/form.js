@@ -5,15 +5,18 @@
  * 422 answer), data-min / data-max (+ data-exclusive-*), data-integer, data-default, data-unit.
  * Nothing is sent while a field is invalid; a 422 from the server is shown next to its field.
  * Route paths and the terminal job states come from the page (#shimmy-api), rendered from the
- * server's routes. Jobs are followed with EventSource (the job's events route) and can be
- * cancelled. This module wires the page; the work is in the form-*.js modules. */
+ * server's routes. Jobs are followed over the job's events route (server-sent events read with
+ * fetch, so that the API key goes along) and can be cancelled. The API key field keeps the key in
+ * this tab's sessionStorage (form-auth.js). This module wires the page; the work is in the
+ * form-*.js modules. */
 import { $, $$, PAGE, cancelBtn, form, modelSel, state } from "./form-state.js";
 import { check } from "./form-check.js";
-import { isActive, setError, say } from "./form-messages.js";
+import { isActive, setError, say, showErrors } from "./form-messages.js";
 import { setModel, cases, addCase, changeMode, markChanged, applyPreset } from "./form-model.js";
 import { validate, buildRequest, fieldFor } from "./form-request.js";
 import { cancel, run, loadJob } from "./form-jobs.js";
 import { compare, download } from "./form-results.js";
+import { initKey } from "./form-auth.js";
 
 // ------------------------------------------------------------------ wiring
 form.addEventListener("submit", (ev) => {
@@ -59,6 +62,12 @@ $("#copy-link").addEventListener("click", async () => {
 });
 
 setModel(PAGE.selected || modelSel.value);
+// a key entered on a shared job link loads that job now
+initKey(() => {
+  showErrors("");
+  say("API key set for this tab.");
+  if (PAGE.job && !state.job && !state.busy) loadJob(PAGE.job);
+});
 if (PAGE.job) loadJob(PAGE.job);
 document.documentElement.dataset.ready = "1";
 window.ShimmyForm = { state, validate, buildRequest, fieldFor };

@@ -15,6 +15,7 @@ from typing import Annotated, Any
 
 import httpx
 from fastapi import APIRouter, FastAPI, Query, Request
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.templating import Jinja2Templates
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -89,6 +90,7 @@ async def index(
     api = script_api(request.app, service.kinds)
     page = build_page(await catalogue(request), request.app.openapi(), api, model)
     page["job"] = job if job and job.isalnum() else None
+    page["auth_mode"] = await run_in_threadpool(service.auth.mode)  # the key field's hint
     resp = templates.TemplateResponse(request, "index.html", page)
     resp.headers["Content-Security-Policy"] = CSP
     resp.headers["X-Content-Type-Options"] = "nosniff"

@@ -6,6 +6,12 @@ Covers: the form built from GET /v1/models, client-side validation that sends no
 report plot, a real recommendation job (smallest budget the schema allows, one μ) followed over
 server-sent events to 100 %, its table, downloads, the shareable job link, cancel, the narrow
 layout. Screenshots go to test-output/screenshots/.
+
+Authentication is on: the server has users, and every page logs in by typing the engineer's API
+key into the form's key field (kept in the tab's sessionStorage, sent as a Bearer header, the
+event stream included). ``test_login_with_a_key`` covers the key field itself: 401 without or
+with a wrong key, the key kept across a reload, forgotten on request, and another user's job
+link answering "not found".
 """
 
 from __future__ import annotations
@@ -47,8 +53,16 @@ SHARED: dict[str, str] = {}
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    with LiveServer(tmp_path_factory.mktemp("web-e2e")) as srv:
+    srv = LiveServer(tmp_path_factory.mktemp("web-e2e"))
+    SHARED["key"] = srv.add_user("engineer")
+    SHARED["other"] = srv.add_user("someone-else")
+    with srv:
         yield srv
+
+
+def auth(key: str | None = None) -> dict[str, str]:
+    """Headers of the test's own requests: the engineer's key."""
+    return {"Authorization": f"Bearer {key or SHARED['key']}"}
 
 
 @pytest.fixture(scope="module")
@@ -105,9 +119,17 @@ def page(browser, server):
     assert not rec.problems, f"console errors: {rec.problems}"
 
 
-def open_form(page, server, query: str = "") -> None:
+def login(page, key: str | None = None) -> None:
+    """Type the API key into the form's key field, as a user would."""
+    page.fill("#api-key", key or SHARED["key"])
+    page.click("#api-key-use")
+    page.locator("#api-key-state:has-text('in use for this tab')").wait_for()
+
+
+def open_form(page, server, query: str = "", key: str | None = None) -> None:
     page.goto(server.url + "/" + query)
     page.wait_for_selector("html[data-ready='1']")
+    login(page, key)
 
 
 def fill(page, selector: str, value: str) -> None:
@@ -387,7 +409,7 @@ def test_recommendation_job_progress_table_and_link(page, server, catalogue):
     assert page.locator("#status").get_attribute("aria-live") == "polite"
     assert "done" in page.locator("#status").inner_text()
     assert any(r.url.endswith(f"/v1/jobs/{job}/events") for r in page.rec.requests)
-    result = httpx.get(f"{server.url}/v1/jobs/{job}/result", timeout=30).json()
+    result = httpx.get(f"{server.url}/v1/jobs/{job}/result", headers=auth(), timeout=30).json()
     (rec,) = result["result"]["recommendations"]
     rows = page.locator("#rec-values tbody tr")
     assert rows.count() == 1
@@ -420,9 +442,12 @@ def test_recommendation_job_progress_table_and_link(page, server, catalogue):
     assert {t["name"].split(",")[0] for t in cmp} == {"before", "after"}
     shot(page, "recommendation-table.png", "#result-recommendation")
     SHARED["job"] = job
-    # the shareable link loads the finished job: result and the form it came from
+    # the shareable link loads the finished job: result and the form it came from (a new tab
+    # has no key yet: the job loads once it is entered)
     other = page.context.new_page()
     other.goto(f"{server.url}/?job={job}")
+    other.locator("#errors:has-text('Not authorised')").wait_for()
+    login(other)
     other.wait_for_selector("#rec-values")
     assert other.locator("#rec-values tbody tr").count() == 1
     assert other.locator("#goal-n_samples").input_value() == str(smallest)
@@ -472,7 +497,73 @@ def test_cancel_a_running_job(page, server):
         time.sleep(0.2)
     page.click("#cancel")
     page.locator("#errors:has-text('cancelled')").wait_for(timeout=60_000)
-    state = httpx.get(f"{server.url}/v1/jobs/{job}", timeout=30).json()["state"]
+    state = httpx.get(f"{server.url}/v1/jobs/{job}", headers=auth(), timeout=30).json()["state"]
     assert state == "cancelled"
     assert page.locator("#run-sweep").is_enabled() and not page.locator("#cancel").is_enabled()
     assert not page.locator("#result-sweep").is_visible()
+
+
+def test_login_with_a_key(page, server):
+    page.goto(server.url + "/")
+    page.wait_for_selector("html[data-ready='1']")
+    assert "needs your API key" in page.locator("#api-key-state").inner_text()
+    fill(page, "#speed-lo", "40")  # a small sweep: answered directly
+    fill(page, "#speed-hi", "50")
+    fill(page, "#speed-step", "5")
+    fill(page, "#excitations", "2")
+    assert page.locator("#api-key").get_attribute("type") == "password"
+    # no key: the server answers 401, the page says so and puts the focus on the key field
+    with page.expect_response(lambda r: r.url.endswith("/v1/sweeps")) as resp:
+        page.click("#run-sweep")
+    assert resp.value.status == 401
+    assert "authorization" not in resp.value.request.headers
+    page.locator("#errors:has-text('Not authorised')").wait_for()
+    assert page.evaluate("() => document.activeElement.id") == "api-key"
+    assert "needs an API key" in page.locator("#api-key-state").inner_text()
+    # a wrong key: 401 again, "not accepted"
+    page.fill("#api-key", "shimmy_000000000000_" + "x" * 43)
+    page.press("#api-key", "Enter")
+    with page.expect_response(lambda r: r.url.endswith("/v1/sweeps")) as resp:
+        page.click("#run-sweep")
+    assert resp.value.status == 401
+    page.locator("#api-key-state:has-text('not accepted')").wait_for()
+    # the right key: the sweep runs, with the key as a Bearer header
+    login(page)
+    assert page.locator("#api-key").input_value() == ""  # not left in the field
+    shot(page, "api-key.png", "#run")
+    with page.expect_response(lambda r: r.url.endswith("/v1/sweeps")) as resp:
+        page.click("#run-sweep")
+    assert resp.value.status == 200, resp.value.text()
+    assert resp.value.request.headers["authorization"] == f"Bearer {SHARED['key']}"
+    page.wait_for_selector("#plot-sweep[data-traces]")
+    stored = page.evaluate("() => sessionStorage.getItem('shimmy.apiKey')")
+    assert stored == SHARED["key"]
+    assert page.evaluate("() => localStorage.length") == 0 and page.context.cookies() == []
+    # kept across a reload of the tab
+    page.reload()
+    page.wait_for_selector("html[data-ready='1']")
+    assert "in use for this tab" in page.locator("#api-key-state").inner_text()
+    for sel, v in (("#speed-lo", "40"), ("#speed-hi", "50"), ("#speed-step", "5")):
+        fill(page, sel, v)
+    fill(page, "#excitations", "2")
+    page.check("#as-job")  # a job this time: followed over the event stream, with the key
+    with page.expect_response(lambda r: r.url.endswith("/v1/sweeps")) as resp:
+        page.click("#run-sweep")
+    assert resp.value.status == 202
+    page.wait_for_selector("#plot-sweep[data-traces]", timeout=120_000)
+    events = [r for r in page.rec.requests if r.url.endswith("/events")]
+    assert events and events[-1].headers["authorization"] == f"Bearer {SHARED['key']}"
+    # another user's job: "not found", as for a job that does not exist
+    theirs = httpx.post(
+        f"{server.url}/v1/sweeps",
+        json={"model": MODEL, "speeds_kmh": [40.0], "excitations_deg": [2.0]},
+        headers={**auth(SHARED["other"]), "Prefer": "respond-async"},
+        timeout=30,
+    ).json()["id"]
+    page.goto(f"{server.url}/?job={theirs}")
+    page.wait_for_selector("html[data-ready='1']")
+    page.locator("#errors:has-text('not found')").wait_for()
+    # forgotten on request
+    page.click("#api-key-forget")
+    assert page.evaluate("() => sessionStorage.getItem('shimmy.apiKey')") is None
+    assert "needs your API key" in page.locator("#api-key-state").inner_text()
