@@ -1,11 +1,14 @@
 # Image of the shimmy HTTP service on Debian bookworm with Debian's python3.
 #
-#   docker build -t shimmy . && docker run -p 8000:8000 -v shimmy-data:/data shimmy
-#   podman build -t shimmy . && podman run -p 8000:8000 -v shimmy-data:/data shimmy
+#   docker build -t shimmy .
+#   docker run --rm -v shimmy-data:/data shimmy shimmy users add alice --admin   # prints a key
+#   docker run -p 8000:8000 -v shimmy-data:/data shimmy
+#   (podman: the same commands, `podman build --format docker -t shimmy .`)
 #
 # Tested in CI by scripts/container-test: it builds this file unchanged with buildah (on a
 # debootstrap base tagged debian:bookworm-slim when no registry is reachable) and runs the server
-# (/healthz, a real sweep compared with the CLI, the non-root user, the HEALTHCHECK command).
+# (the CMD's refusal without users, /healthz, 401 without a key, a real sweep with a key compared
+# with the CLI, the non-root user, the HEALTHCHECK command).
 # Docker keeps the HEALTHCHECK; buildah and podman keep it only with `--format docker`.
 #
 # gcc and libc6-dev are part of the image: the simulator compiles generated C (with OpenMP) at
@@ -69,7 +72,9 @@ HEALTHCHECK --interval=30s --timeout=5s --start-period=20s \
     CMD python -c "import os, sys, urllib.request as u; sys.exit(u.urlopen(os.environ.get('SHIMMY_HEALTHCHECK_URL', 'http://127.0.0.1:8000/healthz'), timeout=4).status != 200)"
 # DATABASE_URL=postgresql+psycopg://user:pass@host/db switches the job store to PostgreSQL;
 # SHIMMY_WORKERS sets the number of job worker processes.
-# Authentication (coming): a server bound to a non-loopback address such as 0.0.0.0 without
-# configured users will refuse to start unless given --allow-unauthenticated; add it here (or
-# configure users) when that lands, and scripts/container-test's SERVE_ARGS with it.
+# Access: the image is safe by default. Bound to 0.0.0.0, the server needs users in its job store
+# (`shimmy users add NAME [--admin]` in a container on the same /data volume or DATABASE_URL;
+# requests then need `Authorization: Bearer KEY`); without any it refuses to start and says so.
+# To run it open on a trusted network instead: `-e SHIMMY_ALLOW_UNAUTHENTICATED=1` (or append
+# --allow-unauthenticated to the command).
 CMD ["shimmy", "serve", "--host", "0.0.0.0", "--port", "8000"]

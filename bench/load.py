@@ -16,6 +16,12 @@ duration the clients stop, every unfinished job is waited for (``--drain`` s at 
 every submitted job is checked once more: a job the server does not know, or one that ended
 without a result for a reason other than a numerical failure, is *lost* (goal: 0).
 
+Authentication is on by default (``--no-auth``: the single-user mode): each client is a user of
+its own (role engineer, its own API key, sent as ``Authorization: Bearer``; the server's default
+rate and job limits apply), so it sees only its own jobs; the drain checks every job with an
+admin's key. The summary prints the sync sweep p50/p95 beside :data:`PREVIOUS`, the figures
+measured before authentication existed.
+
 Bounded: every client stops at the deadline, every request has a 60 s timeout, the drain has
 its own limit; the server is stopped (SIGINT, then SIGKILL) in all cases.
 
@@ -47,6 +53,27 @@ MODELS = ("dual_axle_9dof", "whole_vehicle_7dof")
 TERMINAL = {"done", "failed", "cancelled", "interrupted"}
 NUMERICAL_FAILURE_TYPES = {"ShimmyError", "ParameterError", "ConvergenceError", "CompileError"}
 MIX = (("sync", 0.40), ("submit", 0.15), ("poll", 0.30), ("read", 0.15))
+#: The default run (20 clients, 60 s, 1 worker) before authentication existed (issue 16).
+PREVIOUS = {"sync_p50_ms": 934, "sync_p95_ms": 1148, "requests": 3500, "jobs": "171/171"}
+
+
+def make_users(data_dir: Path, clients: int) -> tuple[list[str], str]:
+    """Users ``load-0``.. (engineers) and ``load-admin`` in the job store of ``data_dir``,
+    made before the server starts: (the clients' keys, the admin's key)."""
+    from app.service.preflight import check_store
+    from app.service.settings import Settings
+    from app.service.store import JobStore
+    from app.service.users import Users
+
+    settings = Settings(data_dir=data_dir)
+    store = JobStore(settings.effective_database_url)
+    try:
+        check_store(settings, store)
+        users = Users(store.engine)
+        keys = [users.add(f"load-{i}") for i in range(clients)]
+        return keys, users.add("load-admin", "admin")
+    finally:
+        store.dispose()
 
 
 @dataclass
@@ -86,11 +113,23 @@ def _sweep_body(rng: random.Random, n_speeds: int, n_exc: int) -> dict:
     }
 
 
+def _headers(key: str | None) -> dict[str, str]:
+    return {"Authorization": f"Bearer {key}"} if key else {}
+
+
 class Client(threading.Thread):
     def __init__(
-        self, idx: int, url: str, deadline: float, stats: Stats, seed: int, jobs_per_client: int
+        self,
+        idx: int,
+        url: str,
+        deadline: float,
+        stats: Stats,
+        seed: int,
+        jobs_per_client: int,
+        key: str | None = None,
     ) -> None:
         super().__init__(name=f"load-client-{idx}", daemon=True)
+        self.key = key
         self.rng = random.Random(seed * 1000 + idx)
         self.url, self.deadline, self.stats = url, deadline, stats
         self.jobs_per_client = jobs_per_client
@@ -163,7 +202,7 @@ class Client(threading.Thread):
                 return self.stats.error(op, f"{path}: {r.status_code} {r.text[:200]}")
 
     def run(self) -> None:
-        with httpx.Client(base_url=self.url, timeout=60.0) as c:
+        with httpx.Client(base_url=self.url, timeout=60.0, headers=_headers(self.key)) as c:
             while time.monotonic() < self.deadline:
                 op = self.pick()
                 try:
@@ -180,11 +219,12 @@ def _pct(xs: list[float], q: float) -> float | None:
     return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
 
 
-def _drain(url: str, stats: Stats, drain_s: float) -> dict:
-    """Wait for every submitted job to finish; then classify each (lost, failed, ...)."""
+def _drain(url: str, stats: Stats, drain_s: float, key: str | None = None) -> dict:
+    """Wait for every submitted job to finish; then classify each (lost, failed, ...); ``key``:
+    an admin's (every user's jobs)."""
     deadline = time.monotonic() + drain_s
     states: dict[str, dict] = {}
-    with httpx.Client(base_url=url, timeout=60.0) as c:
+    with httpx.Client(base_url=url, timeout=60.0, headers=_headers(key)) as c:
         pending = list(stats.submitted)
         while pending and time.monotonic() < deadline:
             nxt = []
@@ -234,22 +274,27 @@ def run_load(
     drain: float = 120.0,
     jobs_per_client: int = 2,
     env: dict[str, str] | None = None,
+    auth: bool = True,
 ) -> dict:
-    """Start a server, run the load, stop the server; the summary dict."""
+    """Start a server, run the load, stop the server; the summary dict. auth: every client a
+    user with its own API key (else the single-user mode, no keys)."""
     stats = Stats()
     with tempfile.TemporaryDirectory(prefix="shimmy-load-") as tmp:
         srv_env = {"SHIMMY_WORKERS": str(workers), "SHIMMY_THREADS": "1", **(env or {})}
         srv = LiveServer(Path(tmp) / "data", env=srv_env)
+        keys, admin = make_users(srv.data_dir, clients) if auth else ([None] * clients, None)
         srv.start()
         try:
-            with httpx.Client(base_url=srv.url, timeout=60.0) as c:  # warm-up: kernels compiled
+            with httpx.Client(base_url=srv.url, timeout=60.0, headers=_headers(admin)) as c:
+                # warm-up: kernels compiled
                 for m in MODELS:
                     warm = {"model": m, "speeds_kmh": [40.0], "excitations_deg": [2.0]}
                     c.post("/v1/sweeps", json=warm).raise_for_status()
             t0 = time.monotonic()
             deadline = t0 + duration
             threads = [
-                Client(i, srv.url, deadline, stats, seed, jobs_per_client) for i in range(clients)
+                Client(i, srv.url, deadline, stats, seed, jobs_per_client, keys[i])
+                for i in range(clients)
             ]
             for t in threads:
                 t.start()
@@ -257,7 +302,7 @@ def run_load(
                 t.join(duration + 120.0)
             elapsed = time.monotonic() - t0
             hung = sum(t.is_alive() for t in threads)
-            jobs = _drain(srv.url, stats, drain)
+            jobs = _drain(srv.url, stats, drain, admin)
             health = httpx.get(srv.url + "/healthz", timeout=10).json()
         finally:
             srv.stop()
@@ -276,6 +321,7 @@ def run_load(
     sync = stats.latency.get("sync", [])
     return {
         "duration_s": round(elapsed, 2),
+        "auth": auth,
         "clients": clients,
         "workers": workers,
         "seed": seed,
@@ -312,6 +358,11 @@ def main(argv: list[str] | None = None) -> dict:
         help="seconds to wait for open jobs afterwards (default 120)",
     )
     ap.add_argument(
+        "--no-auth",
+        action="store_true",
+        help="single-user mode: no users, no keys (default: a user and key per client)",
+    )
+    ap.add_argument(
         "--jobs-per-client",
         type=int,
         default=2,
@@ -322,14 +373,26 @@ def main(argv: list[str] | None = None) -> dict:
         ap.error("duration must be in (0, 3600] s and clients in 1..200")
     os.environ.setdefault("SHIMMY_THREADS", "1")
     out = run_load(
-        args.duration, args.clients, args.workers, args.seed, args.drain, args.jobs_per_client
+        args.duration,
+        args.clients,
+        args.workers,
+        args.seed,
+        args.drain,
+        args.jobs_per_client,
+        auth=not args.no_auth,
     )
     print(
         f"load: {out['clients']} clients for {out['duration_s']} s: {out['requests']} "
         f"requests ({out['requests_per_s']}/s), {out['errors']} errors; sync sweep p50 "
         f"{out['sync_p50_ms']} ms, p95 {out['sync_p95_ms']} ms; jobs submitted "
         f"{out['jobs_submitted']}, completed {out['jobs_completed']}, lost {out['jobs_lost']}, "
-        f"unfinished {out['jobs_unfinished']}"
+        f"unfinished {out['jobs_unfinished']}; authentication {'on' if out['auth'] else 'off'}"
+    )
+    prev = PREVIOUS
+    print(
+        f"  previous (before authentication, 20 clients, 60 s): sync sweep p50 "
+        f"{prev['sync_p50_ms']} ms, p95 {prev['sync_p95_ms']} ms, {prev['requests']} requests, "
+        f"jobs {prev['jobs']}"
     )
     for op, d in out["latency"].items():
         print(

@@ -1,9 +1,11 @@
 """Checks of a running container's server for scripts/container-test (standard library only).
 
-Waits for ``/healthz``; then a sweep answered directly (200) and one run as a job (202), each
-compared with the same sweep by the host's ``shimmy sweep --json`` (every field but
-``wall_seconds``; numbers within a relative 1e-9); and that the server process and all its
-descendants run as the image's uid, not root. Exit status 0 when every check passes.
+Waits for ``/healthz``; then that the server wants an API key (401 with ``WWW-Authenticate``
+without one, ``--key`` being a user's key made in the container), a sweep answered directly (200)
+and one run as a job (202) with the key, each compared with the same sweep by the host's ``shimmy
+sweep --json`` (every field but ``wall_seconds``; numbers within a relative 1e-9); and that the
+server process and all its descendants run as the image's uid, not root. Exit status 0 when
+every check passes.
 """
 
 from __future__ import annotations
@@ -37,15 +39,36 @@ def say(msg: str) -> None:
     print(f"container-test: {msg}", file=sys.stderr, flush=True)
 
 
+#: The API key sent with every request (``--key``).
+KEY: list[str] = []
+
+
 def request(url: str, body: dict | None = None, timeout: float = 120.0) -> tuple[int, dict]:
-    """GET (or POST ``body`` as JSON) ``url``; the status code and the decoded JSON answer."""
+    """GET (or POST ``body`` as JSON) ``url`` with the key; the status code and the decoded
+    JSON answer (with ``_headers``, the response headers, on an HTTP error)."""
     data = None if body is None else json.dumps(body).encode()
-    req = urllib.request.Request(url, data=data, headers={"Content-Type": "application/json"})
+    headers = {"Content-Type": "application/json"}
+    if KEY:
+        headers["Authorization"] = f"Bearer {KEY[0]}"
+    req = urllib.request.Request(url, data=data, headers=headers)
     try:
         with urllib.request.urlopen(req, timeout=timeout) as r:
             return r.status, json.loads(r.read() or b"null")
     except urllib.error.HTTPError as e:
-        return e.code, {"error": e.read().decode(errors="replace")}
+        return e.code, {"error": e.read().decode(errors="replace"), "_headers": dict(e.headers)}
+
+
+def check_key_required(url: str) -> None:
+    """Without the key, a submission answers 401 with a Bearer challenge."""
+    key = KEY.pop()
+    try:
+        status, body = request(f"{url}/v1/sweeps", {"model": "dual_axle_9dof", **DIRECT})
+    finally:
+        KEY.append(key)
+    challenge = body.get("_headers", {}).get("WWW-Authenticate", "")
+    if status != 401 or not challenge.startswith("Bearer"):
+        raise CheckFailed(f"without a key: status {status}, WWW-Authenticate {challenge!r}")
+    say("POST /v1/sweeps without the API key: 401, WWW-Authenticate: Bearer")
 
 
 def group_alive(pgid: int) -> bool:
@@ -208,13 +231,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--pgid", type=int, required=True, help="process group of `buildah run`")
     ap.add_argument("--uid", type=int, required=True, help="uid the server must run as")
     ap.add_argument("--host-shimmy", required=True, help="the host's shimmy executable")
+    ap.add_argument("--key", help="API key of a user (the server requires keys)")
     ap.add_argument("--wait-only", action="store_true", help="only wait for /healthz")
     args = ap.parse_args(argv)
+    if args.key:
+        KEY.append(args.key)
     try:
         health = wait_healthy(args.url, args.pgid)
         if args.wait_only:
             say(f"GET /healthz: 200 {json.dumps(health)}")
             return 0
+        if args.key:
+            check_key_required(args.url)
         worst = check_sweeps(args.url, args.host_shimmy)
         say(f"largest relative difference container vs host: {worst:.3g}")
         check_user(args.pgid, args.uid)

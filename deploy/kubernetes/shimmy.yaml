@@ -118,8 +118,10 @@ spec:
       containers:
         - name: service
           image: registry.example.org/shimmy:0.1.0
-          # once the service has authentication, a non-loopback bind needs its users (or the
-          # explicit opt-out flag that the service will document)
+          # a non-loopback bind needs users in the job store, else the container refuses to start
+          # (and says so): run `shimmy users add NAME [--admin]` once, before, in a pod on the
+          # same PVC or DATABASE_URL (e.g. a Job with this image and volume; it prints the key),
+          # or set SHIMMY_ALLOW_UNAUTHENTICATED=1 for a trusted network
           command: [shimmy, serve, --host, 0.0.0.0, --port, "8000"]
           env:
             - {name: DASK_SCHEDULER_ADDRESS, value: "tcp://shimmy-dask-scheduler:8786"}
