@@ -45,7 +45,8 @@ KEY: list[str] = []
 
 def request(url: str, body: dict | None = None, timeout: float = 120.0) -> tuple[int, dict]:
     """GET (or POST ``body`` as JSON) ``url`` with the key; the status code and the decoded
-    JSON answer (with ``_headers``, the response headers, on an HTTP error)."""
+    JSON answer (with ``_headers``, the response headers by lower-case name, on an HTTP
+    error)."""
     data = None if body is None else json.dumps(body).encode()
     headers = {"Content-Type": "application/json"}
     if KEY:
@@ -55,7 +56,8 @@ def request(url: str, body: dict | None = None, timeout: float = 120.0) -> tuple
         with urllib.request.urlopen(req, timeout=timeout) as r:
             return r.status, json.loads(r.read() or b"null")
     except urllib.error.HTTPError as e:
-        return e.code, {"error": e.read().decode(errors="replace"), "_headers": dict(e.headers)}
+        headers = {k.lower(): v for k, v in e.headers.items()}
+        return e.code, {"error": e.read().decode(errors="replace"), "_headers": headers}
 
 
 def check_key_required(url: str) -> None:
@@ -65,7 +67,7 @@ def check_key_required(url: str) -> None:
         status, body = request(f"{url}/v1/sweeps", {"model": "dual_axle_9dof", **DIRECT})
     finally:
         KEY.append(key)
-    challenge = body.get("_headers", {}).get("WWW-Authenticate", "")
+    challenge = body.get("_headers", {}).get("www-authenticate", "")
     if status != 401 or not challenge.startswith("Bearer"):
         raise CheckFailed(f"without a key: status {status}, WWW-Authenticate {challenge!r}")
     say("POST /v1/sweeps without the API key: 401, WWW-Authenticate: Bearer")
