@@ -51,7 +51,8 @@ WORKDIR /opt/shimmy
 COPY pyproject.toml ./
 RUN python -c 'import tomllib; p = tomllib.load(open("pyproject.toml", "rb")); \
 print("\n".join(p["build-system"]["requires"] + p["project"]["dependencies"] \
-+ p["project"]["optional-dependencies"]["postgres"]))' > /tmp/requirements.txt \
++ p["project"]["optional-dependencies"]["postgres"] + p["project"]["optional-dependencies"]["dask"]))' \
+    > /tmp/requirements.txt \
     && pip install -r /tmp/requirements.txt \
     && rm /tmp/requirements.txt
 
@@ -60,7 +61,7 @@ COPY README.md ./
 COPY dynamics ./dynamics
 COPY optimizer ./optimizer
 COPY app ./app
-RUN pip install --no-build-isolation ".[postgres]" \
+RUN pip install --no-build-isolation ".[postgres,dask]" \
     && rm -rf build ./*.egg-info
 
 USER 10001:10001
