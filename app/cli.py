@@ -176,6 +176,7 @@ PLUGINS = (
     "app.commands.serve",
     "app.commands.trajectory",
     "app.commands.map",
+    "app.commands.calibrate",
 )
 
 

@@ -21,6 +21,7 @@ from .pac import PacPoint, correct, solve_point, tangent
 from .results import POINT_INTERPOLATED, BranchPoint, SpecialPoint
 from .settings import DEFAULT, ContinuationSettings
 from .systems import CycleSystem, FoldSystem
+from .track import fold_newton
 
 __all__ = ["detect", "hopf_end", "near_hopf", "phi_pd", "phi_ns"]
 
@@ -55,22 +56,8 @@ def _refine_fold(
     fs = FoldSystem.at(cyc, z_g, s)
     if fs is None:
         return None
-    z = z_g.copy()
-    for _ in range(s.fold_newton_max_iter):
-        out = fs.jacobian(z)
-        if out is None:
-            return None
-        r, J, _ = out
-        if np.max(np.abs(r[:-1])) < s.fold_residual_tol and abs(r[-1]) < s.fold_test_tol:
-            break
-        try:
-            dz = np.linalg.solve(J, -r)
-        except np.linalg.LinAlgError:
-            return None
-        z = z + dz
-        if not cyc.valid(z):
-            return None
-    else:
+    z, _ = fold_newton(fs, z_g.copy(), s)
+    if z is None:
         return None
     # must lie between the two bracketing points in speed (±small margin)
     lo, hi = sorted([a.z[iv], b.z[iv]])

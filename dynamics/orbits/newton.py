@@ -119,8 +119,8 @@ def shoot(
         msg = "collapsed to an equilibrium (vector field ≈ 0 on the solution)"
         return fail(T, x_sol, ORBIT_EQUILIBRIUM, msg, it, rn)
     m = sys_.m
-    T_min = _first_return(sh, x_sol, T, p, m, scale)
-    if T_min is not None and allow_cover_fix:
+    T_min = _first_return(sh, x_sol, T, p, m, scale) if allow_cover_fix else None
+    if T_min is not None:
         args = (tol, max_iter, scale, equilibrium_tol)
         orb = shoot(model, ps, speed, x_sol, T_min, *args, allow_cover_fix=False)
         if orb.converged:

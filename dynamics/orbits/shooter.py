@@ -171,6 +171,56 @@ class Shooter:
             dD = A @ dD + Ss[:, nx + 1 :]
         return x, M, dh / N, dD
 
+    def flow_jac_at(
+        self,
+        x0: np.ndarray,
+        times: np.ndarray,
+        T: float,
+        p: np.ndarray,
+        m: int,
+        D: np.ndarray | None = None,
+    ):
+        """:meth:`flow_jac` over one period plus exact state sensitivities at inner times.
+
+        times (k,): instants in [0, T] (s). The period runs on the mesh of m segments of K steps
+        h = T/(mK); the state at an inner time t is reached from the last segment boundary
+        before t by one more compiled segment of K substeps over the remainder (RK4 of step
+        ≤ h/K there), so its sensitivities are exact for that integration. Returns (full,
+        points): full = (xT, M, dxT/dT, dxT/dD) as :meth:`flow_jac`; points[i] = (x(t_i) (nx,),
+        dx(t_i)/dx0 (nx, nx), dx(t_i)/dD (nx, 2)) at fixed time t_i.
+        """
+        if D is None:
+            D = np.zeros((self.model.np_full, 2))
+            D[-1, 0] = 1.0
+        nx, N = self.nx, m * self.K
+        h = T / N
+        seg = self.K * h
+        times = np.clip(np.asarray(times, dtype=float).ravel(), 0.0, T)
+        where = np.minimum((times // seg).astype(int), m)
+        x = np.asarray(x0, dtype=float)
+        M, dh, dD = np.eye(nx), np.zeros(nx), np.zeros((nx, 2))
+        points: list = [None] * len(times)
+        for j in range(m + 1):
+            for i in np.nonzero(where == j)[0]:
+                rem = float(times[i] - j * seg)
+                if rem <= 1e-15 * max(T, 1.0):
+                    points[i] = (x.copy(), M.copy(), dD.copy())
+                    continue
+                xs, Ss = self._sens(x, rem / self.K, p, D)
+                Ss = np.asarray(Ss)
+                A = Ss[:, :nx]
+                points[i] = (np.asarray(xs).ravel(), A @ M, A @ dD + Ss[:, nx + 1 :])
+            if j == m:
+                break
+            xs, Ss = self._sens(x, h, p, D)
+            x = np.asarray(xs).ravel()
+            Ss = np.asarray(Ss)
+            A = Ss[:, :nx]
+            M = A @ M
+            dh = A @ dh + Ss[:, nx]
+            dD = A @ dD + Ss[:, nx + 1 :]
+        return (x, M, dh / N, dD), points
+
 
 @cache
 def _shooter_cache(model: Model, K: int, dt_max: float) -> Shooter:

@@ -1,0 +1,138 @@
+"""``shimmy calibrate``: fit model parameters to measured shimmy, with honest uncertainty.
+
+Example::
+
+    shimmy calibrate --data examples/calibration/synthetic_M.csv --fit M --json
+    shimmy calibrate --data DATA.csv --fit M,c_l1 --bounds M=30:90 --mu 0.8 --plot fit.png
+
+Columns of the CSV: see :mod:`optimizer.calibration.data`. ``--bounds NAME=LO:HI`` in the
+parameter's edge unit (repeatable). ``--json`` prints one object (the result's ``to_dict()``);
+the progress bar goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from dynamics import ParameterError, get_model
+
+__all__ = ["register", "cmd_calibrate"]
+
+
+def _print(d: dict) -> None:
+    print(f"model {d['model']}, mu {d['mu']}: {d['status']} ({d['wall_seconds']:.1f} s)")
+    for name, p in d["parameters"].items():
+        ci = p["ci95"] or [None, None]
+        cp = p["ci95_profile"] or [None, None]
+
+        def f(x):
+            return "—" if x is None else f"{x:.5g}"
+
+        print(
+            f"  {name:<10} {p['value']:>12.6g} {p['unit']:<10} start {p['start']:g}; "
+            f"Wald 95% [{f(ci[0])}, {f(ci[1])}]; profile 95% [{f(cp[0])}, {f(cp[1])}]"
+            + ("" if p["identifiable"] else "  NOT IDENTIFIABLE")
+            + ("  at bound" if p["at_bound"] else "")
+        )
+        if p["message"]:
+            print(f"      {p['message']}")
+    c = d["correlation"]
+    if len(c["names"]) > 1:
+        print(
+            "  correlation: "
+            + "; ".join(
+                f"{a}/{b} {c['matrix'][i][j]:.3f}"
+                if c["matrix"][i][j] is not None
+                else f"{a}/{b} —"
+                for i, a in enumerate(c["names"])
+                for j, b in enumerate(c["names"])
+                if j > i
+            )
+        )
+    p = "—" if d["p_value"] is None else f"{d['p_value']:.3g}"
+    print(f"  chi2 {d['chi2']:.4g}, dof {d['dof']}, p-value {p}")
+    ms = d["multistart"]
+    print(
+        f"  multistart: {ms['starts']} starts, {ms['converged']} converged, "
+        f"best share {ms['best_share']:.2f}"
+    )
+    print("  row  quantity           speed   wheel     value     model   residual")
+    for r in d["residuals"]:
+        where = r["speed_kmh"] if r["speed_kmh"] is not None else ""
+        model = "—" if r["model"] is None else f"{r['model']:.4g}"
+        print(
+            f"  {r['row']:>3}  {r['quantity']:<16} {where!s:>7} {r['wheel'] or r.get('axle') or '':<8}"
+            f" {r['value']:>9.4g} {model:>9} {r['residual']:>9.3f}"
+            + (f"  ({r['reason']})" if r["reason"] else "")
+        )
+    if d["message"]:
+        print(f"  {d['message']}")
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from app.cli import _mu, _overrides, _Progress
+    from optimizer import parse_bounds_text
+    from optimizer.calibration import CalibrationSettings, calibrate, parse_csv, prepare
+    from optimizer.calibration.plot import plot_calibration
+
+    model = get_model(args.model)
+    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    path = Path(args.data)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ParameterError("data", f"cannot read {path}: {exc.strerror}") from None
+    data = parse_csv(text, model, source=str(path))
+    fit = [f.strip() for f in args.fit.split(",") if f.strip()]
+    bounds = parse_bounds_text(args.bounds)
+    mu = _mu(args.mu)
+    prepare(model, ps, fit, bounds, mu)  # rejected before any work
+    settings = CalibrationSettings().with_(
+        n_starts=args.starts, seed=args.seed, profiles=False if args.no_profiles else None
+    )
+    bar = _Progress("calibrate", args.progress)
+    try:
+        res = calibrate(
+            model,
+            ps,
+            data,
+            fit,
+            bounds,
+            mu=mu,
+            settings=settings,
+            progress=bar,
+            curves=bool(args.plot),
+        )
+    finally:
+        bar.close()
+    d = res.to_dict()
+    if args.plot:
+        plot_calibration(d, args.plot)
+    if args.json:
+        json.dump(d, sys.stdout, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        _print(d)
+    return 0 if res.status == "ok" else 1
+
+
+def register(subparsers, add_common) -> None:
+    p = subparsers.add_parser("calibrate", help="fit model parameters to measured shimmy")
+    add_common(p)
+    p.add_argument("--data", required=True, help="CSV of measurements (see the README)")
+    p.add_argument("--fit", required=True, help="parameters to fit, e.g. M or M,c_l1 (edge names)")
+    p.add_argument(
+        "--bounds",
+        action="append",
+        metavar="NAME=LO:HI",
+        help="search bounds in edge units, e.g. M=30:90 (repeatable)",
+    )
+    p.add_argument("--preset", help="named parameter set of the model applied before --set")
+    p.add_argument("--starts", type=int, help="multistart starts (default 20)")
+    p.add_argument("--seed", type=int, help="Sobol scrambling seed (default 0)")
+    p.add_argument("--no-profiles", action="store_true", help="skip the profile likelihoods")
+    p.add_argument("--plot", help="write the two-panel figure to FILE.png or FILE.svg")
+    p.set_defaults(func=cmd_calibrate)

@@ -1,0 +1,177 @@
+"""Gauss–Newton / Levenberg–Marquardt with a Sobol multistart.
+
+Each start runs ``scipy.optimize.least_squares`` (method "trf", bounds in θ, ``x_scale="jac"``)
+with the exact Jacobian of :class:`.residuals.Problem`. Starts: the nominal values, then
+``n_starts − 1`` points of a scrambled, seeded Sobol sequence in the θ box. A run that reaches
+a known optimum (χ² within ``best_share_rtol · max(1, χ²*)`` of it and Gauss–Newton distance
+(θ − θ*)ᵀJᵀJ(θ − θ*) below ``join_distance``) stops there and counts as converged to it: it
+would only repeat that run's last steps. ``best_share`` is the share of starts whose final χ²
+is within ``best_share_rtol · max(1, χ²_best)`` of the best.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.stats import qmc
+
+from .residuals import Problem
+from .settings import CalibrationSettings
+
+__all__ = ["StartRun", "Multistart", "start_points", "fit_multistart", "refit_fixed"]
+
+
+@dataclass
+class StartRun:
+    """One start: θ start (k,), final θ (k,), χ², status ("converged", "joined",
+    "evaluation_limit", "failed"), evaluations, message."""
+
+    start: np.ndarray
+    theta: np.ndarray
+    chi2: float
+    status: str
+    nfev: int
+    message: str
+
+
+@dataclass
+class Multistart:
+    """All runs, the index of the best, how many converged, best_share."""
+
+    runs: list[StartRun]
+    best: int
+    converged: int
+    best_share: float
+
+    @property
+    def theta(self) -> np.ndarray:
+        return self.runs[self.best].theta
+
+    @property
+    def chi2(self) -> float:
+        return self.runs[self.best].chi2
+
+
+class _Joined(Exception):  # noqa: N818 (control flow, never leaves this module)
+    def __init__(self, index: int, theta: np.ndarray) -> None:
+        self.index, self.theta = index, theta
+
+
+def start_points(problem: Problem, settings: CalibrationSettings) -> np.ndarray:
+    """(n_starts, k) start θ: the nominal start, then scrambled Sobol points in the box."""
+    sp = problem.space
+    n = max(1, int(settings.n_starts))
+    pts = [sp.theta_start]
+    if n > 1:
+        m = int(math.ceil(math.log2(n - 1))) if n > 2 else 0
+        u = qmc.Sobol(d=sp.k, scramble=True, seed=settings.seed).random_base2(m)[: n - 1]
+        pts += list(sp.theta_lo + u * (sp.theta_hi - sp.theta_lo))
+    return np.array(pts)
+
+
+def _lsq(fun, jac, x0, lo, hi, s: CalibrationSettings, max_nfev: int | None = None):
+    x0 = np.clip(x0, lo, hi)
+    return least_squares(
+        fun,
+        x0,
+        jac=jac,
+        bounds=(lo, hi),
+        method="trf",
+        x_scale="jac",
+        ftol=s.ftol,
+        xtol=s.xtol,
+        gtol=s.gtol,
+        max_nfev=max_nfev or s.max_nfev,
+    )
+
+
+def fit_multistart(
+    problem: Problem,
+    settings: CalibrationSettings,
+    progress: Callable[[float], None] | None = None,
+) -> Multistart:
+    """Least squares from every start (module docstring)."""
+    sp = problem.space
+    lo, hi = sp.theta_lo, sp.theta_hi
+    optima: list[tuple[np.ndarray, float, np.ndarray]] = []  # θ*, χ²*, JᵀJ
+    runs: list[StartRun] = []
+    starts = start_points(problem, settings)
+    tol = settings.best_share_rtol
+    for i, th0 in enumerate(starts):
+        nfev = [0]
+
+        def fun(th: np.ndarray) -> np.ndarray:
+            nfev[0] += 1
+            ev = problem.evaluate(th)
+            for j, (ts, cs, H) in enumerate(optima):
+                d = th - ts
+                if ev.chi2 <= cs + tol * max(1.0, cs) and float(d @ H @ d) < (
+                    settings.join_distance * max(1.0, cs)
+                ):
+                    raise _Joined(j, th.copy())
+            return ev.r
+
+        try:
+            res = _lsq(fun, problem.jacobian, th0, lo, hi, settings)
+            th = np.asarray(res.x, dtype=float)
+            chi2 = problem.evaluate(th).chi2
+            status = {0: "evaluation_limit", -1: "failed"}.get(int(res.status), "converged")
+            run = StartRun(th0.copy(), th, chi2, status, nfev[0], str(res.message))
+            if status == "converged":
+                J = problem.jacobian(th)
+                optima.append((th.copy(), chi2, J.T @ J))
+        except _Joined as j:
+            ts, cs, _ = optima[j.index]
+            run = StartRun(
+                th0.copy(),
+                ts.copy(),
+                cs,
+                "joined",
+                nfev[0],
+                "joined the optimum of an earlier start",
+            )
+        runs.append(run)
+        if progress is not None:
+            progress((i + 1) / len(starts))
+    chis = np.array([r.chi2 for r in runs])
+    best = int(np.argmin(chis))
+    cb = chis[best]
+    share = float(np.mean(chis <= cb + tol * max(1.0, cb)))
+    conv = sum(r.status in ("converged", "joined") for r in runs)
+    return Multistart(runs, best, conv, share)
+
+
+def refit_fixed(
+    problem: Problem,
+    k: int,
+    value: float,
+    theta0: np.ndarray,
+    settings: CalibrationSettings,
+) -> tuple[np.ndarray, float]:
+    """Best θ with θ_k fixed at ``value`` (the others re-fitted from theta0); (θ, χ²)."""
+    sp = problem.space
+    if sp.k == 1:
+        th = np.array([value], dtype=float)
+        return th, problem.evaluate(th).chi2
+    others = [i for i in range(sp.k) if i != k]
+
+    def full(th_o: np.ndarray) -> np.ndarray:
+        th = np.empty(sp.k)
+        th[others] = th_o
+        th[k] = value
+        return th
+
+    res = _lsq(
+        lambda t: problem.residuals(full(t)),
+        lambda t: problem.jacobian(full(t))[:, others],
+        np.asarray(theta0, dtype=float)[others],
+        sp.theta_lo[others],
+        sp.theta_hi[others],
+        settings,
+    )
+    th = full(np.asarray(res.x, dtype=float))
+    return th, problem.evaluate(th).chi2
