@@ -63,8 +63,9 @@ def _print(d: dict) -> None:
     for r in d["residuals"]:
         where = r["speed_kmh"] if r["speed_kmh"] is not None else ""
         model = "—" if r["model"] is None else f"{r['model']:.4g}"
+        who = r["wheel"] or r.get("axle") or ""
         print(
-            f"  {r['row']:>3}  {r['quantity']:<16} {where!s:>7} {r['wheel'] or r.get('axle') or '':<8}"
+            f"  {r['row']:>3}  {r['quantity']:<16} {where!s:>7} {who:<8}"
             f" {r['value']:>9.4g} {model:>9} {r['residual']:>9.3f}"
             + (f"  ({r['reason']})" if r["reason"] else "")
         )

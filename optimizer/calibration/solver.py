@@ -104,7 +104,7 @@ def fit_multistart(
     for i, th0 in enumerate(starts):
         nfev = [0]
 
-        def fun(th: np.ndarray) -> np.ndarray:
+        def fun(th: np.ndarray, nfev: list[int] = nfev) -> np.ndarray:
             nfev[0] += 1
             ev = problem.evaluate(th)
             for j, (ts, cs, H) in enumerate(optima):
