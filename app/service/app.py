@@ -52,7 +52,7 @@ from .limits import BodyLimit, SyncRunner
 from .manager import JobManager
 from .openapi import TAGS, TITLE, description, install_openapi
 from .preflight import check_store
-from .routes import health, jobs, models
+from .routes import calibrations, health, jobs, models
 from .routes import kinds as kind_routes
 from .settings import Settings
 from .store import JobStore
@@ -127,6 +127,7 @@ def create_app(
     app.include_router(jobs.registry_router(registry))
     app.include_router(jobs.router)
     app.include_router(kind_routes.kind_router(registry, sync_limits))
+    app.include_router(calibrations.csv_router(registry))
     app.include_router(health.router)
     _include_web(app)
     install_openapi(app, registry)

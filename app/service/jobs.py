@@ -59,7 +59,9 @@ class JobKind:
     ``cost=None``: always a job). check(request): semantic validation before anything runs
     (raise :class:`dynamics.ParameterError`, answered 422 naming the field). run_options: the
     server's run options (``case_max_seconds``, ...) that ``run`` takes as keyword-only
-    arguments; the service binds exactly these.
+    arguments; the service binds exactly these. prepare(request_dict, store): completes a
+    checked request from stored jobs before it is queued (a recommendation naming a finished
+    calibration job takes its fitted values); raise :class:`dynamics.ParameterError` (422).
     """
 
     name: str
@@ -76,6 +78,7 @@ class JobKind:
     cost_unit: str = "cases"
     check: Callable[[Any], None] | None = None
     run_options: tuple[str, ...] = ()
+    prepare: Callable[[dict, Any], dict] | None = None
 
     @property
     def always_job(self) -> bool:

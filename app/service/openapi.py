@@ -20,6 +20,7 @@ TAGS = [
     {"name": "sweeps", "description": "Speed sweeps (amplitude vs speed)."},
     {"name": "analyses", "description": "Stability reports (bifurcation analysis)."},
     {"name": "recommendations", "description": "Design recommendations (optimizer)."},
+    {"name": "calibrations", "description": "Parameter matching: calibration to measurements."},
     {"name": "jobs", "description": "Long computations: status, progress, results."},
     {"name": "health", "description": "Liveness and readiness."},
 ]

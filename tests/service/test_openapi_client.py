@@ -72,7 +72,11 @@ def test_generated_client_drives_a_sweep_and_a_job(app, tmp_path):
     spec_path.write_text(json.dumps(app.openapi()))
     cfg = tmp_path / "config.yaml"
     # literal enums: parameter names such as I_k and i_k differ only in case
-    cfg.write_text("literal_enums: true\npackage_name_override: shimmy_client\n")
+    # text/csv (the calibration upload) is sent as raw bytes by the generated client
+    cfg.write_text(
+        "literal_enums: true\npackage_name_override: shimmy_client\n"
+        "content_type_overrides:\n  text/csv: application/octet-stream\n"
+    )
     exe = Path(sys.executable).with_name("openapi-python-client")
     out = subprocess.run(
         [

@@ -4,7 +4,8 @@ when imported:
 * :mod:`.sweep` — ``dynamics.sweep.run_sweep``,
 * :mod:`.analysis` — ``dynamics.analysis.run_analysis``,
 * :mod:`.recommendation` — ``optimizer.recommend``,
-* :mod:`.map` — ``dynamics.maps.run_map`` (design-space maps, always a job).
+* :mod:`.map` — ``dynamics.maps.run_map`` (design-space maps, always a job),
+* :mod:`.calibration` — ``optimizer.calibration.calibrate`` (parameter matching, always a job).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ BUILTIN = (
     "app.service.kinds.analysis",
     "app.service.kinds.recommendation",
     "app.service.kinds.map",
+    "app.service.kinds.calibration",
 )
 
 

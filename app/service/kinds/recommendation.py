@@ -31,6 +31,7 @@ from ..schemas import (
     resolve,
     unit_extra,
 )
+from .calibrated import calibration_fields, from_calibration
 
 __all__ = ["RecommendationRequest", "run", "check", "make_kind"]
 
@@ -231,6 +232,7 @@ def _fields(model) -> dict[str, Any]:
                 examples=[0],
             ),
         ),
+        **calibration_fields(),
     }
 
 
@@ -366,6 +368,7 @@ def make_kind(run=run, item_schema: Any = Recommendation) -> JobKind:
         ),
         cost=None,
         check=check,
+        prepare=from_calibration,
     )
 
 

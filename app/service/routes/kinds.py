@@ -41,14 +41,18 @@ Prefer = Annotated[
 ]
 
 
-def checked(kind: JobKind, body: Any) -> dict:
-    """The kind's semantic check (422 naming the field), then the request's JSON form."""
-    if kind.check is not None:
-        try:
+def checked(kind: JobKind, body: Any, store: Any = None) -> dict:
+    """The kind's semantic check (422 naming the field), then the request's JSON form,
+    completed by the kind's ``prepare`` from the job store."""
+    try:
+        if kind.check is not None:
             kind.check(body)
-        except ParameterError as exc:
-            raise param_problem(exc, set(type(body).model_fields)) from None
-    return dump_request(body)
+        request = dump_request(body)
+        if kind.prepare is not None:
+            request = kind.prepare(request, store)
+    except ParameterError as exc:
+        raise param_problem(exc, set(type(body).model_fields)) from None
+    return request
 
 
 def _computation_failed(exc: Exception) -> FieldProblem:
@@ -73,7 +77,7 @@ def compute(run: Any, request: dict, fields: set[str], cancel_check: Any) -> Any
 async def sync_or_job(kind: JobKind, body: Any, prefer: str | None, service: Service) -> Any:
     """200 with the result when the request costs at most the kind's sync/async line (and no
     ``respond-async`` is preferred), else 202 with the queued job."""
-    request = checked(kind, body)
+    request = checked(kind, body, service.manager.store)
     wants_async = prefer is not None and "respond-async" in prefer.lower()
     limit = service.sync_limits[kind.name]
     if kind.cost is not None and kind.cost(body) <= limit and not wants_async:
@@ -85,7 +89,7 @@ async def sync_or_job(kind: JobKind, body: Any, prefer: str | None, service: Ser
 
 def submit_job(kind: JobKind, body: Any, manager: JobManager) -> JSONResponse:
     """202 with the queued job."""
-    return accepted(manager.submit(kind.name, checked(kind, body)))
+    return accepted(manager.submit(kind.name, checked(kind, body, manager.store)))
 
 
 def _body(kind: JobKind) -> Any:
