@@ -5,6 +5,7 @@ import { setError, clearServerErrors, say, showErrors, focusField } from "./form
 import { markChanged } from "./form-model.js";
 import { validate, buildRequest, fieldFor, fillForm } from "./form-request.js";
 import { show } from "./form-results.js";
+import { openCalibrationJob } from "./form-calibration.js";
 
 // ------------------------------------------------------------------ progress
 export function setProgress(f, announce) {
@@ -176,6 +177,7 @@ export async function loadJob(id) {
   catch (e) { showErrors("Could not reach the server: " + e.message); return; }
   if (!r.ok) { await showHttpError(r, "sweep"); say("No job loaded."); return; }
   const s = await r.json();
+  if (s.kind === "calibration") { openCalibrationJob(id, s.state); say("Calibration job loaded."); return; }
   if (s.state === "done") { setBusy(true); await loadResult(id, true); return; }
   if (!TERMINAL.includes(s.state)) { setProgress(s.progress); follow(id, s.kind, true); return; }
   say("Job " + s.state + ".");

@@ -14,6 +14,7 @@ import { setModel, cases, addCase, changeMode, markChanged, applyPreset } from "
 import { validate, buildRequest, fieldFor } from "./form-request.js";
 import { cancel, run, loadJob } from "./form-jobs.js";
 import { compare, download } from "./form-results.js";
+import { initCalibration } from "./form-calibration.js";
 
 // ------------------------------------------------------------------ wiring
 form.addEventListener("submit", (ev) => {
@@ -59,6 +60,7 @@ $("#copy-link").addEventListener("click", async () => {
 });
 
 setModel(PAGE.selected || modelSel.value);
+initCalibration();
 if (PAGE.job) loadJob(PAGE.job);
 document.documentElement.dataset.ready = "1";
 window.ShimmyForm = { state, validate, buildRequest, fieldFor };

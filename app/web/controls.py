@@ -237,5 +237,6 @@ def build_run_controls(doc: dict, model: str, kind_paths: dict[str, str]) -> Run
             "sweep": bool(sweeps.get(model)),
             "analysis": bool(analyses.get(model)),
             "recommendation": bool(rec),
+            "calibration": bool(schemas("calibration").get(model)),
         },
     )
