@@ -185,17 +185,19 @@ def calibrate(
     settings: CalibrationSettings = DEFAULT_SETTINGS,
     progress: Callable[[float], None] | None = None,
     curves: bool = False,
+    warm_store: dict | None = None,
 ) -> CalibrationResult:
     """Fit the named parameters (edge or SI names) to the data (module docstring).
 
     bounds: {name: (lo, hi)} in the name's edge unit; mu: the call's adhesion for rows without
     their own (one value, per axle or per wheel). curves: also compute the model curves of the
-    plots (a protocol run per condition and excitation).
+    plots (a protocol run per condition and excitation). warm_store: a dict shared between
+    calls on the same design (replicates) so that solutions at earlier θ warm-start the cases.
     """
     t0 = time.perf_counter()
     ps, space = prepare(model, ps, fit, bounds, mu)
     bar = _Progress(progress)
-    problem = Problem(model, ps, data, space, settings, tick=bar.tick)
+    problem = Problem(model, ps, data, space, settings, tick=bar.tick, warm_store=warm_store)
     n_prof = space.k if settings.profiles else 0
     ms_end = 0.9 if not n_prof else 0.55
     bar.phase(0.0, ms_end)
@@ -226,7 +228,6 @@ def calibrate(
     for name, p in params.items():
         if not p.identifiable:
             msgs.append(f"{name}: {p.message}")
-    used = problem.context(theta).ps_of(problem.condition(data.rows[0])) if data.rows else ps
     bar.set(1.0)
     return CalibrationResult(
         parameters=params,
@@ -244,7 +245,7 @@ def calibrate(
         curves=crv,
         model=model.name,
         mu=[ps.values[n] for n in model.adhesion_params],
-        parameters_used=ps.copy(**space.values(theta)).edge_dict() if used is not None else {},
+        parameters_used=ps.copy(**space.values(theta)).edge_dict(),
         evaluations=problem.n_evaluations,
         source=data.source,
     )

@@ -87,7 +87,7 @@ class FoldRows:
             vals = [r.value for _, r in rows]
             lo = max(1.0, s.fold_search_lo_factor * min(vals)) * KMH
             hi = min(400.0, s.fold_search_hi_factor * max(vals)) * KMH
-            case = _FoldCase(conds[key], lo, hi, rows, WarmCache(s.cache_size))
+            case = _FoldCase(conds[key], lo, hi, rows, problem.warm_cache("fold", (key, lo, hi)))
             self.cases.append(case)
         self.order = {pos: (c, r) for c in self.cases for pos, r in c.rows}
         self._last: tuple[np.ndarray, dict] | None = None

@@ -195,7 +195,7 @@ class OrbitRows:
             key = (cond.key, row.speed_kmh, exc)
             if key not in cases:
                 cases[key] = OrbitCase(cond, float(row.speed_kmh), float(exc))
-                cases[key].warm = WarmCache(problem.settings.cache_size)
+                cases[key].warm = problem.warm_cache("orbit", key)
             cases[key].rows.append((pos, row))
             self.where.append((cases[key], row))
         self.cases = list(cases.values())

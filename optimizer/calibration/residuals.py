@@ -163,9 +163,11 @@ class Problem:
         space: FitSpace,
         settings: CalibrationSettings = DEFAULT_SETTINGS,
         tick: Callable[[], None] | None = None,
+        warm_store: dict | None = None,
     ) -> None:
         self.model, self.ps, self.data, self.space, self.settings = model, ps, data, space, settings
         self.tick = tick or (lambda: None)
+        self.warm_store = {} if warm_store is None else warm_store
         if model.caster_param in space.names and any(r.caster_deg is not None for r in data.rows):
             raise FitSetupError("fit.caster_deg", "caster is fitted and also set by data rows")
         self.values = np.array([r.value for r in data.rows])
@@ -193,6 +195,21 @@ class Problem:
             if groups[kind]:
                 out.append(cls(self, groups[kind]))
         return out
+
+    def warm_cache(self, kind: str, key: tuple) -> WarmCache:
+        """The warm-start cache of one case. Shared through ``warm_store`` between problems
+        of the same model, base parameters and fit space (replicates of one data design)."""
+        full = (
+            kind,
+            self.model.name,
+            tuple(sorted(self.ps.values.items())),
+            self.space.names,
+            tuple(self.space.log),
+            key,
+        )
+        if full not in self.warm_store:
+            self.warm_store[full] = WarmCache(self.settings.cache_size)
+        return self.warm_store[full]
 
     @property
     def n(self) -> int:
