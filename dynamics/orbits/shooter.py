@@ -151,25 +151,7 @@ class Shooter:
         Returns (xT (nx,), M = dxT/dx0 (nx, nx), dxT/dT (nx,), dxT/dD (nx, 2)); D (np_full, 2)
         are two parameter directions (default: speed and nothing).
         """
-        if D is None:
-            D = np.zeros((self.model.np_full, 2))
-            D[-1, 0] = 1.0
-        N = m * self.K
-        h = T / N
-        x = np.asarray(x0, dtype=float)
-        M = np.eye(self.nx)
-        dh = np.zeros(self.nx)
-        dD = np.zeros((self.nx, 2))
-        nx = self.nx
-        for _ in range(m):
-            xs, Ss = self._sens(x, h, p, D)
-            x = np.asarray(xs).ravel()
-            Ss = np.asarray(Ss)
-            A = Ss[:, :nx]
-            M = A @ M
-            dh = A @ dh + Ss[:, nx]
-            dD = A @ dD + Ss[:, nx + 1 :]
-        return x, M, dh / N, dD
+        return self.flow_jac_at(x0, np.zeros(0), T, p, m, D)[0]
 
     def flow_jac_at(
         self,

@@ -17,6 +17,7 @@ from app.service.executors import ThreadExecutor  # noqa: E402
 from app.service.jobs import KindRegistry  # noqa: E402
 from app.service.kinds import calibration as cal_kind  # noqa: E402
 from app.service.kinds import recommendation as rec_kind  # noqa: E402
+from tests.service.test_service import wait_state  # noqa: E402
 from tests.support.jobs import FakeRecommendation, fake_recommend_job  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,16 +47,6 @@ def client(data_dir):
     app = create_app(Settings(data_dir=data_dir), executor=ThreadExecutor(), kinds=kinds())
     with TestClient(app) as c:
         yield c, app
-
-
-def wait_state(c, job_id, states=("done", "failed", "cancelled", "interrupted"), timeout=120):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        st = c.get(f"/v1/jobs/{job_id}").json()
-        if st["state"] in states:
-            return st
-        time.sleep(0.05)
-    raise AssertionError(f"job {job_id} stuck in {st['state']}")
 
 
 def body(**kw):
