@@ -25,7 +25,7 @@ from .data import CalibrationData
 from .residuals import Evaluation, Problem
 from .result import CalibrationResult, ParameterFit, clean
 from .settings import DEFAULT_SETTINGS, CalibrationSettings
-from .solver import Multistart, fit_multistart
+from .solver import Multistart, fit_derivative_free, fit_multistart
 from .space import FitSpace, build_fit_space
 from .uncertainty import Z95, Profile, goodness_of_fit, profile, wald
 
@@ -201,7 +201,9 @@ def calibrate(
     n_prof = space.k if settings.profiles else 0
     ms_end = 0.9 if not n_prof else 0.55
     bar.phase(0.0, ms_end)
-    ms = fit_multistart(problem, settings, bar.set)
+    ms = (fit_derivative_free if problem.derivative_free else fit_multistart)(
+        problem, settings, bar.set
+    )
     theta = ms.theta
     ev = problem.evaluate(theta)
     J = problem.jacobian(theta)

@@ -212,6 +212,13 @@ class Problem:
         return self.warm_store[full]
 
     @property
+    def derivative_free(self) -> bool:
+        """True if some rows are piecewise constant (protocol rows): no Jacobian."""
+        from .protocol_rows import PROTOCOL_QUANTITIES
+
+        return any(r.quantity in PROTOCOL_QUANTITIES for r in self.data.rows)
+
+    @property
     def n(self) -> int:
         return len(self.data.rows)
 

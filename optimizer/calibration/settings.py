@@ -65,6 +65,14 @@ class CalibrationSettings:
     #: Branch search of fold rows: speed range around the data, [lo·f_lo, hi·f_hi] km/h.
     fold_search_lo_factor: float = 0.5
     fold_search_hi_factor: float = 1.5
+    # ---- protocol-level rows (piecewise constant: derivative-free path)
+    #: Speed grid step (km/h) of the protocol sweeps of protocol rows.
+    protocol_speed_step_kmh: float = 1.0
+    #: Caster grid step (deg) of the protocol scans of caster_edge_deg rows.
+    protocol_caster_step_deg: float = 0.05
+    #: Derivative-free path: Brent tolerance (θ) in one parameter; Nelder–Mead evaluations.
+    dfo_xatol: float = 2e-3
+    dfo_max_evaluations: int = 60
     # ---- uncertainty
     #: Compute profile likelihoods.
     profiles: bool = True

@@ -16,13 +16,20 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize, minimize_scalar
 from scipy.stats import qmc
 
 from .residuals import Problem
 from .settings import CalibrationSettings
 
-__all__ = ["StartRun", "Multistart", "start_points", "fit_multistart", "refit_fixed"]
+__all__ = [
+    "StartRun",
+    "Multistart",
+    "start_points",
+    "fit_multistart",
+    "fit_derivative_free",
+    "refit_fixed",
+]
 
 
 @dataclass
@@ -165,6 +172,17 @@ def refit_fixed(
         th[k] = value
         return th
 
+    if problem.derivative_free:
+        lo, hi = sp.theta_lo[others], sp.theta_hi[others]
+        res = minimize(
+            lambda t: problem.evaluate(full(np.clip(t, lo, hi))).chi2,
+            np.asarray(theta0, dtype=float)[others],
+            method="Nelder-Mead",
+            options={"maxfev": settings.dfo_max_evaluations, "xatol": settings.dfo_xatol},
+        )
+        th = full(np.clip(res.x, lo, hi))
+        return th, problem.evaluate(th).chi2
+
     res = _lsq(
         lambda t: problem.residuals(full(t)),
         lambda t: problem.jacobian(full(t))[:, others],
@@ -175,3 +193,57 @@ def refit_fixed(
     )
     th = full(np.asarray(res.x, dtype=float))
     return th, problem.evaluate(th).chi2
+
+
+def fit_derivative_free(
+    problem: Problem,
+    settings: CalibrationSettings,
+    progress: Callable[[float], None] | None = None,
+) -> Multistart:
+    """Piecewise-constant residuals (protocol rows): χ² at every start (nominal + Sobol), then
+    a bounded Brent search around the best scan point in one parameter, or Nelder–Mead (θ
+    clipped to the box) from the best start in several. ``best_share``: share of the starts
+    whose χ² is within best_share_rtol of the final best (how often a start alone finds it)."""
+    sp = problem.space
+    lo, hi = sp.theta_lo, sp.theta_hi
+    starts = start_points(problem, settings)
+    chis = []
+    for i, th in enumerate(starts):
+        chis.append(problem.evaluate(th).chi2)
+        if progress is not None:
+            progress(0.6 * (i + 1) / len(starts))
+    runs = [
+        StartRun(t.copy(), t.copy(), c, "scanned", 1, "scan point") for t, c in zip(starts, chis)
+    ]
+    i0 = int(np.argmin(chis))
+    if sp.k == 1:
+        order = np.argsort(starts[:, 0])
+        pos = int(np.nonzero(order == i0)[0][0])
+        a = starts[order[pos - 1], 0] if pos > 0 else lo[0]
+        b = starts[order[pos + 1], 0] if pos + 1 < len(order) else hi[0]
+        res = minimize_scalar(
+            lambda t: problem.evaluate(np.array([t])).chi2,
+            bounds=(a, b),
+            method="bounded",
+            options={"xatol": settings.dfo_xatol, "maxiter": settings.dfo_max_evaluations},
+        )
+        th = np.array([float(res.x)])
+        msg = f"Brent in [{a:.4g}, {b:.4g}] (θ)"
+    else:
+        res = minimize(
+            lambda t: problem.evaluate(np.clip(t, lo, hi)).chi2,
+            starts[i0],
+            method="Nelder-Mead",
+            options={"maxfev": settings.dfo_max_evaluations, "xatol": settings.dfo_xatol},
+        )
+        th = np.clip(res.x, lo, hi)
+        msg = "Nelder-Mead from the best start"
+    c = problem.evaluate(th).chi2
+    if c > chis[i0]:
+        th, c = starts[i0].copy(), chis[i0]
+    runs.append(StartRun(starts[i0].copy(), th, c, "converged", int(res.nfev), msg))
+    if progress is not None:
+        progress(1.0)
+    tol = settings.best_share_rtol * max(1.0, c)
+    share = float(np.mean(np.array(chis) <= c + tol))
+    return Multistart(runs, len(runs) - 1, 1, share)
