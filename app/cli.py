@@ -64,6 +64,10 @@ def cmd_models(args: argparse.Namespace) -> int:
     for name in list_models():
         m = get_model(name)
         print(f"{name}: {m.title}")
+        if args.verbose and m.presets:
+            for pname, values in m.info()["presets"].items():
+                vals = ", ".join(f"{k}={v:g}" for k, v in values.items()) or "reference values"
+                print(f"  preset {pname}: {vals}")
         if args.verbose:
             for p in m.info()["parameters"]:
                 print(
@@ -79,7 +83,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from dynamics.sweep import run_sweep
 
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set))
+    ps = model.param_set(_overrides(args.set), preset=args.preset)
     speeds = parse_range(args.speeds, "speeds")
     excs = parse_range(args.excitations, "excitations")
     bar = _Progress("sweep", None if args.progress is None else args.progress)
@@ -150,6 +154,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default=DEFAULT_MODEL, help="model name (see: shimmy models)")
+    p.add_argument(
+        "--preset", help="named parameter set of the model (see: shimmy models -v), before --set"
+    )
     p.add_argument("--mu", help="road adhesion: one value for all wheels or one per wheel")
     p.add_argument(
         "--set",

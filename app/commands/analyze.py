@@ -16,7 +16,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from dynamics.analysis import run_analysis
 
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set))
+    ps = model.param_set(_overrides(args.set), preset=args.preset)
     speeds = parse_range(args.speeds, "speeds")
     folds = [s.strip() for s in args.fold_curves.split(",")] if args.fold_curves else []
     bar = _Progress("analyze", args.progress)

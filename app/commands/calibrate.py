@@ -131,7 +131,6 @@ def register(subparsers, add_common) -> None:
         metavar="NAME=LO:HI",
         help="search bounds in edge units, e.g. M=30:90 (repeatable)",
     )
-    p.add_argument("--preset", help="named parameter set of the model applied before --set")
     p.add_argument("--starts", type=int, help="multistart starts (default 20)")
     p.add_argument("--seed", type=int, help="Sobol scrambling seed (default 0)")
     p.add_argument("--no-profiles", action="store_true", help="skip the profile likelihoods")

@@ -94,7 +94,7 @@ def cmd_recommend(args: argparse.Namespace) -> int:
     from app.cli import _overrides, _Progress
 
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set))
+    ps = model.param_set(_overrides(args.set), preset=args.preset)
     cases = parse_mu_cases(args.mu) or [[ps.values[n] for n in model.adhesion_params]]
     bounds = parse_bounds_text(args.bounds)
     speeds = parse_speed_range(args.speeds)
