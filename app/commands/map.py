@@ -25,7 +25,8 @@ def cmd_map(args: argparse.Namespace) -> int:
     from dynamics.runners import get_runner
 
     model = get_model(args.model)
-    ps = model.with_adhesion(model.param_set(_overrides(args.set), preset=args.preset), _mu(args.mu))
+    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    ps = model.with_adhesion(ps, _mu(args.mu))
     x, y = _axis(args.x, "x"), _axis(args.y, "y")
     for ax in (x, y):
         if ax.name not in ("mu", "speed_kmh"):

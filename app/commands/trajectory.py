@@ -19,7 +19,8 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
     from dynamics.vehicle_path import plot_serpentine, serpentine_path
 
     model = get_model(args.model)
-    ps = model.with_adhesion(model.param_set(_overrides(args.set), preset=args.preset), _mu(args.mu))
+    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    ps = model.with_adhesion(ps, _mu(args.mu))
     if not (0 <= args.speed <= 400):
         raise ParameterError("speed", f"{args.speed} km/h outside [0, 400] km/h")
     if not (0 < args.t_end <= 600):
