@@ -21,9 +21,18 @@ def test_protocol_edges_recover_M():
         speeds = [lo + k for k in range(int(hi - lo) + 1)]
         rep = run_sweep(model, truth, speeds, (2.0, 10.0), mu=MU)
         (iv,) = rep.protocol_coexistence_kmh["axle1"]
-        rows.append(dict(quantity="protocol_edge_kmh", mu=MU, axle="both", edge=edge,
-                         value=iv[0] if edge == "lo" else iv[1], sigma=0.5,
-                         speed_lo_kmh=lo, speed_hi_kmh=hi))
+        rows.append(
+            dict(
+                quantity="protocol_edge_kmh",
+                mu=MU,
+                axle="both",
+                edge=edge,
+                value=iv[0] if edge == "lo" else iv[1],
+                sigma=0.5,
+                speed_lo_kmh=lo,
+                speed_hi_kmh=hi,
+            )
+        )
     s = CalibrationSettings(n_starts=4, profiles=False)
     res = calibrate(model, model.param_set(), parse_rows(rows, model), ["M"], settings=s).to_dict()
     assert res["status"] == "ok"
