@@ -17,6 +17,7 @@ import { validate, buildRequest, fieldFor } from "./form-request.js";
 import { cancel, run, loadJob } from "./form-jobs.js";
 import { compare, download } from "./form-results.js";
 import { initKey } from "./form-auth.js";
+import { initCalibration } from "./form-calibration.js";
 
 // ------------------------------------------------------------------ wiring
 form.addEventListener("submit", (ev) => {
@@ -68,6 +69,7 @@ initKey(() => {
   say("API key set for this tab.");
   if (PAGE.job && !state.job && !state.busy) loadJob(PAGE.job);
 });
+initCalibration();
 if (PAGE.job) loadJob(PAGE.job);
 document.documentElement.dataset.ready = "1";
 window.ShimmyForm = { state, validate, buildRequest, fieldFor };

@@ -57,14 +57,33 @@ Prefer = Annotated[
 ]
 
 
-def checked(kind: JobKind, body: Any) -> dict:
-    """The kind's semantic check (422 naming the field), then the request's JSON form."""
-    if kind.check is not None:
-        try:
+class CallersJobs:
+    """The job store as one caller sees it: another user's job does not exist (the same rule
+    as the job routes), so a request cannot name it either (``JobKind.prepare``)."""
+
+    def __init__(self, store: Any, user: User) -> None:
+        self._store, self._user = store, user
+
+    def get(self, job_id: str) -> Any:
+        rec = self._store.get(job_id)
+        return rec if rec is not None and self._user.sees(rec.owner) else None
+
+    def get_result(self, job_id: str) -> Any:
+        return self._store.get_result(job_id) if self.get(job_id) is not None else None
+
+
+def checked(kind: JobKind, body: Any, store: Any, user: User) -> dict:
+    """The kind's semantic check (422 naming the field), then the request's JSON form,
+    completed by the kind's ``prepare`` from the caller's jobs."""
+    try:
+        if kind.check is not None:
             kind.check(body)
-        except ParameterError as exc:
-            raise param_problem(exc, set(type(body).model_fields)) from None
-    return dump_request(body)
+        request = dump_request(body)
+        if kind.prepare is not None:
+            request = kind.prepare(request, CallersJobs(store, user))
+    except ParameterError as exc:
+        raise param_problem(exc, set(type(body).model_fields)) from None
+    return request
 
 
 def _computation_failed(exc: Exception) -> FieldProblem:
@@ -91,7 +110,7 @@ async def sync_or_job(
 ) -> Any:
     """200 with the result when the request costs at most the kind's sync/async line (and no
     ``respond-async`` is preferred), else 202 with the queued job of ``user``."""
-    request = checked(kind, body)
+    request = checked(kind, body, service.manager.store, user)
     wants_async = prefer is not None and "respond-async" in prefer.lower()
     limit = service.sync_limits[kind.name]
     if kind.cost is not None and kind.cost(body) <= limit and not wants_async:
@@ -104,7 +123,9 @@ async def sync_or_job(
 
 def submit_job(kind: JobKind, body: Any, manager: JobManager, user: User) -> JSONResponse:
     """202 with the queued job of ``user``."""
-    return accepted(manager.submit(kind.name, checked(kind, body), owner=user.name))
+    return accepted(
+        manager.submit(kind.name, checked(kind, body, manager.store, user), owner=user.name)
+    )
 
 
 def _body(kind: JobKind) -> Any:
