@@ -191,3 +191,39 @@ def test_a_recommendation_takes_a_finished_calibration(tmp_path):
             )
             assert e.status_code == 422 and words in e.json()["detail"][0]["msg"]
             assert e.json()["detail"][0]["field"] == "calibration_job_id"
+
+
+def test_another_users_calibration_cannot_be_named(tmp_path):
+    """A recommendation may name only a calibration its caller may see: another user's job
+    answers as a job that does not exist (ownership, issue 16), an admin may use it."""
+    from app.service.users import Users
+
+    with client(tmp_path / "d") as (c, app):
+        users = Users(app.state.service.store.engine)
+        alice, bob, root = users.add("alice"), users.add("bob"), users.add("root", "admin")
+        auth = {
+            k: {"Authorization": f"Bearer {v}"} for k, v in (("a", alice), ("b", bob), ("r", root))
+        }
+        cal = c.post("/v1/calibrations", json=body(), headers=auth["a"]).json()["id"]
+        deadline = time.monotonic() + 120
+        while c.get(f"/v1/jobs/{cal}", headers=auth["a"]).json()["state"] != "done":
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        rec = {
+            "model": DUAL,
+            "mu_cases": [0.8],
+            "speeds_kmh": {"lo": 5, "hi": 100},
+            "calibration_job_id": cal,
+        }
+        theirs = c.post("/v1/recommendations", json=rec, headers=auth["b"])
+        nobody = c.post(
+            "/v1/recommendations", json={**rec, "calibration_job_id": "e" * 32}, headers=auth["b"]
+        )
+        own = c.post("/v1/recommendations", json=rec, headers=auth["a"])
+        admin = c.post("/v1/recommendations", json=rec, headers=auth["r"])
+    assert theirs.status_code == nobody.status_code == 422
+    assert (
+        theirs.json()["detail"][0]["msg"].replace(cal, "e" * 32)
+        == nobody.json()["detail"][0]["msg"]
+    )
+    assert own.status_code == admin.status_code == 202
