@@ -15,6 +15,7 @@ import ctypes
 import fcntl
 import hashlib
 import os
+import platform
 import shutil
 import socket
 import subprocess
@@ -29,6 +30,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from .cemit import SIMD_DECLS, emit_lane_kernel
 from .errors import CompileError
 
 __all__ = [
@@ -48,98 +50,153 @@ STATUS_BOUND = 2
 STATUS_TIMEOUT = 3
 
 DRIVER = r"""
-#include <math.h>
-#include <stdlib.h>
-#include <string.h>
-#include <omp.h>
+#include <float.h>
 
-#define NX SHM_NX
-#define NP SHM_NP
-#define NY SHM_NY
-
-static int shm_eval(int (*fn)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int),
-                    const double* x, const double* p, double* out,
-                    const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w) {
-  arg[0] = x; arg[1] = p; res[0] = out;
-  return fn(arg, res, iw, w, 0);
-}
-
-/* Integrate ncases independent cases for nsteps RK4 steps of size dt.
+/* Integrate ncases independent cases for nsteps RK4 steps of size dt, L cases at a time in the
+   lanes of one block (struct-of-arrays, entry i of lane l at [i*L + l]); blocks in parallel.
    x0 (ncases, NX), p (ncases, NP) -> xf (ncases, NX); per-window extrema of the outputs
    ymax, ymin (ncases, nsteps / win_steps, NY); status (ncases): 0 ok, 1 non-finite state,
    2 state bound exceeded, 3 wall-time cap; fail_step (ncases). Optional rec (ncases, nrec, NX)
-   stores the state every rec_every steps (rec may be NULL). */
+   stores the state every rec_every steps (rec may be NULL). A failed lane keeps its last
+   finite state (its lane goes on computing, masked out) and the other lanes go on. */
 int shimmy_ensemble(int ncases, const double* x0, const double* p, double dt, long nsteps,
                     long win_steps, const double* xbound, double max_seconds, int nthreads,
                     double* xf, double* ymax, double* ymin, int* status, long* fail_step,
                     long rec_every, double* rec) {
   long nwin = nsteps / win_steps;
   long nrec = rec_every > 0 ? nsteps / rec_every : 0;
-  casadi_int a1, r1, i1, w1, a2, r2, i2, w2;
-  SHM_F_work(&a1, &r1, &i1, &w1);
-  SHM_H_work(&a2, &r2, &i2, &w2);
-  casadi_int sz_arg = a1 > a2 ? a1 : a2, sz_res = r1 > r2 ? r1 : r2;
-  casadi_int sz_iw = i1 > i2 ? i1 : i2, sz_w = w1 > w2 ? w1 : w2;
+  int nblk = (ncases + L - 1) / L;
   if (nthreads > 0) omp_set_num_threads(nthreads);
-  #pragma omp parallel
-  {
-    const casadi_real** arg = malloc(sizeof(casadi_real*) * (sz_arg + 2));
-    casadi_real** res = malloc(sizeof(casadi_real*) * (sz_res + 1));
-    casadi_int* iw = malloc(sizeof(casadi_int) * (sz_iw + 1));
-    casadi_real* w = malloc(sizeof(casadi_real) * (sz_w + 1));
-    double x[NX], xt[NX], k1[NX], k2[NX], k3[NX], k4[NX], y[NY];
-    #pragma omp for schedule(dynamic, 1)
-    for (int c = 0; c < ncases; c++) {
-      const double* pc = p + (long)c * NP;
-      double* cmax = ymax + (long)c * nwin * NY;
-      double* cmin = ymin + (long)c * nwin * NY;
-      for (long k = 0; k < nwin * NY; k++) { cmax[k] = -INFINITY; cmin[k] = INFINITY; }
-      memcpy(x, x0 + (long)c * NX, sizeof(double) * NX);
-      int st = 0; long fs = -1;
-      double tstart = omp_get_wtime();
-      for (long s = 0; s < nsteps; s++) {
-        shm_eval(SHM_F, x, pc, k1, arg, res, iw, w);
-        for (int i = 0; i < NX; i++) xt[i] = x[i] + 0.5 * dt * k1[i];
-        shm_eval(SHM_F, xt, pc, k2, arg, res, iw, w);
-        for (int i = 0; i < NX; i++) xt[i] = x[i] + 0.5 * dt * k2[i];
-        shm_eval(SHM_F, xt, pc, k3, arg, res, iw, w);
-        for (int i = 0; i < NX; i++) xt[i] = x[i] + dt * k3[i];
-        shm_eval(SHM_F, xt, pc, k4, arg, res, iw, w);
-        int bad = 0;
-        for (int i = 0; i < NX; i++) {
-          double xn = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-          if (!isfinite(xn)) bad = 1;
-          else if (fabs(xn) > xbound[i] && bad == 0) bad = 2;
-          xt[i] = xn;
+  #pragma omp parallel for schedule(dynamic, 1)
+  for (int b = 0; b < nblk; b++) {
+    double x[NX * L], xt[NX * L], xn[NX * L], k1[NX * L], k2[NX * L], k3[NX * L], k4[NX * L];
+    double y[NY * L], wmax[NY * L], wmin[NY * L], live[NX * L], xb[NX * L];
+    double pp[NP * L], hf[NHF * L + 1], hh[NHH * L + 1];
+    int cs[L], st[L];
+    long fs[L];
+    for (int l = 0; l < L; l++) {
+      int c = b * L + l;
+      cs[l] = c < ncases ? c : ncases - 1;
+      for (int i = 0; i < NX; i++) {
+        x[i * L + l] = x0[(long)cs[l] * NX + i];
+        live[i * L + l] = 1.0;
+        xb[i * L + l] = xbound[i];
+      }
+      for (int j = 0; j < NP; j++) pp[j * L + l] = p[(long)cs[l] * NP + j];
+      for (int j = 0; j < NY; j++) { wmax[j * L + l] = -INFINITY; wmin[j * L + l] = INFINITY; }
+      st[l] = 0; fs[l] = -1;
+      if (c < ncases)
+        for (long k = 0; k < nwin * NY; k++) {
+          ymax[(long)c * nwin * NY + k] = -INFINITY; ymin[(long)c * nwin * NY + k] = INFINITY;
         }
-        if (bad) { st = bad; fs = s; break; }
-        memcpy(x, xt, sizeof(double) * NX);
-        shm_eval(SHM_H, x, pc, y, arg, res, iw, w);
-        long wi = s / win_steps;
-        if (wi < nwin) {
-          for (int j = 0; j < NY; j++) {
-            if (y[j] > cmax[wi * NY + j]) cmax[wi * NY + j] = y[j];
-            if (y[j] < cmin[wi * NY + j]) cmin[wi * NY + j] = y[j];
+    }
+    shm_f_pre(pp, hf);
+    shm_h_pre(pp, hh);
+    int nlive = L;
+    double tstart = omp_get_wtime();
+    for (long s = 0; s < nsteps && nlive > 0; s++) {
+      long wi = s / win_steps;
+      shm_f(x, hf, k1);
+      #pragma omp simd
+      for (int q = 0; q < NX * L; q++) xt[q] = x[q] + 0.5 * dt * k1[q];
+      shm_f(xt, hf, k2);
+      #pragma omp simd
+      for (int q = 0; q < NX * L; q++) xt[q] = x[q] + 0.5 * dt * k2[q];
+      shm_f(xt, hf, k3);
+      #pragma omp simd
+      for (int q = 0; q < NX * L; q++) xt[q] = x[q] + dt * k3[q];
+      shm_f(xt, hf, k4);
+      int flag = 0;
+      #pragma omp simd reduction(|:flag)
+      for (int q = 0; q < NX * L; q++) {
+        double v = x[q] + dt / 6.0 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q]);
+        xn[q] = v;
+        flag |= (live[q] != 0.0) & !(fabs(v) <= xb[q]);
+      }
+      if (flag) { /* some live lane left the finite/bounded set: it stops at step s */
+        for (int l = 0; l < L; l++) {
+          if (live[l] == 0.0) continue;
+          int bad = 0;
+          for (int i = 0; i < NX; i++) {
+            double v = xn[i * L + l];
+            if (!isfinite(v)) bad = 1;
+            else if (fabs(v) > xbound[i] && bad == 0) bad = 2;
           }
-        }
-        if (rec && (s + 1) % rec_every == 0) {
-          long ri = (s + 1) / rec_every - 1;
-          if (ri < nrec) memcpy(rec + ((long)c * nrec + ri) * NX, x, sizeof(double) * NX);
-        }
-        if (max_seconds > 0 && (s & 1023) == 0 && omp_get_wtime() - tstart > max_seconds) {
-          st = 3; fs = s; break;
+          if (!bad) continue;
+          st[l] = bad; fs[l] = s; nlive--;
+          for (int i = 0; i < NX; i++) live[i * L + l] = 0.0;
+          int c = b * L + l;
+          if (c < ncases && wi < nwin)
+            for (int j = 0; j < NY; j++) {
+              ymax[((long)c * nwin + wi) * NY + j] = wmax[j * L + l];
+              ymin[((long)c * nwin + wi) * NY + j] = wmin[j * L + l];
+            }
         }
       }
-      memcpy(xf + (long)c * NX, x, sizeof(double) * NX);
-      status[c] = st; fail_step[c] = fs;
+      #pragma omp simd
+      for (int q = 0; q < NX * L; q++) x[q] = live[q] != 0.0 ? xn[q] : x[q];
+      shm_h(x, hh, y);
+      #pragma omp simd
+      for (int q = 0; q < NY * L; q++) {
+        double lv = live[(q % L)];
+        if (lv != 0.0 && y[q] > wmax[q]) wmax[q] = y[q];
+        if (lv != 0.0 && y[q] < wmin[q]) wmin[q] = y[q];
+      }
+      int wend = (s + 1) % win_steps == 0 && wi < nwin;
+      int tcap = max_seconds > 0 && (s & 1023) == 0 && omp_get_wtime() - tstart > max_seconds;
+      if (wend || tcap || s + 1 == nsteps) {
+        for (int l = 0; l < L; l++) {
+          int c = b * L + l;
+          if (live[l] == 0.0) continue;
+          if (c < ncases && wi < nwin)
+            for (int j = 0; j < NY; j++) {
+              ymax[((long)c * nwin + wi) * NY + j] = wmax[j * L + l];
+              ymin[((long)c * nwin + wi) * NY + j] = wmin[j * L + l];
+            }
+          if (wend)
+            for (int j = 0; j < NY; j++) {
+              wmax[j * L + l] = -INFINITY; wmin[j * L + l] = INFINITY;
+            }
+          if (tcap) { st[l] = 3; fs[l] = s; }
+        }
+        if (tcap) nlive = 0;
+      }
+      if (rec && (s + 1) % rec_every == 0) {
+        long ri = (s + 1) / rec_every - 1;
+        for (int l = 0; l < L; l++) {
+          int c = b * L + l;
+          if (c < ncases && live[l] != 0.0 && ri < nrec)
+            for (int i = 0; i < NX; i++) rec[((long)c * nrec + ri) * NX + i] = x[i * L + l];
+        }
+      }
     }
-    free(arg); free(res); free(iw); free(w);
+    for (int l = 0; l < L; l++) {
+      int c = b * L + l;
+      if (c >= ncases) continue;
+      for (int i = 0; i < NX; i++) xf[(long)c * NX + i] = x[i * L + l];
+      status[c] = st[l]; fail_step[c] = fs[l];
+    }
   }
   return 0;
 }
 """
 
-CFLAGS = ["-O3", "-march=native", "-fno-math-errno", "-fopenmp", "-shared", "-fPIC"]
+#: Cases per SIMD block of the ensemble driver (vector lanes; 8 doubles = one AVX-512 register).
+LANES = int(os.environ.get("SHIMMY_LANES", "8"))
+
+#: Math libraries: glibc's vector math (libmvec) where the lane kernels call it.
+_LIBM = (
+    ["-lmvec", "-lm"] if (sys.platform == "linux" and platform.machine() == "x86_64") else ["-lm"]
+)
+CFLAGS = [
+    "-O3",
+    "-march=native",
+    "-fno-math-errno",
+    "-fno-tree-sink",
+    "-fopenmp",
+    "-shared",
+    "-fPIC",
+]
 
 #: Longest wait (s) for another process's compilation of the same library before giving up.
 LOCK_TIMEOUT_S = 600.0
@@ -154,23 +211,20 @@ def cache_dir() -> Path:
     return d
 
 
-def generate_source(model, tag: str) -> str:
-    """C source: CasADi-generated right-hand side f and outputs h plus the RK4 driver."""
+def generate_source(model, tag: str, lanes: int | None = None) -> str:
+    """C source: the model's right-hand side f and outputs h as lane kernels
+    (:mod:`dynamics.cemit`) plus the blocked RK4 driver."""
     x, pf, xdot, y = model.symbols
-    fname, hname = f"shm_{tag}_f", f"shm_{tag}_h"
-    cg = ca.CodeGenerator(f"{tag}.c", {"with_header": False})
-    cg.add(ca.Function(fname, [x, pf], [ca.densify(xdot)]))
-    cg.add(ca.Function(hname, [x, pf], [ca.densify(y)]))
-    drv = (
-        DRIVER.replace("SHM_NX", str(model.nx))
-        .replace("SHM_NP", str(model.np_full))
-        .replace("SHM_NY", str(model.ny))
-        .replace("SHM_F_work", f"{fname}_work")
-        .replace("SHM_H_work", f"{hname}_work")
-        .replace("SHM_F", fname)
-        .replace("SHM_H", hname)
+    lanes = LANES if lanes is None else int(lanes)
+    kf = emit_lane_kernel(ca.Function("f", [x, pf], [ca.densify(xdot)]), "shm_f", lanes)
+    kh = emit_lane_kernel(ca.Function("h", [x, pf], [ca.densify(y)]), "shm_h", lanes)
+    head = (
+        "#include <math.h>\n#include <stdlib.h>\n#include <string.h>\n#include <omp.h>\n"
+        f"/* model {tag} */\n#define NX {model.nx}\n#define NP {model.np_full}\n"
+        f"#define NY {model.ny}\n#define L {lanes}\n"
+        f"#define NHF {kf.n_hoisted}\n#define NHH {kh.n_hoisted}\n"
     )
-    return cg.dump() + drv
+    return head + SIMD_DECLS + kf.code + kh.code + DRIVER
 
 
 class CLibrary:
@@ -285,7 +339,9 @@ def _build(cc: str, flags: tuple[str, ...], source: str, tag: str, out: Path) ->
         src.write_text(source)
         tmp_so = Path(tmp) / f"{tag}.so"
         proc = subprocess.run(
-            [cc, *flags, "-o", str(tmp_so), str(src), "-lm"], capture_output=True, text=True
+            [cc, *flags, "-o", str(tmp_so), str(src), *_LIBM],
+            capture_output=True,
+            text=True,
         )
         if proc.returncode != 0:
             raise CompileError(f"compiling {tag} failed:\n{proc.stderr[-2000:]}")
