@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .csim import STATUS_BOUND, STATUS_NONFINITE, STATUS_OK, STATUS_TIMEOUT, load_library
+from .csim import LANES, STATUS_BOUND, STATUS_NONFINITE, STATUS_OK, STATUS_TIMEOUT, load_library
 from .model import Model
 
 __all__ = [
@@ -23,6 +23,7 @@ __all__ = [
     "EnsembleResult",
     "SteadyState",
     "case_grid",
+    "lane_quantum",
     "simulate",
     "steady_state",
     "trajectory",
@@ -43,6 +44,13 @@ def _threads(nthreads: int | None) -> int:
         return nthreads
     env = os.environ.get("SHIMMY_THREADS")
     return int(env) if env else (os.cpu_count() or 1)
+
+
+def lane_quantum(nthreads: int | None = None) -> int:
+    """Cases that fill every SIMD lane of every thread once (the simulator integrates cases in
+    blocks of :data:`dynamics.csim.LANES`, one block per thread at a time); ensembles that are
+    a multiple of it waste no lane."""
+    return LANES * _threads(nthreads)
 
 
 @dataclass

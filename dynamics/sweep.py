@@ -20,7 +20,7 @@ from .errors import ParameterError
 from .metrics import intervals_from_mask, protocol_coexistence
 from .model import Model
 from .params import ParamSet
-from .simulate import DT, case_grid, steady_state
+from .simulate import DT, case_grid, lane_quantum, steady_state
 from .units import KMH, edge_output
 
 __all__ = [
@@ -127,7 +127,8 @@ def run_sweep(
     grid = case_grid(model, [ps], [v * KMH for v in speeds], [math.radians(a) for a in excs])
     x0, p = grid.x0, grid.p
 
-    chunk = chunk_cases or max(16, int(math.ceil(n / 20)))
+    q = lane_quantum(nthreads)  # chunks of whole lane blocks per thread
+    chunk = chunk_cases or q * max(1, int(math.ceil(n / 20 / q)))
     parts = []
     for k in range(0, n, chunk):
         parts.append(
