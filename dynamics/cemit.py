@@ -100,7 +100,8 @@ _UN = {k: _aliased(v) for k, v in _UN.items()}
 
 @dataclass(frozen=True)
 class LaneKernel:
-    """C text of one function on L lanes: ``NAME_pre(p, hp)`` and ``NAME(x, hp, out)``.
+    """C text of one function on L lanes: ``NAME_pre`` and ``NAME(x, hp, out)`` (and
+    ``NAME_const`` where the function has a third, per-call input; n_const values in hc).
 
     Arrays in struct-of-arrays layout (entry i of lane l at ``[i*L + l]``): p (np, L), hp
     (n_hoisted, L) parameter-only values, x (nx, L), out (n_out, L). flops: arithmetic
@@ -114,6 +115,7 @@ class LaneKernel:
     n_out: int
     flops: int
     calls: int
+    n_const: int = 0
 
 
 def _lit(v: float) -> str:
@@ -124,72 +126,109 @@ def _lit(v: float) -> str:
     )
 
 
-def emit_lane_kernel(fn: ca.Function, name: str, lanes: int) -> LaneKernel:
-    """Lane kernel of an SX function f(x, p) -> (out,) with dense vector input and output."""
+def emit_lane_kernel(
+    fn: ca.Function,
+    name: str,
+    lanes: int,
+    ld: str = "L",
+    shared_p: bool = False,
+) -> LaneKernel:
+    """Lane kernel of an SX function f(x, p[, c]) -> out[, pout] with dense vector arguments.
+
+    x varies per lane, p per call of ``NAME_pre`` and c (optional) per call of
+    ``NAME_const(c, hc)``; every value is computed at the outermost of these levels its
+    arguments allow. ld: C expression of the lanes' leading dimension (array ``a`` holds entry i
+    of lane l at ``a[i*ld + l]``). shared_p: p and c are single vectors shared by all lanes
+    (``NAME_pre(p, hc, hp, pout)`` runs once per evaluation and writes the second output pout,
+    which must not depend on x); otherwise p holds one vector per lane (``NAME_pre(p, hp)``
+    loops over the lanes) and f has two inputs and one output.
+    """
     if not fn.is_a("SXFunction"):
         raise CompileError(f"{fn.name()}: lane kernels need an SX function")
-    if fn.n_in() != 2 or fn.n_out() != 1:
-        raise CompileError(f"{fn.name()}: expected f(x, p) -> out")
+    n_in_ok = (2, 3) if shared_p else (2,)
+    if fn.n_in() not in n_in_ok or fn.n_out() not in ((1, 2) if shared_p else (1,)):
+        raise CompileError(f"{fn.name()}: expected f(x, p) -> out" + (" (, pout)" * shared_p))
     n_out = fn.nnz_out(0)
+    lane = f"*{ld}+l"
+    pidx = "" if shared_p else lane
     cur: dict[int, str] = {}  # work slot -> SSA variable
-    ponly: dict[str, bool] = {}
+    lev: dict[str, int] = {}  # 2: per lane (x), 1: per pre call (p), 0: per const call (c)
     defs: list[tuple[str, str, list[str]]] = []  # (var, expr, operands)
-    outs: list[tuple[int, str]] = []
+    outs: list[tuple[int, int, str]] = []  # (output, nonzero, var)
+    src = {0: ("x", lane, 2), 1: ("p", pidx, 1), 2: ("c", "", 0)}
     for k in range(fn.n_instructions()):
         op = fn.instruction_id(k)
         iin, iout = fn.instruction_input(k), fn.instruction_output(k)
         if op == ca.OP_OUTPUT:
-            outs.append((iout[1], cur[iin[0]]))
+            outs.append((iout[0], iout[1], cur[iin[0]]))
             continue
         v = f"v{k}"
         if op == ca.OP_INPUT:
-            src = "x" if iin[0] == 0 else "p"
-            expr, args, po = f"{src}[{iin[1]}*L+l]", [], iin[0] == 1
+            arr, idx, lv = src[iin[0]]
+            expr, args = f"{arr}[{iin[1]}{idx}]", []
         elif op == ca.OP_CONST:
-            expr, args, po = _lit(fn.instruction_constant(k)), [], True
+            expr, args, lv = _lit(fn.instruction_constant(k)), [], 0
         elif op in _BIN:
             args = [cur[iin[0]], cur[iin[1]]]
-            expr, po = _BIN[op].format(*args), all(ponly[a] for a in args)
+            expr, lv = _BIN[op].format(*args), max(lev[a] for a in args)
         elif op in _UN:
             args = [cur[iin[0]]]
-            expr, po = _UN[op].format(*args), ponly[args[0]]
+            expr, lv = _UN[op].format(*args), lev[args[0]]
         else:
             raise CompileError(f"{fn.name()}: operation {op} has no lane-kernel form")
-        ponly[v] = po
+        lev[v] = lv
         defs.append((v, expr, args))
         cur[iout[0]] = v
-    # hoisted: parameter-only values read by state-dependent code or by an output
-    used_by_x = {a for v, _, args in defs if not ponly[v] for a in args}
-    hoisted = [v for v, _, _ in defs if ponly[v] and (v in used_by_x)]
-    hoisted += [v for _, v in outs if ponly[v] and v not in hoisted]
-    hidx = {v: i for i, v in enumerate(hoisted)}
+    if any(o == 1 and lev[v] == 2 for o, _, v in outs):
+        raise CompileError(f"{fn.name()}: its second output depends on x")
+
+    def needed(level: int) -> list[str]:
+        """Values of a level below ``level``, read at ``level`` or by its outputs."""
+        used = {a for v, _, args in defs if lev[v] >= level for a in args}
+        used |= {v for o, _, v in outs if (o == 0 if level == 2 else True)}
+        return [v for v, _, _ in defs if lev[v] < level and v in used]
+
+    hoisted, consts = needed(2), (needed(1) if fn.n_in() == 3 else [])
     pragma = f"#pragma omp simd simdlen({lanes})" if lanes > 1 else ""
-    pre = [f"static void {name}_pre(const double* restrict p, double* restrict hp) {{"]
-    pre += ["  for (int l = 0; l < L; l++) {"]
-    for v, expr, _ in defs:
-        if ponly[v]:
-            pre.append(f"    const double {v} = {expr};")
-    pre += [f"    hp[{i}*L+l] = {v};" for i, v in enumerate(hoisted)]
-    pre += ["  }", "}"]
-    body = [
+    code: list[str] = []
+    if fn.n_in() == 3:
+        code += [f"static void {name}_const(const double* restrict c, double* restrict hc) {{"]
+        code += [f"  const double {v} = {e};" for v, e, _ in defs if lev[v] == 0]
+        code += [f"  hc[{i}] = {v};" for i, v in enumerate(consts)] + ["}"]
+    if shared_p:
+        code += [
+            f"static void {name}_pre(const double* restrict p, const double* restrict hc,"
+            " double* restrict hp, double* restrict pout) {",
+            "  {",
+        ]
+        code += [f"    const double {v} = hc[{i}];" for i, v in enumerate(consts)]
+        low = 1 if fn.n_in() == 3 else 0
+    else:
+        code += [f"static void {name}_pre(const double* restrict p, double* restrict hp) {{"]
+        code += [f"  for (int l = 0; l < {ld}; l++) {{"]
+        low = 0
+    code += [f"    const double {v} = {e};" for v, e, _ in defs if low <= lev[v] < 2]
+    code += [f"    hp[{i}{pidx}] = {v};" for i, v in enumerate(hoisted)]
+    code += [f"    pout[{i}] = {v};" for o, i, v in outs if o == 1]
+    code += ["  }", "}"]
+    code += [
         f"static inline void {name}(const double* restrict x, const double* restrict hp,"
         " double* restrict out) {",
         f"  {pragma}",
-        "  for (int l = 0; l < L; l++) {",
+        f"  for (int l = 0; l < {lanes}; l++) {{",
     ]
-    body += [f"    const double {v} = hp[{i}*L+l];" for v, i in hidx.items()]
+    code += [f"    const double {v} = hp[{i}{pidx}];" for i, v in enumerate(hoisted)]
     flops = calls = 0
     for v, expr, args in defs:
-        if not ponly[v]:
-            body.append(f"    const double {v} = {expr};")
-            if args:
-                flops += 1
-                calls += expr.startswith("shm_")
-    body += [f"    out[{i}*L+l] = {v};" for i, v in outs]
-    written = {i for i, _ in outs}
-    body += [f"    out[{i}*L+l] = 0.0;" for i in range(n_out) if i not in written]
-    body += ["  }", "}"]
-    return LaneKernel(name, "\n".join(pre + body) + "\n", len(hoisted), n_out, flops, calls)
+        if lev[v] == 2:
+            code.append(f"    const double {v} = {expr};")
+            flops += bool(args)
+            calls += expr.startswith("shm_")
+    code += [f"    out[{i}{lane}] = {v};" for o, i, v in outs if o == 0]
+    written = {i for o, i, _ in outs if o == 0}
+    code += [f"    out[{i}{lane}] = 0.0;" for i in range(n_out) if i not in written]
+    code += ["  }", "}"]
+    return LaneKernel(name, "\n".join(code) + "\n", len(hoisted), n_out, flops, calls, len(consts))
 
 
 def flop_count(fn: ca.Function) -> int:

@@ -38,6 +38,8 @@ __all__ = [
     "load_library",
     "cache_dir",
     "compile_external",
+    "compile_source",
+    "omp_threads",
     "model_source",
     "source_hash",
     "LOCK_TIMEOUT_S",
@@ -390,6 +392,21 @@ def load_library(model) -> CLibrary:
         path = _compile(model_source(model), model.name)
         _LIBS[model.name] = CLibrary(path, model.nx, model.np_full, model.ny)
     return _LIBS[model.name]
+
+
+def compile_source(source: str, tag: str, openmp: bool = True) -> Path:
+    """Compile a complete C source (generated code and its driver) into a shared library,
+    once per source and flags (disk cache, file lock); returns its path."""
+    flags = CFLAGS if openmp else [f for f in CFLAGS if f != "-fopenmp"]
+    return _compile(source, tag, tuple(flags))
+
+
+def omp_threads(nthreads: int | None = None) -> int:
+    """Threads of a compiled call: nthreads if given, else ``SHIMMY_THREADS``, else the CPUs."""
+    if nthreads:
+        return int(nthreads)
+    env = os.environ.get("SHIMMY_THREADS")
+    return int(env) if env else (os.cpu_count() or 1)
 
 
 def compile_external(functions: list[ca.Function], tag: str) -> dict[str, ca.Function]:

@@ -8,13 +8,20 @@ is reported for that case with its reason and never contributes NaN to a result.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from .csim import LANES, STATUS_BOUND, STATUS_NONFINITE, STATUS_OK, STATUS_TIMEOUT, load_library
+from .csim import (
+    LANES,
+    STATUS_BOUND,
+    STATUS_NONFINITE,
+    STATUS_OK,
+    STATUS_TIMEOUT,
+    load_library,
+    omp_threads,
+)
 from .model import Model
 
 __all__ = [
@@ -39,18 +46,11 @@ _REASONS = {
 }
 
 
-def _threads(nthreads: int | None) -> int:
-    if nthreads:
-        return nthreads
-    env = os.environ.get("SHIMMY_THREADS")
-    return int(env) if env else (os.cpu_count() or 1)
-
-
 def lane_quantum(nthreads: int | None = None) -> int:
     """Cases that fill every SIMD lane of every thread once (the simulator integrates cases in
     blocks of :data:`dynamics.csim.LANES`, one block per thread at a time); ensembles that are
     a multiple of it waste no lane."""
-    return LANES * _threads(nthreads)
+    return LANES * omp_threads(nthreads)
 
 
 @dataclass
@@ -138,7 +138,7 @@ def simulate(
     lib = load_library(model)
     bounds = np.asarray(model.state_bounds or [1e3] * model.nx, dtype=float)
     xf, ymax, ymin, status, fail, rec = lib.run(
-        x0, p, dt, nsteps, win_steps, bounds, max_seconds, _threads(nthreads), record_every
+        x0, p, dt, nsteps, win_steps, bounds, max_seconds, omp_threads(nthreads), record_every
     )
     msg = [_REASONS.get(int(s), "ok") for s in status]
     t_fail = np.where(status == STATUS_OK, -1.0, fail * dt)

@@ -1,9 +1,10 @@
 """Compiled RK4 period map of a model (CasADi, compiled to C once per model, disk cache).
 
-The period map is classical RK4 with N = m·K fixed steps of size h = T/N: a segment of K steps
-returns the end state and its exact sensitivities with respect to the initial state, the step size
-and two parameter directions (speed and one design parameter). Composing m segments gives the
-monodromy matrix. States SI, shapes (nx,); p is the full parameter vector (np_full,), speed last.
+The period map is classical RK4 with N = m·K fixed steps of size h = T/N (m "segments" of K
+steps set the mesh). A whole flow — value-only, with a trajectory record, or with the exact
+sensitivities with respect to the initial state, the step size and two parameter directions
+(speed and one design parameter), i.e. the monodromy matrix — is one compiled call
+(:mod:`.cflow`). States SI, shapes (nx,); p is the full parameter vector (np_full,), speed last.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 
 from ..csim import compile_external
 from ..model import Model
+from .cflow import CompiledFlow
 
 __all__ = ["DT_MAX", "STEPS_PER_SEGMENT", "Shooter", "get_shooter"]
 
@@ -26,64 +28,8 @@ DT_MAX = 1e-3
 STEPS_PER_SEGMENT = 32
 
 
-# --------------------------------------------------------------------------- compiled period map
 def _c_ident(name: str) -> str:
     return re.sub(r"\W", "_", name)
-
-
-def _build(model: Model, K: int, tag: str) -> list[ca.Function]:
-    """CasADi functions of one model: K-step segment with sensitivities, trajectory, rhs."""
-    x, pf, xdot, y = model.symbols
-    nx, npf = model.nx, model.np_full
-    nc = nx + 3  # sensitivity columns: x0 (nx), step size h, two parameter directions
-    # one RK4 stage: k = f(x), dk = f_x S + f_p D (parameter columns only)
-    S = ca.SX.sym("S", nx, nc)
-    D = ca.SX.sym("D", npf, 2)
-    dk = ca.mtimes(ca.jacobian(xdot, x), S) + ca.horzcat(ca.SX(nx, nx + 1), ca.jtimes(xdot, pf, D))
-    stage = ca.Function(f"{tag}_stage", [x, S, pf, D], [xdot, dk])
-
-    # one RK4 step of state and sensitivities, written out in SX (compact generated C)
-    hs = ca.SX.sym("h")
-    eh = ca.DM.zeros(1, nc)
-    eh[nx] = 1.0
-    k1, K1 = stage(x, S, pf, D)
-    k2, K2 = stage(x + 0.5 * hs * k1, S + 0.5 * hs * K1 + 0.5 * ca.mtimes(k1, eh), pf, D)
-    k3, K3 = stage(x + 0.5 * hs * k2, S + 0.5 * hs * K2 + 0.5 * ca.mtimes(k2, eh), pf, D)
-    k4, K4 = stage(x + hs * k3, S + hs * K3 + ca.mtimes(k3, eh), pf, D)
-    ks = k1 + 2 * k2 + 2 * k3 + k4
-    xn = x + hs / 6 * ks
-    Sn = S + hs / 6 * (K1 + 2 * K2 + 2 * K3 + K4) + ca.mtimes(ks, eh) / 6
-    step0 = ca.Function(f"{tag}_step0", [x, S, hs, pf, D], [xn, Sn])
-    XS = ca.SX.sym("xs", nx * (nc + 1))
-    o1, o2 = step0(XS[:nx], ca.reshape(XS[nx:], nx, nc), hs, pf, D)
-    step = ca.Function(f"{tag}_step", [XS, hs, pf, D], [ca.vertcat(o1, ca.vec(o2))])
-
-    X = ca.MX.sym("x", nx)
-    h = ca.MX.sym("h")
-    P = ca.MX.sym("p", npf)
-    DD = ca.MX.sym("D", npf, 2)
-    s0 = ca.vec(ca.horzcat(ca.DM.eye(nx), ca.DM.zeros(nx, 3)))
-    out = step.fold(K)(ca.vertcat(X, s0), h, P, DD)
-    seg_sens = ca.Function(
-        f"{tag}_seg_sens", [X, h, P, DD], [out[:nx], ca.reshape(out[nx:], nx, nc)]
-    )
-
-    # value-only RK4 step with outputs, K steps with every state recorded
-    f = ca.Function("f", [x, pf], [xdot])
-    hy = ca.Function("hy", [x, pf], [y])
-    a1 = f(x, pf)
-    a2 = f(x + 0.5 * hs * a1, pf)
-    a3 = f(x + 0.5 * hs * a2, pf)
-    a4 = f(x + hs * a3, pf)
-    xv = x + hs / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-    stepv = ca.Function(f"{tag}_stepv", [x, hs, pf], [xv, hy(xv, pf)])
-    traj = stepv.mapaccum(K)
-    Xs, Ys = traj(X, h, P)
-    seg_traj = ca.Function(f"{tag}_seg_traj", [X, h, P], [Xs, Ys])
-    stepx = ca.Function(f"{tag}_stepx", [x, hs, pf], [xv])
-    seg_end = ca.Function(f"{tag}_seg_end", [X, h, P], [stepx.fold(K)(X, h, P)])
-    rhs = ca.Function(f"{tag}_rhs", [x, pf], [xdot, hy(x, pf)])
-    return [seg_sens, seg_traj, seg_end, rhs]
 
 
 class Shooter:
@@ -99,12 +45,12 @@ class Shooter:
         self.model = model
         self.K = int(steps_per_segment)
         self.dt_max = float(dt_max)
-        tag = f"orb_{_c_ident(model.name)}_{self.K}"
-        fns = compile_external(_build(model, self.K, tag), tag)
-        self._sens = fns[f"{tag}_seg_sens"]
-        self._traj = fns[f"{tag}_seg_traj"]
-        self._end = fns[f"{tag}_seg_end"]
-        self._rhs = fns[f"{tag}_rhs"]
+        tag = f"orb_{_c_ident(model.name)}"
+        self._c = CompiledFlow(model, f"{tag}_flow")
+        x, pf, xdot, _ = model.symbols
+        self._rhs = compile_external([ca.Function(f"{tag}_rhs", [x, pf], [xdot])], tag)[
+            f"{tag}_rhs"
+        ]
         self.nx, self.ny = model.nx, model.ny
 
     def segments_for(self, period: float) -> int:
@@ -118,58 +64,42 @@ class Shooter:
 
     def rhs(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Vector field f(x, p), shape (nx,)."""
-        return np.asarray(self._rhs(x, p)[0]).ravel()
+        return np.asarray(self._rhs(x, p)).ravel()
 
     def flow(self, x0: np.ndarray, T: float, p: np.ndarray, m: int) -> np.ndarray:
-        """State after time T (m segments), shape (nx,)."""
-        h = T / (m * self.K)
-        x = np.asarray(x0, dtype=float)
-        for _ in range(m):
-            x = self._end(x, h, p)
-        return np.asarray(x).ravel()
+        """State after time T (m segments of K steps), shape (nx,)."""
+        N = m * self.K
+        return self._c.flow(x0, T / N, N, p)
 
     def trajectory(self, x0: np.ndarray, T: float, p: np.ndarray, m: int):
         """Orbit record: t (N+1,), states X (N+1, nx), outputs Y (N+1, ny)."""
-        h = T / (m * self.K)
-        x = np.asarray(x0, dtype=float)
-        xs_all = [x[None, :]]
-        ys_all = [np.asarray(self._rhs(x, p)[1]).ravel()[None, :]]
-        for _ in range(m):
-            xs, ys = self._traj(x, h, p)
-            xs, ys = np.asarray(xs).T, np.asarray(ys).T
-            xs_all.append(xs)
-            ys_all.append(ys)
-            x = xs[-1]
-        t = np.arange(m * self.K + 1) * h
-        return t, np.vstack(xs_all), np.vstack(ys_all)
+        N = m * self.K
+        h = T / N
+        X, Y = self._c.trajectory(x0, h, N, p)
+        return np.arange(N + 1) * h, X, Y
 
     def flow_jac(
-        self, x0: np.ndarray, T: float, p: np.ndarray, m: int, D: np.ndarray | None = None
+        self,
+        x0: np.ndarray,
+        T: float,
+        p: np.ndarray,
+        m: int,
+        D: np.ndarray | None = None,
+        ndir: int = 2,
     ):
-        """State after T and its exact derivatives.
+        """State after T and its exact derivatives (one compiled call over all N = mK steps).
 
         Returns (xT (nx,), M = dxT/dx0 (nx, nx), dxT/dT (nx,), dxT/dD (nx, 2)); D (np_full, 2)
-        are two parameter directions (default: speed and nothing).
+        are two parameter directions (default: speed and nothing), of which the first ndir
+        are computed (the other columns of dxT/dD are zero).
         """
         if D is None:
             D = np.zeros((self.model.np_full, 2))
             D[-1, 0] = 1.0
         N = m * self.K
-        h = T / N
-        x = np.asarray(x0, dtype=float)
-        M = np.eye(self.nx)
-        dh = np.zeros(self.nx)
-        dD = np.zeros((self.nx, 2))
         nx = self.nx
-        for _ in range(m):
-            xs, Ss = self._sens(x, h, p, D)
-            x = np.asarray(xs).ravel()
-            Ss = np.asarray(Ss)
-            A = Ss[:, :nx]
-            M = A @ M
-            dh = A @ dh + Ss[:, nx]
-            dD = A @ dD + Ss[:, nx + 1 :]
-        return x, M, dh / N, dD
+        xT, S = self._c.flow_sens(x0, T / N, N, p, D, ndir)
+        return xT, S[:, :nx].copy(), S[:, nx] / N, S[:, nx + 1 :].copy()
 
 
 @cache

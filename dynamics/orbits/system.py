@@ -79,7 +79,7 @@ class ShootingSystem:
         parameter); F here comes from the sensitivity map.
         """
         nx, W = self.nx, self.W
-        xT, M, dT, dD = self.sh.flow_jac(xi / W, T, p, self.m, self.D)
+        xT, M, dT, dD = self.sh.flow_jac(xi / W, T, p, self.m, self.D, ndir=n_params)
         J = np.zeros((nx + 1, nx + 1 + n_params))
         J[:nx, :nx] = (W[:, None] * M) / W[None, :] - np.eye(nx)
         J[:nx, nx] = W * dT
