@@ -126,6 +126,44 @@ def _lit(v: float) -> str:
     )
 
 
+def _batched(defs: list[tuple[str, str, list[str]]], indent: str) -> list[str]:
+    """Scalar statements ordered so that the calls of one libm function at one call depth (no
+    call among them depends on another) are one vector call over a small array; used where
+    there are no lanes to vectorize over (one case, one stage)."""
+    depth: dict[str, int] = {}
+    for v, expr, args in defs:
+        depth[v] = max((depth.get(a, 0) for a in args), default=0) + expr.startswith("shm_")
+    out: list[str] = []
+    for d in range(max(depth.values(), default=0) + 1):
+        calls: dict[str, list[tuple[str, list[str]]]] = {}
+        for v, expr, args in defs:
+            if depth[v] == d and expr.startswith("shm_"):
+                calls.setdefault(expr.split("(", 1)[0], []).append((v, args))
+        for fn, group in calls.items():
+            if len(group) == 1:
+                v, args = group[0]
+                out.append(f"{indent}const double {v} = {fn}({', '.join(args)});")
+                continue
+            n, na = len(group), len(group[0][1])
+            out.append(f"{indent}double {', '.join(v for v, _ in group)};")
+            out.append(f"{indent}{{")
+            for j in range(na):
+                vals = ", ".join(args[j] for _, args in group)
+                out.append(f"{indent}  const double a{j}_[{n}] = {{{vals}}};")
+            out.append(f"{indent}  double r_[{n}];")
+            out.append(f"{indent}  #pragma omp simd")
+            call = f"{fn}({', '.join(f'a{j}_[q]' for j in range(na))})"
+            out.append(f"{indent}  for (int q = 0; q < {n}; q++) r_[q] = {call};")
+            out += [f"{indent}  {v} = r_[{i}];" for i, (v, _) in enumerate(group)]
+            out.append(f"{indent}}}")
+        out += [
+            f"{indent}const double {v} = {expr};"
+            for v, expr, _ in defs
+            if depth[v] == d and not expr.startswith("shm_")
+        ]
+    return out
+
+
 def emit_lane_kernel(
     fn: ca.Function,
     name: str,
@@ -207,7 +245,10 @@ def emit_lane_kernel(
         code += [f"static void {name}_pre(const double* restrict p, double* restrict hp) {{"]
         code += [f"  for (int l = 0; l < {ld}; l++) {{"]
         low = 0
-    code += [f"    const double {v} = {e};" for v, e, _ in defs if low <= lev[v] < 2]
+    mid = [t for t in defs if low <= lev[t[0]] < 2]
+    code += (
+        _batched(mid, "    ") if shared_p else [f"    const double {v} = {e};" for v, e, _ in mid]
+    )
     code += [f"    hp[{i}{pidx}] = {v};" for i, v in enumerate(hoisted)]
     code += [f"    pout[{i}] = {v};" for o, i, v in outs if o == 1]
     code += ["  }", "}"]
@@ -218,12 +259,12 @@ def emit_lane_kernel(
         f"  for (int l = 0; l < {lanes}; l++) {{",
     ]
     code += [f"    const double {v} = hp[{i}{pidx}];" for i, v in enumerate(hoisted)]
-    flops = calls = 0
-    for v, expr, args in defs:
-        if lev[v] == 2:
-            code.append(f"    const double {v} = {expr};")
-            flops += bool(args)
-            calls += expr.startswith("shm_")
+    top = [t for t in defs if lev[t[0]] == 2]
+    code += (
+        _batched(top, "    ") if lanes == 1 else [f"    const double {v} = {e};" for v, e, _ in top]
+    )
+    flops = sum(bool(args) for _, _, args in top)
+    calls = sum(e.startswith("shm_") for _, e, _ in top)
     code += [f"    out[{i}{lane}] = {v};" for o, i, v in outs if o == 0]
     written = {i for o, i, _ in outs if o == 0}
     code += [f"    out[{i}{lane}] = 0.0;" for i in range(n_out) if i not in written]
