@@ -60,11 +60,15 @@ DRIVER = r"""
    ymax, ymin (ncases, nsteps / win_steps, NY); status (ncases): 0 ok, 1 non-finite state,
    2 state bound exceeded, 3 wall-time cap; fail_step (ncases). Optional rec (ncases, nrec, NX)
    stores the state every rec_every steps (rec may be NULL). A failed lane keeps its last
-   finite state (its lane goes on computing, masked out) and the other lanes go on. */
+   finite state (its lane goes on computing, masked out) and the other lanes go on.
+   Early stop (stop_floor > 0): a case whose amplitude max|y_j| (j < nw) over a window is below
+   stop_floor, not above that of the window before, which was below stop_floor too, has
+   decayed onto the equilibrium: it stops there with status 0, fail_step = its last step, and
+   its remaining windows repeat the last one. */
 int shimmy_ensemble(int ncases, const double* x0, const double* p, double dt, long nsteps,
                     long win_steps, const double* xbound, double max_seconds, int nthreads,
                     double* xf, double* ymax, double* ymin, int* status, long* fail_step,
-                    long rec_every, double* rec) {
+                    long rec_every, double* rec, double stop_floor, int nw) {
   long nwin = nsteps / win_steps;
   long nrec = rec_every > 0 ? nsteps / rec_every : 0;
   int nblk = (ncases + L - 1) / L;
@@ -76,6 +80,7 @@ int shimmy_ensemble(int ncases, const double* x0, const double* p, double dt, lo
     double pp[NP * L], hf[NHF * L + 1], hh[NHH * L + 1];
     int cs[L], st[L];
     long fs[L];
+    double aprev[L];
     for (int l = 0; l < L; l++) {
       int c = b * L + l;
       cs[l] = c < ncases ? c : ncases - 1;
@@ -86,7 +91,7 @@ int shimmy_ensemble(int ncases, const double* x0, const double* p, double dt, lo
       }
       for (int j = 0; j < NP; j++) pp[j * L + l] = p[(long)cs[l] * NP + j];
       for (int j = 0; j < NY; j++) { wmax[j * L + l] = -INFINITY; wmin[j * L + l] = INFINITY; }
-      st[l] = 0; fs[l] = -1;
+      st[l] = 0; fs[l] = -1; aprev[l] = INFINITY;
       if (c < ncases)
         for (long k = 0; k < nwin * NY; k++) {
           ymax[(long)c * nwin * NY + k] = -INFINITY; ymin[(long)c * nwin * NY + k] = INFINITY;
@@ -155,11 +160,29 @@ int shimmy_ensemble(int ncases, const double* x0, const double* p, double dt, lo
               ymax[((long)c * nwin + wi) * NY + j] = wmax[j * L + l];
               ymin[((long)c * nwin + wi) * NY + j] = wmin[j * L + l];
             }
+          if (wend && stop_floor > 0 && wi < nwin) {
+            double a = 0.0;
+            for (int j = 0; j < nw; j++) {
+              double m = fmax(fabs(wmax[j * L + l]), fabs(wmin[j * L + l]));
+              a = m > a ? m : a;
+            }
+            if (a < stop_floor && aprev[l] < stop_floor && a <= aprev[l]) {
+              fs[l] = s; nlive--;
+              for (int i = 0; i < NX; i++) live[i * L + l] = 0.0;
+              if (c < ncases)
+                for (long w2 = wi + 1; w2 < nwin; w2++)
+                  for (int j = 0; j < NY; j++) {
+                    ymax[((long)c * nwin + w2) * NY + j] = wmax[j * L + l];
+                    ymin[((long)c * nwin + w2) * NY + j] = wmin[j * L + l];
+                  }
+            }
+            aprev[l] = a;
+          }
           if (wend)
             for (int j = 0; j < NY; j++) {
               wmax[j * L + l] = -INFINITY; wmin[j * L + l] = INFINITY;
             }
-          if (tcap) { st[l] = 3; fs[l] = s; }
+          if (tcap && live[l] != 0.0) { st[l] = 3; fs[l] = s; }
         }
         if (tcap) nlive = 0;
       }
@@ -256,12 +279,28 @@ class CLibrary:
             lp,
             ctypes.c_long,
             ctypes.c_void_p,
+            ctypes.c_double,
+            ctypes.c_int,
         ]
         fn.restype = ctypes.c_int
         self._fn = fn
 
-    def run(self, x0, p, dt, nsteps, win_steps, xbound, max_seconds=0.0, nthreads=0, rec_every=0):
-        """Integrate; returns (xf, ymax, ymin, status, fail_step, rec or None)."""
+    def run(
+        self,
+        x0,
+        p,
+        dt,
+        nsteps,
+        win_steps,
+        xbound,
+        max_seconds=0.0,
+        nthreads=0,
+        rec_every=0,
+        stop_floor=0.0,
+        nw=0,
+    ):
+        """Integrate; returns (xf, ymax, ymin, status, fail_step, rec or None). stop_floor > 0
+        (output units) stops decayed cases early (see the driver); nw: outputs it looks at."""
         x0 = np.ascontiguousarray(x0, dtype=np.float64)
         p = np.ascontiguousarray(p, dtype=np.float64)
         n = x0.shape[0]
@@ -298,6 +337,8 @@ class CLibrary:
             fail,
             int(rec_every),
             rec_ptr,
+            float(stop_floor),
+            int(nw),
         )
         return xf, ymax, ymin, status, fail, rec
 

@@ -94,7 +94,8 @@ class EnsembleResult:
 
     xf (n, nx): final states. window_max/window_min (n, nwin, ny): output extrema per window.
     status (n,): 0 ok, else a failure code; message (n,): reason text; t_fail (n,): time of
-    failure (s) or -1.
+    failure (s) or -1. t_stop (n,): where a decayed case stopped early (s), else -1 (None
+    without early stop).
     """
 
     xf: np.ndarray
@@ -105,6 +106,7 @@ class EnsembleResult:
     t_fail: np.ndarray
     window: float
     record: np.ndarray | None = None
+    t_stop: np.ndarray | None = None
 
     @property
     def ok(self) -> np.ndarray:
@@ -121,12 +123,15 @@ def simulate(
     nthreads: int | None = None,
     record_every: int = 0,
     max_seconds: float = 0.0,
+    stop_decayed: float = 0.0,
 ) -> EnsembleResult:
-    """Integrate n cases with fixed-step RK4 in generated C, in parallel over cases.
+    """Integrate n cases with fixed-step RK4 in generated C, in SIMD lanes and in parallel.
 
     x0: (n, nx) initial states; p: (n, np_full) parameter vectors (speed last). t_end: horizon
     (s), rounded to whole windows. record_every: store the state every k steps (0: none).
-    max_seconds: wall-time cap per case (0: none).
+    max_seconds: wall-time cap per case (0: none). stop_decayed > 0 (rad): a case whose wheel
+    amplitude stayed below it over two windows, not growing, has decayed onto the equilibrium
+    and stops there (its later windows repeat the last one; ``t_stop`` says where).
     """
     x0 = np.atleast_2d(np.asarray(x0, dtype=float))
     p = np.atleast_2d(np.asarray(p, dtype=float))
@@ -138,11 +143,23 @@ def simulate(
     lib = load_library(model)
     bounds = np.asarray(model.state_bounds or [1e3] * model.nx, dtype=float)
     xf, ymax, ymin, status, fail, rec = lib.run(
-        x0, p, dt, nsteps, win_steps, bounds, max_seconds, omp_threads(nthreads), record_every
+        x0,
+        p,
+        dt,
+        nsteps,
+        win_steps,
+        bounds,
+        max_seconds,
+        omp_threads(nthreads),
+        record_every,
+        stop_decayed,
+        len(model.wheels),
     )
     msg = [_REASONS.get(int(s), "ok") for s in status]
-    t_fail = np.where(status == STATUS_OK, -1.0, fail * dt)
-    return EnsembleResult(xf, ymax, ymin, status, msg, t_fail, win_steps * dt, rec)
+    ok = status == STATUS_OK
+    t_fail = np.where(ok, -1.0, fail * dt)
+    t_stop = np.where(ok & (fail >= 0), (fail + 1) * dt, -1.0) if stop_decayed > 0 else None
+    return EnsembleResult(xf, ymax, ymin, status, msg, t_fail, win_steps * dt, rec, t_stop)
 
 
 @dataclass
@@ -184,12 +201,15 @@ def steady_state(
     nthreads: int | None = None,
     progress: Callable[[float], None] | None = None,
     max_seconds: float = 0.0,
+    early_stop: bool = True,
 ) -> SteadyState:
     """Run cases until the amplitude of every wheel agrees between two successive windows.
 
     Unconverged cases are continued from their final state by ``t_extend`` seconds, up to
     ``t_max``. Tolerance: |A_k - A_{k-1}| <= atol + rtol·A_k (rad), for all wheel outputs; a case
     whose amplitude is below ``floor`` (rad) in both windows has decayed to straight running.
+    early_stop: such a case stops at the first window where that holds (and its amplitude is
+    not growing) instead of at the end of the stage; t_end is then the time it stopped.
     progress(fraction) is called after each stage.
     """
     x0 = np.atleast_2d(np.asarray(x0, dtype=float))
@@ -207,9 +227,20 @@ def steady_state(
     horizon = max(t_min, 2 * window)
     while active.size:
         res = simulate(
-            model, xf[active], p[active], horizon, dt, window, nthreads, max_seconds=max_seconds
+            model,
+            xf[active],
+            p[active],
+            horizon,
+            dt,
+            window,
+            nthreads,
+            max_seconds=max_seconds,
+            stop_decayed=floor if early_stop else 0.0,
         )
-        t_end[active] += res.window_max.shape[1] * res.window
+        ran = np.full(active.size, res.window_max.shape[1] * res.window)
+        if res.t_stop is not None:
+            ran = np.where(res.t_stop > 0, res.t_stop, ran)
+        t_end[active] += ran
         xf[active] = res.xf
         ok = res.ok
         wmax = np.where(ok[:, None, None], res.window_max, 0.0)  # failed cases carry +-inf

@@ -102,9 +102,12 @@ def run_sweep(
     nthreads: int | None = None,
     chunk_cases: int | None = None,
     max_seconds: float = 0.0,
+    early_stop: bool = True,
 ) -> SweepReport:
     """Run the sweep protocol; see :class:`SweepReport` for the result. max_seconds: wall-time
-    cap per case and simulated stage (0: none); a case over it fails with its reason."""
+    cap per case and simulated stage (0: none); a case over it fails with its reason.
+    early_stop: a case that has decayed onto straight running stops there (see
+    :func:`dynamics.simulate.steady_state`; simulated_s then says where)."""
     t0 = time.perf_counter()
     speeds = [float(v) for v in speeds_kmh]
     excs = [float(a) for a in excitations_deg]
@@ -141,6 +144,7 @@ def run_sweep(
                 t_max=t_max,
                 nthreads=nthreads,
                 max_seconds=max_seconds,
+                early_stop=early_stop,
             )
         )
         if progress is not None:
