@@ -88,7 +88,7 @@ def shimmy_branch(model, ps, orbit, v_lo: float, v_hi: float):
     return br, {
         "wall_seconds": wall,
         "cpu_seconds": cpu,
-        "status": int(br.status),
+        "status": str(br.status),
         "closed": bool(br.closed),
         "points": len(br.points),
         "folds_kmh": sorted(s.speed_kmh for s in br.folds),
@@ -104,7 +104,7 @@ def shimmy_fold(model, ps, fold, scale, v_lo: float, v_hi: float) -> dict:
     return {
         "wall_seconds": wall,
         "cpu_seconds": cpu,
-        "status": int(fc.status),
+        "status": str(fc.status),
         "points": int(fc.speed.size),
         "start_fold_kmh": fold.speed_kmh,
         "ends": _curve_ends(fc.speed_kmh, fc.value / DEG, v_lo, v_hi),
