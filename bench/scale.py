@@ -2,7 +2,14 @@
 a multi-host Dask cluster in network namespaces (scheduler + two nodes on a private bridge, see
 tests/support/netns.py) with 1, 2 and 4 workers across the two nodes; plus the Dask overhead per
 chunk on loopback and over the namespace network. Every cluster's map is compared bit for bit
-with the local pool's. Last line: JSON.
+with the local pool's.
+
+Cost growth: the same map with 1x, 4x and 16x the cases (8, 32 and 128 caster values) on the
+2-worker local pool, and the projection of a 100 x 100 x 2 map (20 000 cases, one speed) on a
+64-core Dask cluster from the model T = N c / P + (N / k) o + t_start, with c the measured cost
+of one case on one core (core-seconds), o the measured Dask overhead per chunk (namespace
+network if measured, else loopback), k the cases per chunk and t_start the measured cold start
+of a worker (kernel load). Last line: JSON.
 
 Run: ``python bench/scale.py`` (the namespace cluster needs root and iproute2; without them its
 figures are left out and ``netns_skipped`` says why).
@@ -105,10 +112,61 @@ def netns(ref: np.ndarray) -> dict:
     return out
 
 
+def growth(model, ps) -> dict:
+    """Seconds of the map with 1x, 4x and 16x the cases on the 2-worker local pool."""
+    ex = ProcessPoolRunner(2)
+    warm = Chunk(model.name, np.zeros((1, model.nx)), model.pvec(ps, 10.0)[None], {})
+    ex.map(run_chunk, [warm] * 2)
+    out: dict = {}
+    base = None
+    for f in (1, 4, 16):
+        xs = MapAxis("caster_deg", list(np.linspace(0.5, 4.0, 8 * f)))
+        t0 = time.perf_counter()
+        rep = run_map(model, ps, xs, Y, runner=ex, **ARGS)
+        el = time.perf_counter() - t0
+        base = base or el
+        out[f"growth_{f}x_cases"] = rep.cases
+        out[f"growth_{f}x_seconds"] = el
+        out[f"growth_{f}x_cost_ratio"] = el / base
+        print(f"growth {f:2d}x: {rep.cases} cases in {el:.2f} s ({el / base:.2f}x the 1x time)")
+    ex.close()
+    return out
+
+
+def projection(out: dict, cores: int = 64, n_cases: int = 100 * 100 * 2) -> dict:
+    """Projected wall time of an n_cases map on a cores-core Dask cluster (README's model):
+    chunks of k = max(8, n / (4 P)) cases run in ceil(C / P) waves of k t + o, plus start-up s;
+    t = measured core-seconds per case (16x growth run), o = measured overhead per chunk
+    (namespace network if measured, else loopback), s = measured kernel load."""
+    t = 2.0 * out["growth_16x_seconds"] / out["growth_16x_cases"]
+    o = out.get("netns_4_overhead_ms_per_chunk", out["dask_overhead_ms_per_chunk"]) / 1e3
+    s = out["kernel_load_seconds"]
+    k = max(8, -(-n_cases // (4 * cores)))
+    chunks = -(-n_cases // k)
+    waves = -(-chunks // cores)
+    wall = waves * (k * t + o) + s
+    return {
+        "projection_cases": n_cases,
+        "projection_cores": cores,
+        "projection_core_seconds_per_case": t,
+        "projection_overhead_s_per_chunk": o,
+        "projection_start_seconds": s,
+        "projection_chunk_cases": k,
+        "projection_chunks": chunks,
+        "projection_waves": waves,
+        "projection_seconds": wall,
+        "projection_cases_per_s": n_cases / wall,
+        "projection_model": "T = ceil(C/P) * (k t + o) + s, k = max(8, n/(4P)), C = n/k",
+    }
+
+
 def main() -> None:
     model = get_model(MODEL)
     ps = model.param_set()
-    out: dict = {}
+    out: dict = {"load_average": [round(v, 2) for v in os.getloadavg()]}
+    t0 = time.perf_counter()
+    _load_kernel(MODEL)
+    out["kernel_load_seconds"] = time.perf_counter() - t0
     ref = None
     for workers in (1, 2):
         ex = ProcessPoolRunner(workers)
@@ -136,6 +194,8 @@ def main() -> None:
         out["dask_overhead_ms_per_chunk"] = overhead
         print(f"dask LocalCluster, 2 workers: {rate:.1f} cases/s")
     out.update(netns(ref))
+    out.update(growth(model, ps))
+    out.update(projection(out))
     out["cases"] = rep.cases
     out["chunk_cases"] = ARGS["chunk_cases"]
     out["cores"] = os.cpu_count()
