@@ -3,15 +3,18 @@
 Report: Hopf points (both friction treatments), cycle branches by continuation, folds,
 coexistence and trigger threshold over 1-120 km/h at μ = 0.8. Sweep: the protocol at 0.5 km/h
 over the same range with 2° and 10° excitations (what one would otherwise run to find the
-intervals). Both timed in this run after one untimed warm-up (compilation is cached on disk).
-Last line: JSON with seconds, sweep_seconds, ratio.
+intervals). Both timed in this run after one untimed warm-up (compilation is cached on disk),
+each the best of --repeat interleaved runs (the machine is shared). Last line: JSON with
+seconds, sweep_seconds, ratio and the load average.
 
-Run: ``python bench/continuation.py``
+Run: ``python bench/continuation.py [--repeat 3]``
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
 import time
 
 import numpy as np
@@ -21,18 +24,30 @@ from dynamics.analysis import run_analysis
 from dynamics.sweep import run_sweep
 
 
+def _best(fn, repeat: int):
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs of each: the best of N")
+    args = ap.parse_args()
     model = get_model("dual_axle_9dof")
     ps = model.param_set()
     speeds = np.arange(1.0, 120.0 + 1e-9, 1.0)
+    load = os.getloadavg()
     run_analysis(model, ps, speeds, mu=0.8)  # warm-up: compile / load kernels
-    t0 = time.perf_counter()
-    rep = run_analysis(model, ps, speeds, mu=0.8)
-    seconds = time.perf_counter() - t0
     sweep_speeds = np.arange(1.0, 120.0 + 1e-9, 0.5)
-    t0 = time.perf_counter()
-    sw = run_sweep(model, ps, sweep_speeds, (2.0, 10.0), mu=0.8)
-    sweep_seconds = time.perf_counter() - t0
+    seconds = sweep_seconds = float("inf")
+    for _ in range(args.repeat):  # interleaved, so both see the same load
+        s, rep = _best(lambda: run_analysis(model, ps, speeds, mu=0.8), 1)
+        w, sw = _best(lambda: run_sweep(model, ps, sweep_speeds, (2.0, 10.0), mu=0.8), 1)
+        seconds, sweep_seconds = min(seconds, s), min(sweep_seconds, w)
     print(
         f"report: {seconds:.2f} s; folds {[round(v, 2) for v in rep.folds_kmh]} km/h, "
         f"coexistence {rep.coexistence_kmh}"
@@ -51,6 +66,7 @@ def main() -> None:
                 "coexistence_kmh": rep.coexistence_kmh,
                 "protocol_coexistence_kmh": sw.protocol_coexistence_kmh,
                 "sweep_cases": sw.cases,
+                "load_average": [round(v, 2) for v in load],
             }
         )
     )
