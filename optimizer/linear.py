@@ -16,12 +16,16 @@ the checked speeds, friction excluded (1/s).
 
 from __future__ import annotations
 
+import ctypes
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from dynamics.cemit import SIMD_DECLS, emit_lane_kernel
+from dynamics.csim import compile_source
 from dynamics.linear import (
     OMEGA_MIN,
     eigenpair_residual,
@@ -36,6 +40,51 @@ from dynamics.units import KMH
 from .space import DesignSpace
 
 __all__ = ["LinearDesign", "MarginEval", "EigenPair"]
+
+_BATCH_C = r"""
+void linjac(long n, const double* P, double* J) {
+  double pp[NP * L], hp[NH * L + 1], out[NJ * L], xd[L];
+  for (long b = 0; b < n; b += L) {
+    for (int l = 0; l < L; l++) {
+      long c = b + l < n ? b + l : n - 1;
+      xd[l] = 0.0;
+      for (int j = 0; j < NP; j++) pp[j * L + l] = P[c * NP + j];
+    }
+    jz_pre(pp, hp);
+    jz(xd, hp, out);
+    for (int l = 0; l < L && b + l < n; l++)
+      for (int i = 0; i < NJ; i++) J[(b + l) * NJ + i] = out[i * L + l];
+  }
+}
+"""
+_COMPILED: dict[str, Callable[[np.ndarray], np.ndarray]] = {}
+
+
+def _compiled_jacobian(model: Model) -> Callable[[np.ndarray], np.ndarray]:
+    """P (n, np_full) -> J(x = 0) (n, nx, nx): the model's Jacobian at rest as compiled C (a
+    lane kernel of :mod:`dynamics.cemit`, once per model, disk cache) instead of CasADi's
+    interpreter; same expression, so the same values up to round-off."""
+    if model.name not in _COMPILED:
+        tag = "linjac_" + "".join(c if c.isalnum() else "_" for c in model.name)
+        pf, nx = model.symbols[1], model.nx
+        xd = ca.SX.sym("xd", 1)
+        f = ca.Function("jz", [xd, pf], [ca.densify(ca.vec(rest_jacobian_expr(model)))])
+        k = emit_lane_kernel(f, "jz", 8)
+        head = f"#include <math.h>\n#define L 8\n#define NP {model.np_full}\n"
+        head += f"#define NH {k.n_hoisted}\n#define NJ {nx * nx}\n"
+        lib = ctypes.CDLL(str(compile_source(head + SIMD_DECLS + k.code + _BATCH_C, tag)))
+        dp = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+        fn = lib.linjac
+        fn.argtypes, fn.restype = [ctypes.c_long, dp, dp], None
+
+        def jac(P: np.ndarray, fn=fn, nx=nx) -> np.ndarray:
+            P = np.ascontiguousarray(P, dtype=np.float64)
+            out = np.empty((P.shape[0], nx, nx))  # column-major J per row: (n, col, row)
+            fn(P.shape[0], P, out)
+            return out.transpose(0, 2, 1)
+
+        _COMPILED[model.name] = jac
+    return _COMPILED[model.name]
 
 
 @dataclass
@@ -85,6 +134,8 @@ class LinearDesign:
         parts[-1] = v
         jd = rest_jacobian_expr(model, ca.vertcat(*parts))
         self.d_sym, self.v_sym, self.J_sym = d, v, jd
+        self._d_idx = [model.index(name) for name in space.names]
+        self._jc = _compiled_jacobian(model)
         self.J = ca.Function("J_dv", [d, v], [jd], ["d", "v"], ["J"])
         z = ca.SX.sym("z", 2 * nx + 2)
         c_r, c_i = ca.SX.sym("cr", nx), ca.SX.sym("ci", nx)
@@ -105,11 +156,11 @@ class LinearDesign:
         designs = np.atleast_2d(np.asarray(designs, dtype=float))
         speeds = np.atleast_1d(np.asarray(speeds_ms, dtype=float))
         n, k, nx = designs.shape[0], speeds.size, self.nx
-        dd = np.repeat(designs, k, axis=0).T
-        vv = np.tile(speeds, n)[None, :]
-        out = np.asarray(self.J.map(n * k)(dd, vv))  # (nx, nx * n * k), column blocks
+        P = np.repeat(self.base[None, :], n * k, axis=0)
+        P[:, self._d_idx] = np.repeat(designs, k, axis=0)
+        P[:, -1] = np.tile(speeds, n)
         self.evaluations += n * k
-        return out.reshape(nx, n * k, nx).transpose(1, 0, 2).reshape(n, k, nx, nx)
+        return self._jc(P).reshape(n, k, nx, nx)
 
     def eigenvalues(self, designs: np.ndarray, speeds_ms: np.ndarray) -> np.ndarray:
         """Eigenvalues (1/s), shape (n, k, nx) complex."""
