@@ -32,21 +32,29 @@ _DRIVER = r"""
 #include <string.h>
 #include <omp.h>
 
-/* xT = phi_{N h}(x0): N value-only RK4 steps (fv: the vector field, its parameter-only part
-   fv_pre evaluated once). Returns 0, or 1 if the state left the finite set. */
+/* One value-only RK4 step of size h from x to xn (fv: the vector field, hf its parameter-only
+   values from fv_pre). */
+static void rk4_step(const double* x, double h, const double* hf, double* xn) {
+  double xa[NX], k1[NX], k2[NX], k3[NX], k4[NX];
+  fv(x, hf, k1);
+  for (int i = 0; i < NX; i++) xa[i] = x[i] + 0.5 * h * k1[i];
+  fv(xa, hf, k2);
+  for (int i = 0; i < NX; i++) xa[i] = x[i] + 0.5 * h * k2[i];
+  fv(xa, hf, k3);
+  for (int i = 0; i < NX; i++) xa[i] = x[i] + h * k3[i];
+  fv(xa, hf, k4);
+  for (int i = 0; i < NX; i++) xn[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+}
+
+/* xT = phi_{N h}(x0): N value-only RK4 steps. Returns 0, or 1 if the state left the finite
+   set. */
 int orb_flow(const double* x0, double h, long N, const double* p, double* xT) {
-  double hf[NHF + 1], x[NX], xa[NX], k1[NX], k2[NX], k3[NX], k4[NX];
+  double hf[NHF + 1], x[NX], xn[NX];
   fv_pre(p, NULL, hf, NULL);
   memcpy(x, x0, sizeof(double) * NX);
   for (long s = 0; s < N; s++) {
-    fv(x, hf, k1);
-    for (int i = 0; i < NX; i++) xa[i] = x[i] + 0.5 * h * k1[i];
-    fv(xa, hf, k2);
-    for (int i = 0; i < NX; i++) xa[i] = x[i] + 0.5 * h * k2[i];
-    fv(xa, hf, k3);
-    for (int i = 0; i < NX; i++) xa[i] = x[i] + h * k3[i];
-    fv(xa, hf, k4);
-    for (int i = 0; i < NX; i++) x[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    rk4_step(x, h, hf, xn);
+    memcpy(x, xn, sizeof(double) * NX);
   }
   memcpy(xT, x, sizeof(double) * NX);
   for (int i = 0; i < NX; i++) if (!(x[i] - x[i] == 0.0)) return 1;
@@ -55,23 +63,14 @@ int orb_flow(const double* x0, double h, long N, const double* p, double* xT) {
 
 /* Trajectory of N steps: X (N+1, NX) and outputs Y (N+1, NY), row 0 at x0. */
 int orb_traj(const double* x0, double h, long N, const double* p, double* X, double* Y) {
-  double hf[NHF + 1], hy_[NHY + 1], xa[NX], k1[NX], k2[NX], k3[NX], k4[NX];
+  double hf[NHF + 1], hy_[NHY + 1];
   fv_pre(p, NULL, hf, NULL);
   hy_pre(p, NULL, hy_, NULL);
   memcpy(X, x0, sizeof(double) * NX);
   hy(X, hy_, Y);
   for (long s = 1; s <= N; s++) {
-    const double* x = X + (s - 1) * NX;
-    fv(x, hf, k1);
-    for (int i = 0; i < NX; i++) xa[i] = x[i] + 0.5 * h * k1[i];
-    fv(xa, hf, k2);
-    for (int i = 0; i < NX; i++) xa[i] = x[i] + 0.5 * h * k2[i];
-    fv(xa, hf, k3);
-    for (int i = 0; i < NX; i++) xa[i] = x[i] + h * k3[i];
-    fv(xa, hf, k4);
-    double* xn = X + s * NX;
-    for (int i = 0; i < NX; i++) xn[i] = x[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
-    hy(xn, hy_, Y + s * NY);
+    rk4_step(X + (s - 1) * NX, h, hf, X + s * NX);
+    hy(X + s * NX, hy_, Y + s * NY);
   }
   return 0;
 }
