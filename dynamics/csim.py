@@ -206,8 +206,18 @@ int shimmy_ensemble(int ncases, const double* x0, const double* p, double dt, lo
 }
 """
 
-#: Cases per SIMD block of the ensemble driver (vector lanes; 8 doubles = one AVX-512 register).
-LANES = int(os.environ.get("SHIMMY_LANES", "8"))
+def _simd_doubles() -> int:
+    """Doubles per vector register of this CPU (8 with AVX-512, else 4; Linux flags)."""
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return 4
+    return 8 if " avx512f" in flags else 4
+
+
+#: Cases per SIMD block of the ensemble driver: the doubles of one vector register of this CPU
+#: (the kernels are compiled with -march=native), or SHIMMY_LANES.
+LANES = int(os.environ.get("SHIMMY_LANES") or _simd_doubles())
 
 #: Math libraries: glibc's vector math (libmvec) where the lane kernels call it.
 _LIBM = (
