@@ -103,12 +103,14 @@ class CycleSystem:
         self.n_evals += 1
         return r if np.all(np.isfinite(r)) else None
 
-    def jacobian(self, z):
-        """(residual (neq,), J (neq, nz), monodromy M (nx, nx)) or None."""
+    def jacobian(self, z, params: bool = True):
+        """(residual (neq,), J (neq, nz), monodromy M (nx, nx)) or None. params=False leaves
+        the parameter columns of J out (J is (neq, nx+1): state and period only)."""
         if not self.valid(z):
             return None
         nx = self.nx
-        r, J, M = self.shooting.jacobian(z[:nx], z[nx], self.p(z), self.nz - nx - 1)
+        n_par = self.nz - nx - 1 if params else 0
+        r, J, M = self.shooting.jacobian(z[:nx], z[nx], self.p(z), n_par)
         self.n_evals += 1
         if not (np.all(np.isfinite(J)) and np.all(np.isfinite(r))):
             return None
@@ -173,10 +175,13 @@ class FoldSystem:
         adj = np.linalg.solve(B.T, rhs)
         return sol[:nu], sol[nu], adj[:nu]
 
-    def _eval(self, z):
+    def _eval(self, z, params: bool = True):
+        """(r, J, M, w, g, psi) at z, cached; params=False: J without its parameter columns
+        (enough for G(z); the state and period columns are the same either way)."""
         if self._cache is not None and np.array_equal(self._cache[0], z):
-            return self._cache[1]
-        out = self.cyc.jacobian(z)
+            if self._cache[2] or not params:
+                return self._cache[1]
+        out = self.cyc.jacobian(z, params)
         if out is None:
             return None
         r, J, M = out
@@ -185,14 +190,14 @@ class FoldSystem:
         except np.linalg.LinAlgError:
             return None
         res = (r, J, M, w, g, psi)
-        self._cache = (z.copy(), res)
+        self._cache = (z.copy(), res, params)
         return res
 
     def reanchor(self, z) -> bool:
         """Phase section and borders (b, c) at z."""
         ok = self.cyc.reanchor(z)
         self._cache = None
-        ev = self._eval(z)
+        ev = self._eval(z, params=False)
         if ev is not None:
             _, _, _, w, _, psi = ev
             self.b = psi / np.linalg.norm(psi)
@@ -209,7 +214,7 @@ class FoldSystem:
 
     def residual(self, z):
         """G(z) (nz-1,) or None."""
-        ev = self._eval(z)
+        ev = self._eval(z, params=False)
         if ev is None:
             return None
         return np.concatenate([ev[0], [ev[4]]])
