@@ -206,6 +206,7 @@ int shimmy_ensemble(int ncases, const double* x0, const double* p, double dt, lo
 }
 """
 
+
 def _simd_doubles() -> int:
     """Doubles per vector register of this CPU (8 with AVX-512, else 4; Linux flags)."""
     try:

@@ -77,13 +77,20 @@ int orb_traj(const double* x0, double h, long N, const double* p, double* X, dou
 
 /* One RK4 stage of the sensitivities of the blocks b0, b0 + db, ...: k = f(xa) and
    K = f_x Sa (+ f_p D in the ndir parameter columns), the columns of Sa (SD) being the lanes
-   of jv; hc and hcd hold the values of jv and f_p D that depend on p (and D) only. */
-static void stage(const double* xa, const double* hc, const double* hcd, double* H,
-                  const double* SD, int nb, int ndir, int b0, int db, double* k, double* K) {
+   of jv; hc, hcd and hcv hold the values of jv, f_p D and f_v that depend on p (and D) only;
+   vmode: the first direction is the speed (f_v = df/dv from pdv, the second from pd1). */
+static void stage(const double* xa, const double* hc, const double* hcd, const double* hcv,
+                  int vmode, double* H, const double* SD, int nb, int ndir, int b0, int db,
+                  double* k, double* K) {
   double kp[2 * NX], hd[NHD + 1];
   jv_pre(xa, hc, H, k);
-  if (ndir == 1) pd1_pre(xa, hcd, hd, kp);
-  if (ndir == 2) pd2_pre(xa, hcd, hd, kp);
+  if (vmode) {  /* first direction = the speed: its own small kernel */
+    if (ndir >= 1) pdv_pre(xa, hcv, hd, kp);
+    if (ndir == 2) pd1_pre(xa, hcd, hd, kp + NX);
+  } else {
+    if (ndir == 1) pd1_pre(xa, hcd, hd, kp);
+    if (ndir == 2) pd2_pre(xa, hcd, hd, kp);
+  }
   for (int b = b0; b < nb; b += db) {
     jv(SD + b * LW, H, K + b * LW);
     for (int j = 0; j < ndir; j++)  /* parameter columns: + f_p D */
@@ -108,12 +115,12 @@ static void stage_in(double* SD, const double* Sx, const double* K, const double
    NB blocks of LW; blocks are split over two threads when nthreads > 1 (each thread also
    advances the state, by the same code, so both see the same trajectory). */
 int orb_flow_sens(const double* x0, double h, long N, const double* p, const double* D,
-                  int ndir, int nthreads, double* xT, double* S) {
+                  int ndir, int vmode, int nthreads, double* xT, double* S) {
   int nb = (NX + 1 + ndir + LW - 1) / LW;
   #pragma omp parallel num_threads(2) if (nthreads > 1)
   {
     int db = omp_get_num_threads(), b0 = omp_get_thread_num();
-    double x[NX], xa[NX], pD[3 * NP], hc[NHCJ + 1], hcd[NHC + 1], H[NHJ + 1];
+    double x[NX], xa[NX], pD[3 * NP], hc[NHCJ + 1], hcd[NHC + 1], hcv[NHCV + 1], H[NHJ + 1];
     double k1[NX], k2[NX], k3[NX], k4[NX];
     double* SD = calloc((size_t)NX * NCP, sizeof(double));
     double* Sx = calloc((size_t)NX * NCP, sizeof(double));
@@ -121,23 +128,28 @@ int orb_flow_sens(const double* x0, double h, long N, const double* p, const dou
     double *K2 = K1 + NX * NCP, *K3 = K2 + NX * NCP, *K4 = K3 + NX * NCP;
     for (int i = 0; i < NX; i++) Sx[i * NCP + i] = 1.0;
     memcpy(pD, p, sizeof(double) * NP);
-    memcpy(pD + NP, D, sizeof(double) * 2 * NP);
+    memcpy(pD + NP, D + (vmode ? NP : 0), sizeof(double) * (vmode ? 1 : 2) * NP);
     jv_const(p, hc);
-    if (ndir == 1) pd1_const(pD, hcd);
-    if (ndir == 2) pd2_const(pD, hcd);
+    if (vmode) {
+      pdv_const(p, hcv);
+      if (ndir == 2) pd1_const(pD, hcd);
+    } else {
+      if (ndir == 1) pd1_const(pD, hcd);
+      if (ndir == 2) pd2_const(pD, hcd);
+    }
     memcpy(x, x0, sizeof(double) * NX);
     for (long s = 0; s < N; s++) {
       stage_in(SD, Sx, NULL, NULL, 0.0, 0.0, nb, b0, db);
-      stage(x, hc, hcd, H, SD, nb, ndir, b0, db, k1, K1);
+      stage(x, hc, hcd, hcv, vmode, H, SD, nb, ndir, b0, db, k1, K1);
       for (int i = 0; i < NX; i++) xa[i] = x[i] + 0.5 * h * k1[i];
       stage_in(SD, Sx, K1, k1, 0.5 * h, 0.5, nb, b0, db);
-      stage(xa, hc, hcd, H, SD, nb, ndir, b0, db, k2, K2);
+      stage(xa, hc, hcd, hcv, vmode, H, SD, nb, ndir, b0, db, k2, K2);
       for (int i = 0; i < NX; i++) xa[i] = x[i] + 0.5 * h * k2[i];
       stage_in(SD, Sx, K2, k2, 0.5 * h, 0.5, nb, b0, db);
-      stage(xa, hc, hcd, H, SD, nb, ndir, b0, db, k3, K3);
+      stage(xa, hc, hcd, hcv, vmode, H, SD, nb, ndir, b0, db, k3, K3);
       for (int i = 0; i < NX; i++) xa[i] = x[i] + h * k3[i];
       stage_in(SD, Sx, K3, k3, h, 1.0, nb, b0, db);
-      stage(xa, hc, hcd, H, SD, nb, ndir, b0, db, k4, K4);
+      stage(xa, hc, hcd, hcv, vmode, H, SD, nb, ndir, b0, db, k4, K4);
       for (int b = b0; b < nb; b += db)
         for (int i = 0; i < NX; i++) {
           for (int q = i * NCP + b * LW; q < i * NCP + (b + 1) * LW; q++)
@@ -173,6 +185,14 @@ def _source(model: Model, tag: str) -> tuple[str, int]:
     kj = emit_lane_kernel(jv, "jv", LANES, ld="NCP", shared_p=True)
     code = kj.code
     one = ca.SX.sym("u")
+    kv = emit_lane_kernel(
+        ca.Function("pdv", [one, x, pf], [one, ca.densify(ca.jacobian(xdot, pf[npf - 1]))]),
+        "pdv",
+        1,
+        "1",
+        True,
+    )
+    code += kv.code
     for nd in (1, 2):  # f_p D for the first nd parameter directions (no lane part)
         Dm = ca.SX.sym("D", npf, nd)
         fpd = ca.Function(
@@ -183,7 +203,7 @@ def _source(model: Model, tag: str) -> tuple[str, int]:
         kd = emit_lane_kernel(fpd, f"pd{nd}", 1, "1", True)
         code += kd.code
         nhc = max(nhc, kd.n_const) if nd > 1 else kd.n_const
-        nhd = max(nhd, kd.n_hoisted) if nd > 1 else kd.n_hoisted
+        nhd = max(nhd, kd.n_hoisted, kv.n_hoisted)
     kf = emit_lane_kernel(ca.Function("fv", [x, pf], [ca.densify(xdot)]), "fv", 1, "1", True)
     ky = emit_lane_kernel(ca.Function("hy", [x, pf], [ca.densify(y)]), "hy", 1, "1", True)
     head = (
@@ -191,7 +211,7 @@ def _source(model: Model, tag: str) -> tuple[str, int]:
         f"#define NY {model.ny}\n#define NC {nc}\n#define LW {LANES}\n#define NB {nb}\n"
         f"#define NCP {nb * LANES}\n#define NHJ {kj.n_hoisted}\n#define NHF {kf.n_hoisted}\n"
         f"#define NHY {ky.n_hoisted}\n#define NHC {nhc}\n#define NHD {nhd}\n"
-        f"#define NHCJ {kj.n_const}\n"
+        f"#define NHCJ {kj.n_const}\n#define NHCV {kv.n_const}\n"
     )
     return head + SIMD_DECLS + code + kf.code + ky.code + _DRIVER, nc
 
@@ -213,7 +233,9 @@ class CompiledFlow:
         self._traj = lib.orb_traj
         self._traj.argtypes = [dp, d, lg, dp, dp, dp]
         self._sens = lib.orb_flow_sens
-        self._sens.argtypes = [dp, d, lg, dp, dp, ctypes.c_int, ctypes.c_int, dp, dp]
+        self._sens.argtypes = [dp, d, lg, dp, dp, ctypes.c_int, ctypes.c_int, ctypes.c_int, dp, dp]
+        self._ev = np.zeros(model.np_full)
+        self._ev[-1] = 1.0  # the speed direction
         for fn in (self._flow, self._traj, self._sens):
             fn.restype = ctypes.c_int
 
@@ -243,5 +265,6 @@ class CompiledFlow:
         S = np.zeros((self.nc, self.nx))  # column-major (nx, nc) = row-major (nc, nx)
         Dc = np.ascontiguousarray(np.asarray(D, dtype=np.float64).T)  # (2, np) = col-major D
         nt = omp_threads(int(os.environ.get("SHIMMY_FLOW_THREADS", "1")))
-        self._sens(self._vec(x0), float(h), int(N), self._vec(p), Dc, int(ndir), nt, xT, S)
+        vmode = int(np.array_equal(Dc[0], self._ev))
+        self._sens(self._vec(x0), float(h), int(N), self._vec(p), Dc, int(ndir), vmode, nt, xT, S)
         return xT, S.T
