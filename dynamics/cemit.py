@@ -7,9 +7,14 @@ layout ``a[i*L + l]``: the compiler then evaluates L cases per instruction in ve
 (AVX2/AVX-512 with ``-march=native``; transcendental functions from glibc's libmvec). Sub-
 expressions that depend on the parameters only (not on the state) are split off into a
 separate function evaluated once per case, not at every right-hand-side call; that changes no
-arithmetic, only where it is done.
+arithmetic, only where it is done. More generally every value is computed at the outermost of
+up to three levels its arguments allow (per lane, per call of ``NAME_pre``, per call of
+``NAME_const``), which the compiled shooting flow uses for its sensitivity lanes. Where there
+are no lanes (one case), libm calls of one function that do not depend on each other are
+batched into one vector call.
 
-The operation set is CasADi's; an operation not in :data:`_OPS` raises :class:`CompileError`.
+The operation set is CasADi's; an operation missing from ``_BIN``/``_UN`` raises
+:class:`CompileError`.
 """
 
 from __future__ import annotations
@@ -119,11 +124,13 @@ class LaneKernel:
 
 
 def _lit(v: float) -> str:
-    return (
-        repr(float(v))
-        if v == v and abs(v) != float("inf")
-        else f"({v!r})".replace("inf", "INFINITY")
-    )
+    """C literal of a double (NAN and INFINITY from math.h)."""
+    v = float(v)
+    if v != v:
+        return "NAN"
+    if abs(v) == float("inf"):
+        return "INFINITY" if v > 0 else "(-INFINITY)"
+    return repr(v)
 
 
 def _batched(defs: list[tuple[str, str, list[str]]], indent: str) -> list[str]:
