@@ -65,7 +65,8 @@ class SweepReport:
     [lo, hi] speed intervals (km/h) where excitations end on different attractors.
     max_swing_deg[axle]: largest amplitude of the axle's wheels over the sweep.
     output_amplitudes[name]: other recorded signals (vehicle-level), with their unit.
-    simulated_s[i][j]: simulated time of the case (s), longer where convergence was slow.
+    simulated_s[i][j]: simulated time of the case (s), longer where convergence was slow,
+    shorter where the case decayed onto straight running and stopped early.
     """
 
     model: str
