@@ -38,7 +38,7 @@ def truth_values(model, truth: dict) -> list[tuple[float, str, float]]:
     ps = model.param_set(truth)
     out = []
     for v in SPEEDS:
-        orb = find_orbit(model, ps, v * KMH, math.radians(10.0), t_settle=60.0)
+        orb = find_orbit(model, ps, v * KMH, excitation_rad=math.radians(10.0), t_settle=60.0)
         for w in WHEELS:
             out.append((v, w, math.degrees(orb.amplitude_of(w))))
     return out

@@ -45,7 +45,7 @@ def _amplitude_rows(model, truth: dict, speeds, wheels, seed: int, rel: float = 
     rng = np.random.default_rng(seed)
     rows = []
     for v in speeds:
-        orb = find_orbit(model, ps, v * KMH, math.radians(10.0), t_settle=60.0)
+        orb = find_orbit(model, ps, v * KMH, excitation_rad=math.radians(10.0), t_settle=60.0)
         assert orb.converged and orb.stable, orb.message
         for w in wheels:
             a = math.degrees(orb.amplitude_of(w))
@@ -197,7 +197,7 @@ def test_tyre_curvature_pair_not_identifiable_at_one_load(dual):
 def test_orbit_derivatives_match_finite_differences(dual):
     ps = dual.param_set()
     v = 40 * KMH
-    orb = find_orbit(dual, ps, v, math.radians(10.0))
+    orb = find_orbit(dual, ps, v, excitation_rad=math.radians(10.0))
     names = ["M", "c_l1", "mf_a6"]
     D = np.zeros((dual.np_full, 3))
     for i, n in enumerate(names):
