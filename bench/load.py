@@ -85,6 +85,7 @@ class Stats:
     requests: Counter = field(default_factory=Counter)
     errors: Counter = field(default_factory=Counter)
     error_samples: list[str] = field(default_factory=list)
+    throttled: Counter = field(default_factory=Counter)
     submitted: list[str] = field(default_factory=list)
     completed: set[str] = field(default_factory=set)
 
@@ -136,9 +137,19 @@ class Client(threading.Thread):
         self.open_jobs: list[str] = []
 
     def timed(self, op: str, c: httpx.Client, method: str, path: str, **kw) -> httpx.Response:
+        """One request, timed; a 429 with Retry-After is honoured like a well-behaved client does
+        (counted as throttled, not as an error) and the request is sent again once."""
         t0 = time.perf_counter()
         r = c.request(method, path, **kw)
         self.stats.record(op, time.perf_counter() - t0)
+        if r.status_code == 429 and r.headers.get("retry-after", "").isdigit():
+            with self.stats.lock:
+                self.stats.throttled[op] += 1
+            wait = min(float(r.headers["retry-after"]), max(0.0, self.deadline - time.monotonic()))
+            time.sleep(wait)
+            t0 = time.perf_counter()
+            r = c.request(method, path, **kw)
+            self.stats.record(op, time.perf_counter() - t0)
         return r
 
     def pick(self) -> str:
@@ -280,7 +291,15 @@ def run_load(
     user with its own API key (else the single-user mode, no keys)."""
     stats = Stats()
     with tempfile.TemporaryDirectory(prefix="shimmy-load-") as tmp:
-        srv_env = {"SHIMMY_WORKERS": str(workers), "SHIMMY_THREADS": "1", **(env or {})}
+        # the load measures the server, not the per-key quota (tests/service/test_edge.py does):
+        # a quota above what the clients can send, unless the caller sets one
+        srv_env = {
+            "SHIMMY_WORKERS": str(workers),
+            "SHIMMY_THREADS": "1",
+            "SHIMMY_RATE_LIMIT_PER_MIN": "100000",
+            "SHIMMY_RATE_LIMIT_BURST": "10000",
+            **(env or {}),
+        }
         srv = LiveServer(Path(tmp) / "data", env=srv_env)
         keys, admin = make_users(srv.data_dir, clients) if auth else ([None] * clients, None)
         srv.start()
@@ -329,6 +348,7 @@ def run_load(
         "requests_per_s": round(n_req / elapsed, 1),
         "errors": errors,
         "errors_by_op": dict(stats.errors),
+        "throttled_by_op": dict(stats.throttled),
         "hung_clients": hung,
         "sync_p50_ms": round(1e3 * _pct(sync, 0.5), 1) if sync else None,
         "sync_p95_ms": round(1e3 * _pct(sync, 0.95), 1) if sync else None,

@@ -326,12 +326,16 @@ class DaskRunner:
     def _await_scheduler(self, done: str) -> None:
         """Wait until a scheduler with workers answers at this runner's address again."""
         from distributed import Client
+        from distributed.comm.core import CommClosedError
 
         deadline = time.monotonic() + self.restart_timeout
         while time.monotonic() < deadline:
             status = self.client.status
-            if status == "running" and self.client.nthreads():
-                return
+            try:
+                if status == "running" and self.client.nthreads():
+                    return
+            except (OSError, CommClosedError):  # the old scheduler's socket is still closing
+                pass
             if status in ("closing", "closed") and self._own:  # the client gave up: a new one
                 try:
                     self.client = Client(self.address, set_as_default=False, timeout=5)

@@ -39,6 +39,7 @@ def test_short_load_has_no_errors_and_loses_no_job(request):
         "jobs_completed",
         "jobs_lost",
         "jobs_unfinished",
+        "throttled_by_op",
     )
     line = "load: " + json.dumps({k: out[k] for k in keys})
     if tr is not None and capman is not None:
