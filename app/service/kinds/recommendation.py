@@ -31,6 +31,7 @@ from ..schemas import (
     unit_extra,
 )
 from . import recommendation_docs  # noqa: F401  (registers the result's field docs)
+from .calibrated import calibration_fields, from_calibration
 
 __all__ = ["RecommendationRequest", "run", "check", "make_kind"]
 
@@ -280,6 +281,7 @@ def _fields(model) -> dict[str, Any]:
                 examples=[0],
             ),
         ),
+        **calibration_fields(),
     }
 
 
@@ -374,6 +376,7 @@ def make_kind(run=run, item_schema: Any = Recommendation) -> JobKind:
         ),
         cost=None,
         check=check,
+        prepare=from_calibration,
     )
 
 

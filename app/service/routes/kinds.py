@@ -7,24 +7,40 @@ always a job. Each generated endpoint only declares its body type (the kind's re
 and hands over to :func:`sync_or_job` / :func:`submit_job`, which get the shared objects
 through ``Depends``. (No ``from __future__ import annotations`` here: the endpoint signatures
 refer to the kinds' request types.)
+
+Every route of :func:`kind_router` depends on :func:`~app.service.deps.submitter`: a valid key
+where one is needed (401) and one submission off that key's rate limit (429); a queued job
+belongs to the caller.
 """
 
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, Body, Header
+from fastapi import APIRouter, Body, Depends, Header
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 
 from dynamics import ParameterError, ShimmyError
 from dynamics.errors import Cancelled
 
-from ..deps import ManagerDep, Service, ServiceDep
+from ..auth import User
+from ..deps import ManagerDep, Service, ServiceDep, SubmitterDep, submitter
 from ..handlers import FieldProblem, param_problem
 from ..jobs import JobKind, KindRegistry
 from ..limits import bind_options
 from ..manager import JobManager
-from ..responses import E400, E413, E422, E503, E503_JOBS, E504, LOCATION, accepted
+from ..responses import (
+    E400,
+    E401,
+    E413,
+    E422,
+    E429,
+    E503,
+    E503_JOBS,
+    E504,
+    LOCATION,
+    accepted,
+)
 from ..schemas import JobStatus, dump_request
 from ..store import NonFiniteResult, encode_json
 
@@ -41,14 +57,33 @@ Prefer = Annotated[
 ]
 
 
-def checked(kind: JobKind, body: Any) -> dict:
-    """The kind's semantic check (422 naming the field), then the request's JSON form."""
-    if kind.check is not None:
-        try:
+class CallersJobs:
+    """The job store as one caller sees it: another user's job does not exist (the same rule
+    as the job routes), so a request cannot name it either (``JobKind.prepare``)."""
+
+    def __init__(self, store: Any, user: User) -> None:
+        self._store, self._user = store, user
+
+    def get(self, job_id: str) -> Any:
+        rec = self._store.get(job_id)
+        return rec if rec is not None and self._user.sees(rec.owner) else None
+
+    def get_result(self, job_id: str) -> Any:
+        return self._store.get_result(job_id) if self.get(job_id) is not None else None
+
+
+def checked(kind: JobKind, body: Any, store: Any, user: User) -> dict:
+    """The kind's semantic check (422 naming the field), then the request's JSON form,
+    completed by the kind's ``prepare`` from the caller's jobs."""
+    try:
+        if kind.check is not None:
             kind.check(body)
-        except ParameterError as exc:
-            raise param_problem(exc, set(type(body).model_fields)) from None
-    return dump_request(body)
+        request = dump_request(body)
+        if kind.prepare is not None:
+            request = kind.prepare(request, CallersJobs(store, user))
+    except ParameterError as exc:
+        raise param_problem(exc, set(type(body).model_fields)) from None
+    return request
 
 
 def _computation_failed(exc: Exception) -> FieldProblem:
@@ -70,22 +105,27 @@ def compute(run: Any, request: dict, fields: set[str], cancel_check: Any) -> Any
         raise _computation_failed(exc) from None
 
 
-async def sync_or_job(kind: JobKind, body: Any, prefer: str | None, service: Service) -> Any:
+async def sync_or_job(
+    kind: JobKind, body: Any, prefer: str | None, service: Service, user: User
+) -> Any:
     """200 with the result when the request costs at most the kind's sync/async line (and no
-    ``respond-async`` is preferred), else 202 with the queued job."""
-    request = checked(kind, body)
+    ``respond-async`` is preferred), else 202 with the queued job of ``user``."""
+    request = checked(kind, body, service.manager.store, user)
     wants_async = prefer is not None and "respond-async" in prefer.lower()
     limit = service.sync_limits[kind.name]
     if kind.cost is not None and kind.cost(body) <= limit and not wants_async:
         run = bind_options(kind.run, kind.run_options, service.run_options)
         fields = set(type(body).model_fields)
         return await service.sync.run(lambda cancel: compute(run, request, fields, cancel))
-    return accepted(await run_in_threadpool(service.manager.submit, kind.name, request))
+    job = await run_in_threadpool(service.manager.submit, kind.name, request, owner=user.name)
+    return accepted(job)
 
 
-def submit_job(kind: JobKind, body: Any, manager: JobManager) -> JSONResponse:
-    """202 with the queued job."""
-    return accepted(manager.submit(kind.name, checked(kind, body)))
+def submit_job(kind: JobKind, body: Any, manager: JobManager, user: User) -> JSONResponse:
+    """202 with the queued job of ``user``."""
+    return accepted(
+        manager.submit(kind.name, checked(kind, body, manager.store, user), owner=user.name)
+    )
 
 
 def _body(kind: JobKind) -> Any:
@@ -111,8 +151,8 @@ def _add_route(router: APIRouter, kind: JobKind, endpoint: Any, how: str, **kw: 
 def _always_job_route(router: APIRouter, kind: JobKind) -> None:
     KindBody = _body(kind)
 
-    def submit(body: KindBody, manager: ManagerDep) -> JSONResponse:
-        return submit_job(kind, body, manager)
+    def submit(body: KindBody, manager: ManagerDep, user: SubmitterDep) -> JSONResponse:
+        return submit_job(kind, body, manager, user)
 
     _add_route(
         router,
@@ -126,6 +166,7 @@ def _always_job_route(router: APIRouter, kind: JobKind) -> None:
             400: E400,
             413: E413,
             422: E422,
+            429: E429,
             503: E503_JOBS,
         },
     )
@@ -134,8 +175,10 @@ def _always_job_route(router: APIRouter, kind: JobKind) -> None:
 def _sync_or_job_route(router: APIRouter, kind: JobKind, limit: int) -> None:
     KindBody = _body(kind)
 
-    async def submit(body: KindBody, service: ServiceDep, prefer: Prefer = None) -> Any:
-        return await sync_or_job(kind, body, prefer, service)
+    async def submit(
+        body: KindBody, service: ServiceDep, user: SubmitterDep, prefer: Prefer = None
+    ) -> Any:
+        return await sync_or_job(kind, body, prefer, service, user)
 
     _add_route(
         router,
@@ -160,6 +203,7 @@ def _sync_or_job_route(router: APIRouter, kind: JobKind, limit: int) -> None:
             400: E400,
             413: E413,
             422: E422,
+            429: E429,
             503: E503,
             504: E504,
         },
@@ -168,7 +212,7 @@ def _sync_or_job_route(router: APIRouter, kind: JobKind, limit: int) -> None:
 
 def kind_router(kinds: KindRegistry, sync_limits: dict[str, int]) -> APIRouter:
     """One POST route per kind; ``sync_limits`` (kind -> line) goes into the route docs."""
-    router = APIRouter()
+    router = APIRouter(dependencies=[Depends(submitter)], responses={401: E401})
     for kind in kinds:
         if kind.always_job:
             _always_job_route(router, kind)
