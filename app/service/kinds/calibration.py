@@ -24,7 +24,8 @@ from optimizer.calibration import (
 )
 
 from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
-from ..schemas import OUT, STRICT, request_union, resolve
+from ..schemas import OUT, STRICT, name_choice, param_names, request_union, resolve
+from .calibration_out import CorrelationOut, CurveOut, ProfileOut, ResidualRowOut, StartRunOut
 
 __all__ = ["CalibrationRequest", "CalibrationResultOut", "run", "check", "KIND", "load_data"]
 
@@ -87,8 +88,8 @@ class CalibrationRow(BaseModel):
 
 
 def _fields(model) -> dict[str, Any]:
-    names = [s.edge_name for s in model.params if s.name not in model.adhesion_params]
-    Name = Literal[tuple(names)]  # type: ignore[valid-type]
+    # oneOf string constants, not an enum: I_k / i_k differ only in case (name_choice)
+    Name = name_choice(param_names(model))
     return {
         "fit": (
             Annotated[list[Name], Field(min_length=1, max_length=MAX_FIT)],
@@ -223,7 +224,9 @@ class MultistartOut(BaseModel):
     best_share: float = Field(
         description="Share of starts within Δχ² < 1e-3·max(1, χ²) of the best. Example: 1.0."
     )
-    runs: list[dict[str, Any]] = Field(description="Per start: start, value, chi2, status.")
+    runs: list[StartRunOut] = Field(
+        description="Per start: start and end values (edge units), chi2, status, evaluations."
+    )
 
 
 class CalibrationResultOut(BaseModel):
@@ -231,14 +234,18 @@ class CalibrationResultOut(BaseModel):
 
     model_config = OUT
     parameters: dict[str, ParameterFitOut] = Field(description="Per fitted parameter.")
-    correlation: dict[str, Any] = Field(description="{names, matrix} of the fitted parameters.")
-    residuals: list[dict[str, Any]] = Field(
+    correlation: CorrelationOut = Field(
+        description="Correlation matrix of the fitted parameters (dimensionless)."
+    )
+    residuals: list[ResidualRowOut] = Field(
         description="Per row: the row, model value, standardised residual, penalized, reason."
     )
     chi2: float = Field(description="χ² of the fit. Example: 4.05.")
     dof: int = Field(description="Degrees of freedom (rows − parameters). Example: 11.")
     p_value: float | None = Field(description="P(χ²_dof > χ²); null when dof <= 0.")
-    multistart: MultistartOut
+    multistart: MultistartOut = Field(
+        description="The Sobol multistart: starts, converged, best share and each run."
+    )
     status: Literal["ok", "failed"] = Field(description="ok, or failed with the message.")
     message: str = Field(description="Summary notes. Example: 'chi2/dof = 0.37 (p = 0.97)'.")
     wall_seconds: float = Field(
@@ -246,8 +253,12 @@ class CalibrationResultOut(BaseModel):
     )
     chi2_per_dof: float | None = Field(description="s² = χ²/dof (reported, not used to scale).")
     covariance_scaling: str = Field(description="How the covariance is scaled.")
-    profiles: dict[str, dict[str, Any]] = Field(description="Profile curves per parameter.")
-    curves: list[dict[str, Any]] = Field(description="Model curves at the fit for the plots.")
+    profiles: dict[str, ProfileOut] = Field(
+        description="Profile likelihood per fitted parameter (edge name); empty without profiles."
+    )
+    curves: list[CurveOut] = Field(
+        description="Model curves at the fit for the plots (empty unless requested)."
+    )
     model: str = Field(description="Model. Example: 'dual_axle_9dof'.")
     mu: list[float] = Field(description="Adhesion of the call, per adhesion parameter.")
     parameters_used: dict[str, float] = Field(description="All parameters at the fit (edge).")
