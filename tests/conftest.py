@@ -5,6 +5,9 @@ tests/dynamics`` runs the numerics alone: ``dynamics``, ``optimizer``, ``service
 app), ``web`` (the form's server side) and ``system`` (subprocess servers, browser, PostgreSQL,
 clusters). Test doubles live in ``tests/support``. Numerics use the compiled simulator;
 SHIMMY_THREADS may limit its threads.
+
+Under CI (``CI=true``) a skipped test fails the run unless ``tests/skip_allowlist.txt`` allows
+it and says why (:mod:`tests.support.skip_policy`).
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ from pathlib import Path
 import pytest
 
 from dynamics import get_model
+
+pytest_plugins = ["tests.support.skip_policy"]
 
 TIERS = ("dynamics", "optimizer", "service", "web", "system")
 _ROOT = Path(__file__).resolve().parent

@@ -23,19 +23,17 @@ import time
 from collections import Counter
 
 import pytest
+from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
+from pydantic import BaseModel, ConfigDict
 
-pytest.importorskip("fastapi")
-from fastapi.testclient import TestClient  # noqa: E402
-from pydantic import BaseModel, ConfigDict  # noqa: E402
-
-from app.service import Settings, create_app  # noqa: E402
-from app.service.executors import LocalProcessExecutor, ThreadExecutor  # noqa: E402
-from app.service.jobs import JobKind, KindRegistry  # noqa: E402
-from app.service.kinds import sweep as sweep_kind  # noqa: E402
-from dynamics import get_model, list_models  # noqa: E402
-from tests.support.jobs import FakeResult, options_job  # noqa: E402
+from app.service import Settings, create_app
+from app.service.executors import LocalProcessExecutor, ThreadExecutor
+from app.service.jobs import JobKind, KindRegistry
+from app.service.kinds import sweep as sweep_kind
+from dynamics import get_model, list_models
+from tests.support.jobs import FakeResult, options_job
 
 MODELS = list_models()
 EXAMPLES_OK = 60  # per model, synchronous; plus EXAMPLES_JOB through jobs

@@ -22,18 +22,16 @@ from contextlib import contextmanager
 
 import pytest
 import sqlalchemy as sa
+from fastapi.testclient import TestClient
 from pydantic import BaseModel, ConfigDict, Field
 
-pytest.importorskip("fastapi")
-from fastapi.testclient import TestClient  # noqa: E402
-
-from app.service import Settings, create_app  # noqa: E402
-from app.service.executors import LocalProcessExecutor, ThreadExecutor  # noqa: E402
-from app.service.jobs import JobKind, KindRegistry  # noqa: E402
-from app.service.kinds import sweep as sweep_kind  # noqa: E402
-from app.service.settings import ConfigError  # noqa: E402
-from dynamics.sweep import MAX_CASES  # noqa: E402
-from tests.support.jobs import FakeResult, slow_job, stubborn_job  # noqa: E402
+from app.service import Settings, create_app
+from app.service.executors import LocalProcessExecutor, ThreadExecutor
+from app.service.jobs import JobKind, KindRegistry
+from app.service.kinds import sweep as sweep_kind
+from app.service.settings import ConfigError
+from dynamics.sweep import MAX_CASES
+from tests.support.jobs import FakeResult, slow_job, stubborn_job
 
 DUAL = "dual_axle_9dof"
 TERMINAL = ("done", "failed", "cancelled", "interrupted")

@@ -15,13 +15,12 @@ import tempfile
 from collections import Counter
 
 import pytest
+import schemathesis
+from fastapi.routing import iter_route_contexts
+from hypothesis import HealthCheck, seed, settings
 
-schemathesis = pytest.importorskip("schemathesis")
-from fastapi.routing import iter_route_contexts  # noqa: E402
-from hypothesis import HealthCheck, seed, settings  # noqa: E402
-
-from app.service import Settings, create_app  # noqa: E402
-from app.service.executors import Executor, JobSink, Task  # noqa: E402
+from app.service import Settings, create_app
+from app.service.executors import Executor, JobSink, Task
 
 
 class FailFastExecutor(Executor):

@@ -10,20 +10,18 @@ import time
 from contextlib import contextmanager
 
 import pytest
+from fastapi.testclient import TestClient
 from pydantic import BaseModel, ConfigDict, Field
 
-pytest.importorskip("fastapi")
-from fastapi.testclient import TestClient  # noqa: E402
-
-from app.service import Settings, create_app  # noqa: E402
-from app.service.executors import LocalProcessExecutor, ThreadExecutor  # noqa: E402
-from app.service.field_docs import FIELD_DOCS, field_docs  # noqa: E402
-from app.service.jobs import REGISTRY, JobKind, KindRegistry  # noqa: E402
-from app.service.kinds import recommendation as rec_kind  # noqa: E402
-from app.service.kinds import sweep as sweep_kind  # noqa: E402
-from dynamics import get_model, list_models  # noqa: E402
-from dynamics.sweep import MAX_CASES, SweepReport, run_sweep  # noqa: E402
-from tests.support.jobs import (  # noqa: E402
+from app.service import Settings, create_app
+from app.service.executors import LocalProcessExecutor, ThreadExecutor
+from app.service.field_docs import FIELD_DOCS, field_docs
+from app.service.jobs import REGISTRY, JobKind, KindRegistry
+from app.service.kinds import recommendation as rec_kind
+from app.service.kinds import sweep as sweep_kind
+from dynamics import get_model, list_models
+from dynamics.sweep import MAX_CASES, SweepReport, run_sweep
+from tests.support.jobs import (
     FakeRecommendation,
     FakeResult,
     crashing_job,

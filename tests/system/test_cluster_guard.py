@@ -35,8 +35,6 @@ from dynamics.runners import (
 )
 from tests.support.server import free_port
 
-distributed = pytest.importorskip("distributed")
-
 REPO = Path(__file__).resolve().parents[2]
 KPHI = 'Kphi = 0.5 * p["k_c"] * B**2'
 

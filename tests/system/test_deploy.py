@@ -9,9 +9,9 @@ import shlex
 import sys
 from pathlib import Path
 
+import kubernetes_validate as kv
 import pytest
-
-yaml = pytest.importorskip("yaml")
+import yaml
 
 REPO = Path(__file__).resolve().parents[2]
 MANIFEST = REPO / "deploy" / "kubernetes" / "shimmy.yaml"
@@ -33,7 +33,6 @@ def _containers(dep):
 
 
 def test_manifest_matches_the_kubernetes_schema(docs):
-    kv = pytest.importorskip("kubernetes_validate")
     assert {d["kind"] for d in docs} == {"Deployment", "Service", "PersistentVolumeClaim"}
     for d in docs:
         kv.validate(d, K8S_VERSION, strict=True)  # raises on unknown or ill-typed fields
@@ -88,7 +87,6 @@ def test_workers_and_service_reach_the_scheduler_as_the_readme_says(docs):
 
 def test_slurm_example_compiles_and_renders_a_job_script(tmp_path):
     py_compile.compile(str(SLURM), cfile=str(tmp_path / "x.pyc"), doraise=True)
-    pytest.importorskip("dask_jobqueue")
     sys.path.insert(0, str(SLURM.parent))
     try:
         import shimmy_slurm

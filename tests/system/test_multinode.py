@@ -24,8 +24,6 @@ import pytest
 
 from tests.support.netns import REPO, NetnsCluster, netns_unavailable
 
-pytest.importorskip("distributed")
-
 SHIMMY = str(Path(sys.executable).parent / "shimmy")
 MAP = ["map", "--x", "caster_deg=0.5:4:0.5", "--y", "mu=0.4:0.8:0.1", "--speed", "65", "--json"]
 

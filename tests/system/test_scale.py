@@ -12,8 +12,6 @@ from dynamics.errors import Cancelled
 from dynamics.maps import MapAxis, run_map
 from dynamics.runners import DaskRunner, InlineRunner, ProcessPoolRunner
 
-distributed = pytest.importorskip("distributed")
-
 OPTS = dict(t_min=9.0, t_max=30.0, t_extend=6.0)
 
 

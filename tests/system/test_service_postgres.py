@@ -1,4 +1,5 @@
-"""The job store and the service on PostgreSQL (DATABASE_URL_TEST; skipped when unset).
+"""The job store and the service on PostgreSQL (DATABASE_URL_TEST; skipped when unset, which
+fails a CI run: tests/skip_allowlist.txt does not allow it).
 
 CI: scripts/test starts a private cluster with scripts/pg-test-server and exports
 DATABASE_URL_TEST. Each test run uses its own schema (dropped afterwards).
@@ -11,7 +12,9 @@ import time
 import uuid
 from urllib.parse import quote
 
+import psycopg  # noqa: F401  (the driver behind postgresql+psycopg URLs; a test extra)
 import pytest
+import sqlalchemy as sa
 
 URL = os.environ.get("DATABASE_URL_TEST")
 pytestmark = [
@@ -22,8 +25,6 @@ pytestmark = [
 
 @pytest.fixture
 def pg_url():
-    sa = pytest.importorskip("sqlalchemy")
-    pytest.importorskip("psycopg")
     from app.service.settings import Settings
 
     base = Settings(database_url=URL).effective_database_url

@@ -13,17 +13,20 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import time
 from pathlib import Path
 
 import httpx
 import pytest
+from playwright import sync_api
 
 from tests.support.server import LiveServer
 
 pytestmark = pytest.mark.browser
 
-CHROMIUM = Path("/usr/bin/chromium")
+#: Debian's Chromium (scripts/setup installs it); SHIMMY_CHROMIUM names another executable.
+CHROMIUM = Path(os.environ.get("SHIMMY_CHROMIUM", "/usr/bin/chromium"))
 ARGS = [
     "--headless=new",
     "--no-sandbox",
@@ -39,8 +42,7 @@ MODEL = "dual_axle_9dof"
 DESKTOP = {"width": 1280, "height": 800}
 
 if not CHROMIUM.exists():
-    pytest.skip("needs /usr/bin/chromium (apt-get install chromium)", allow_module_level=True)
-sync_api = pytest.importorskip("playwright.sync_api", reason="needs the playwright package")
+    pytest.skip(f"needs {CHROMIUM} (apt-get install chromium)", allow_module_level=True)
 
 SHARED: dict[str, str] = {}
 
