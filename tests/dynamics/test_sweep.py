@@ -9,7 +9,8 @@ import pytest
 
 from app.cli import main
 from app.ranges import parse_range
-from dynamics import ParameterError
+from dynamics import KMH, ParameterError
+from dynamics.continuation import stability_report
 from dynamics.metrics import intervals_from_mask, protocol_coexistence
 from dynamics.sweep import run_sweep
 
@@ -54,12 +55,39 @@ def test_no_shimmy_at_mu_04(mu_sweeps):
     assert rep.protocol_coexistence_kmh == {"axle1": [], "axle2": []}
 
 
-def test_coexistence_exists_at_mu_08_and_shrinks(mu_sweeps):
-    def length(rep):
-        return sum(hi - lo for lo, hi in rep.protocol_coexistence_kmh["axle2"])
+def _protocol_length(rep) -> float:
+    return sum(hi - lo for lo, hi in rep.protocol_coexistence_kmh["axle2"])
 
-    assert mu_sweeps[0.8].protocol_coexistence_kmh["axle2"]
-    assert length(mu_sweeps[0.4]) <= length(mu_sweeps[0.5]) <= length(mu_sweeps[0.6])
+
+def test_protocol_coexistence_does_not_shrink_from_mu_08_to_06(mu_sweeps):
+    """The protocol measure (speeds where 2° and 10° end on different attractors) is no
+    monotone trend: from μ 0.8 to 0.6 it grows (the paper's own tables show the same,
+    17–27.5 + 62–90.5 vs 21.5–75.5 km/h), below 0.6 it shrinks and it vanishes at 0.4. The
+    measure that shrinks with adhesion is the attractor coexistence (next test)."""
+    lengths = {mu: _protocol_length(rep) for mu, rep in mu_sweeps.items()}
+    assert mu_sweeps[0.8].protocol_coexistence_kmh["axle2"]  # spec: coexistence at μ = 0.8
+    assert lengths[0.6] > lengths[0.8] > 0, lengths  # grows between 0.8 and 0.6 ...
+    assert lengths[0.4] == 0 and lengths[0.4] < lengths[0.5] < lengths[0.6], (
+        lengths
+    )  # ... then shrinks
+
+
+def test_attractor_coexistence_shrinks_with_adhesion(dual):
+    """Spec trend "lower adhesion shrinks ... the speed range of multiple attractors, which
+    vanish at μ = 0.4", read on the attractor coexistence of the stability report (stable
+    straight running and a stable cycle at once, from the branches: independent of any
+    excitation protocol). Each lower μ's interval lies inside the one above."""
+    ps = dual.param_set()
+    co = {
+        mu: stability_report(dual, dual.with_adhesion(ps, mu), 1 * KMH, 120 * KMH).coexistence_kmh
+        for mu in (0.8, 0.6, 0.5, 0.4)
+    }
+    assert co[0.4] == [], co
+    for hi_mu, lo_mu in ((0.8, 0.6), (0.6, 0.5)):
+        assert len(co[hi_mu]) == len(co[lo_mu]) == 1, co
+        (a, b), (c, d) = co[hi_mu][0], co[lo_mu][0]
+        assert a < c < d < b, (hi_mu, co[hi_mu], lo_mu, co[lo_mu])  # strictly nested
+    assert co[0.8][0][0] < 65.0 < co[0.8][0][1]  # spec: excitation-dependent at 60–70 km/h
 
 
 def test_second_axle_adhesion_matters_more(dual):
