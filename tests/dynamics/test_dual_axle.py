@@ -1,4 +1,9 @@
-"""Physics checks of the 9-DOF dual-axle model and of the compiled simulator."""
+"""Physics checks of the 9-DOF dual-axle model and of the compiled simulator.
+
+Independent references written here from dual_axle_9dof.md: the energy and dissipation
+functions, and the right-hand side itself (``_spec_rhs``), whose finite-difference Jacobian
+checks the exact one and gives the spec's Hopf speeds without the model's derivatives.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +12,10 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import cumulative_trapezoid, solve_ivp
+from scipy.optimize import brentq
 
 from dynamics import KMH
+from dynamics.linear import find_hopf_points
 from dynamics.simulate import simulate, steady_state, trajectory
 
 RNG = np.random.default_rng(12345)
@@ -170,3 +177,146 @@ def test_unconverged_case_is_flagged_and_extended(dual):
     assert not short.converged[0] and short.message[0].startswith("not converged")
     longer = steady_state(dual, x0, p, t_min=6.0, t_extend=6.0, t_max=60.0, window=3.0)
     assert longer.t_end[0] > 6.0
+
+
+# ----------------------------------------------------------------------------- spec equations
+def _spec_rhs(p: dict, x: np.ndarray, v: float) -> np.ndarray:
+    """The 22 rates transcribed from dual_axle_9dof.md alone (equations of motion, relaxation,
+    magic formula with adhesion, smoothed Stribeck friction), in numpy."""
+    th = x[[0, 1, 3, 4]]
+    thd = x[[9, 10, 12, 13]]
+    ph, phd = x[[2, 5]], x[[11, 14]]
+    d, dd = x[6:9], x[15:18]
+    al = x[18:22]
+    gam = p["caster"]
+    aF = p["R"] * gam + p["e"]
+    fz = p["Fz"] / 1000.0  # kN
+    a1, a2, a3, a4, a5, a6, a7, a8 = (p[f"mf_a{i}"] for i in range(1, 9))
+    D = a1 * fz**2 + a2 * fz
+    B = a3 * math.sin(a4 * math.atan(a5 * fz)) / (p["mf_C"] * D)
+    E = a6 * fz**2 + a7 * fz + a8
+    fy = np.zeros(4)
+    mf = np.zeros(4)
+    xi = p["mu_k"] / p["mu_s"]
+    for i in range(4):
+        mu = p[f"mu{i + 1}"]
+        Bs, Cs, Ds = (2 - mu) * B, (5 - mu) / 4 * p["mf_C"], mu * D
+        a_deg = math.degrees(al[i])
+        fy[i] = Ds * math.sin(Cs * math.atan(Bs * (1 - E) * a_deg + E * math.atan(Bs * a_deg)))
+        w = thd[i]
+        mu_f = p["mu_k"] * (1 + (1 / xi - 1) * math.exp(-p["kappa"] * abs(w)))
+        mf[i] = p["M"] * mu_f * math.tanh(p["sigma_r"] * w)
+    # longitudinal rods: axle 1 pulls on wheel 2 and rocker 1, axle 2 on wheel 4 and rocker 3
+    rod = [
+        p["k_z1"] * (p["r1"] * d[0] + p["a1"] * th[1])
+        + p["c_z1"] * (p["r1"] * dd[0] + p["a1"] * thd[1]),
+        p["k_z2"] * (p["r3"] * d[2] + p["a2"] * th[3])
+        + p["c_z2"] * (p["r3"] * dd[2] + p["a2"] * thd[3]),
+    ]
+    thdd = np.zeros(4)
+    phdd = np.zeros(2)
+    for j in (0, 1):
+        n = j + 1
+        a, b = 2 * j, 2 * j + 1  # right and left wheel of the axle
+        G = p[f"i_k{n}"] * v / p["R"]
+        h, Bt, lj = p[f"h{n}"], p[f"B{n}"], p[f"l{n}"]
+        S = p["rho"] * p["R"] * h * gam + 0.5 * p["k_c"] * lj * Bt * (gam - p["f"])
+        Kphi = 0.5 * p["k_c"] * Bt**2 + p["k_n"] + 2 * p["rho"] * h**2
+        I, J = p[f"I{n}"], p[f"J{n}"]
+        kh, ch, cl = p[f"k_h{n}"], p[f"c_h{n}"], p[f"c_l{n}"]
+        common = G * phd[j] + S * ph[j]
+        thdd[a] = (
+            aF * fy[a]
+            - mf[a]
+            - cl * thd[a]
+            - kh * (th[a] - th[b])
+            - ch * (thd[a] - thd[b])
+            - common
+        ) / I
+        thdd[b] = (
+            aF * fy[b]
+            - mf[b]
+            - cl * thd[b]
+            - kh * (th[b] - th[a])
+            - ch * (thd[b] - thd[a])
+            - p[f"a{n}"] * rod[j]
+            - common
+        ) / I
+        phdd[j] = (
+            -(fy[a] + fy[b]) * h - p["c_n"] * phd[j] - Kphi * ph[j] + G * (thd[a] + thd[b])
+        ) / J
+    g1, g2, g3, r1, r2, r3 = (p[k] for k in ("g1", "g2", "g3", "r1", "r2", "r3"))
+    t1 = p["k_t1"] * (g1 * d[0] - r2 * d[1]) + p["c_t1"] * (g1 * dd[0] - r2 * dd[1])
+    t2 = p["k_t2"] * (g2 * d[1] - g3 * d[2]) + p["c_t2"] * (g2 * dd[1] - g3 * dd[2])
+    ddd = np.array(
+        [
+            -(p["c_t"] * dd[0] + p["k_t"] * d[0] + g1 * t1 + r1 * rod[0]) / p["Ic1"],
+            -(-r2 * t1 + g2 * t2) / p["Ic2"],
+            -(-g3 * t2 + r3 * rod[1]) / p["Ic3"],
+        ]
+    )
+    ald = -(v / p["sigma"]) * (al + th) + (p["e_c"] / p["sigma"]) * thd
+    acc = [thdd[0], thdd[1], phdd[0], thdd[2], thdd[3], phdd[1], *ddd]
+    return np.concatenate([x[9:18], acc, ald])
+
+
+def _random_states(k: int) -> np.ndarray:
+    x = np.zeros((k, 22))
+    x[:, :9] = RNG.uniform(-0.1, 0.1, (k, 9))
+    x[:, 9:18] = RNG.uniform(-2.0, 2.0, (k, 9))
+    x[:, 18:] = RNG.uniform(-0.1, 0.1, (k, 4))
+    return x
+
+
+def test_equations_are_the_spec_equations(dual):
+    """The model's right-hand side against the spec's equations transcribed here, for random
+    states, split adhesion, friction on and off, several speeds (round-off agreement)."""
+    for k, x in enumerate(_random_states(12)):
+        ps = dual.param_set({"caster_deg": 1.0 + 0.5 * k, "M": 52.5 * (k % 2)})
+        ps = dual.with_adhesion(ps, [0.8, 0.7, 0.5, 1.0][k % 4 :] + [0.8, 0.7, 0.5, 1.0][: k % 4])
+        v = (5.0 + 10 * k) * KMH
+        want = _spec_rhs(ps.values, x, v)
+        got = dual.rhs(x, dual.pvec(ps, v))
+        np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-9 * np.max(np.abs(want)))
+
+
+def _fd_jacobian(fun, x, h):
+    cols = [(fun(x + h * e) - fun(x - h * e)) / (2 * h) for e in np.eye(x.size)]
+    return np.array(cols).T
+
+
+def test_jacobian_of_the_spec_equations_by_finite_differences(dual):
+    """The exact CasADi Jacobian (behind every Hopf point, margin and Floquet multiplier) against
+    central differences of the spec transcription, at x = 0 and at a shimmy-sized state; then
+    the spec's friction-excluded Hopf speeds (7.47 and 118.55 km/h, quoted to ±0.005) from the
+    independent Jacobian alone, by Brent on its spectral abscissa.
+
+    Bound: central differences with h = 1e-7 (rad, rad/s) err by h²|f'''|/6 + ε|f|/h. Row-relative
+    errors measured: 6.4e-9 at most, at x = 0 with friction (the tanh of the friction law,
+    σ_r = 50 s/rad, is the stiffest nonlinearity; the error falls by 1e-4 from h = 1e-5 to 1e-7,
+    the h² law); 9e-14 without. Bound 1e-7."""
+    ps = dual.param_set()
+    p = ps.values
+    for x, M in ((np.zeros(22), 0.0), (np.zeros(22), 52.5), (_random_states(1)[0] * 0.1, 52.5)):
+        pm = dict(p, M=M)
+        for v in (10 * KMH, 65 * KMH):
+            J = np.asarray(dual.jac_x(x, dual.pvec(ps.copy(M=M), v)))
+            Jfd = _fd_jacobian(lambda y, pm=pm, v=v: _spec_rhs(pm, y, v), x, 1e-7)
+            row = np.max(np.abs(J), axis=1, keepdims=True)
+            assert np.max(np.abs(J - Jfd) / row) < 1e-7, (M, v)
+
+    p0 = dict(p, M=0.0)
+
+    def abscissa(v_kmh):
+        Jfd = _fd_jacobian(lambda y: _spec_rhs(p0, y, v_kmh * KMH), np.zeros(22), 1e-7)
+        return np.linalg.eigvals(Jfd).real.max()
+
+    lo = brentq(abscissa, 5.0, 10.0, xtol=1e-7)
+    hi = brentq(abscissa, 100.0, 130.0, xtol=1e-7)
+    assert lo == pytest.approx(7.47, abs=0.005) and hi == pytest.approx(118.55, abs=0.005)
+    primary = [
+        h
+        for h in find_hopf_points(dual, ps, 1.0 * KMH, 150.0 * KMH, n_grid=150)
+        if h.other_unstable == 0
+    ]
+    assert [h.speed_kmh for h in primary] == pytest.approx([lo, hi], abs=1e-4)

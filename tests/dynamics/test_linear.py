@@ -293,7 +293,8 @@ def dual():
 
 
 def _abscissa_numpy(m, ps, v):
-    """Independent path: the model's own jac_x Function and numpy eigenvalues, M = 0."""
+    """Second path for the algorithm (not for the equations): the model's own jac_x Function
+    and numpy eigenvalues, M = 0."""
     p = m.pvec(ps.copy(M=0.0), v)
     return np.linalg.eigvals(np.asarray(m.jac_x(np.zeros(m.nx), p)))
 
@@ -326,11 +327,10 @@ def test_dual_axle_hopf_points_friction_excluded(dual):
         dv = 1e-4
         slope = (sa(root + dv) - sa(root - dv)) / (2 * dv)
         assert h.dre_dv == pytest.approx(slope, rel=1e-4)
-        # the generic function reproduces l1 from its own eigenvectors
-        l1 = first_lyapunov_coefficient(
-            m.f, np.zeros(m.nx), m.pvec(ps.copy(M=0.0), h.speed), h.omega
-        )
-        assert l1 == pytest.approx(h.first_lyapunov, rel=1e-6)
+        # l1 itself is checked by methods that do not compute it: the normal-form amplitude
+        # against simulation (test_dual_axle_small_cycle_vs_simulation) and against shot cycles
+        # (tests/dynamics/test_whole_vehicle.py); the equations behind this Jacobian against
+        # the spec by finite differences (tests/dynamics/test_dual_axle.py)
 
 
 def test_dual_axle_spectrum_and_margin(dual):

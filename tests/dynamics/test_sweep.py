@@ -25,8 +25,10 @@ def test_acceptance_65kmh_two_attractors(capsys):
     amp = d["amplitude_deg"]
     assert d["speeds_kmh"] == [65.0] and d["excitations_deg"] == [2.0, 10.0]
     assert amp["theta1"][0][0] < 0.05  # 2 deg decays to straight running
-    assert amp["theta1"][0][1] == pytest.approx(1.74, rel=0.03)  # spec, "Behaviour"
-    assert amp["theta3"][0][1] == pytest.approx(5.68, rel=0.03)
+    # spec, "Behaviour": 1.74° and 5.68°, two decimals (±0.005°); RK4 at 1 ms is good to 1e-5° and
+    # the convergence rule to 1e-3° + 5e-4 × amplitude (≤ 0.004°), so the quoted digits must hold
+    assert amp["theta1"][0][1] == pytest.approx(1.74, abs=0.005)
+    assert amp["theta3"][0][1] == pytest.approx(5.68, abs=0.005)
     assert amp["theta3"][0][1] > amp["theta1"][0][1]  # axle 2 swings more (paper)
     assert d["converged"] == [[True, True]]
     assert d["protocol_coexistence_kmh"] == {"axle1": [[65.0, 65.0]], "axle2": [[65.0, 65.0]]}

@@ -16,8 +16,12 @@ from scipy.optimize import brentq
 from dynamics import KMH, get_model
 from dynamics.continuation import continue_cycles
 from dynamics.laws import hysteretic, magic_formula
-from dynamics.linear import eigenvalues, find_hopf_points, spectral_abscissa
-from dynamics.models.whole_vehicle_7dof import dissipation_power, energy
+from dynamics.linear import (
+    eigenvalues,
+    find_hopf_points,
+    small_cycle_amplitude,
+    spectral_abscissa,
+)
 from dynamics.orbits import find_orbit
 from dynamics.simulate import simulate, steady_state, trajectory
 from dynamics.sweep import run_sweep
@@ -238,12 +242,66 @@ def test_memory_states_inert_unless_hysteretic(wv):
 
 
 # ------------------------------------------------------------------ energy (section 10.1)
+def _spec_mass_matrix(p: dict) -> np.ndarray:
+    """The constant 7x7 mass matrix of section 6, rows/columns [θL, θR, δs, δr, Y, ψ, φ]."""
+    Ik, mh = p["I_k"], p["m_s"] * p["h_s"]
+    M = np.diag([Ik, Ik, p["I_s"], p["I_r"], p["m"], p["I_z"] + 2 * Ik, p["I_x"]])
+    M[0, 5] = M[5, 0] = M[1, 5] = M[5, 1] = Ik
+    M[4, 6] = M[6, 4] = -mh
+    return M
+
+
+def _spec_energy(xs: np.ndarray, p: dict) -> np.ndarray:
+    """T + U (J) at v = 0 from the spec alone: T = ½ q̇ᵀ M q̇ with section 6's mass matrix (the
+    gyroscopic term of section 5 vanishes with H = 0; Y' = v_y at v = 0), U as in section 5."""
+    d = _spec_derived(p)
+    thL, thR, ds, dr, phi = xs[:, 0], xs[:, 1], xs[:, 2], xs[:, 3], xs[:, 4]
+    qd = xs[:, [5, 6, 7, 8, 10, 11, 9]]  # θL', θR', δs', δr', Y' = v_y, ψ' = r, φ'
+    T = 0.5 * np.einsum("ki,ij,kj->k", qd, _spec_mass_matrix(p), qd)
+    zL = d["c_1"] * np.sin(thL) + d["c_2"] * (1 - np.cos(thL))
+    zR = -d["c_1"] * np.sin(thR) + d["c_2"] * (1 - np.cos(thR))
+    U = (
+        0.5
+        * p["k_tr"]
+        * ((p["a_k"] * thL - p["r_s"] * ds) ** 2 + (p["a_k"] * thR - p["r_r"] * dr) ** 2)
+        + 0.5 * p["k_m"] * (p["r_s"] * ds - p["r_r"] * dr) ** 2
+        + 0.5 * p["k_s"] * ds**2
+        + 0.5 * p["k_r"] * dr**2
+        + 0.5 * p["K_phi"] * phi**2
+        - p["m_s"] * p["g"] * p["h_s"] * (1 - np.cos(phi))
+        + sum(0.5 * p["k_t"] * z**2 + d["F_z0"] * z for z in (zL, zR))
+        - d["F_z0"] * d["c_1"] * (thL - thR)
+    )
+    return T + U
+
+
+def _spec_power(xs: np.ndarray, p: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(2D, friction power) in W: D the Rayleigh function of section 5, friction M μ(θ')·θ'."""
+    wL, wR, wds, wdr, wphi = (xs[:, i] for i in range(5, 10))
+    D = (
+        0.5 * p["c_k"] * (wL**2 + wR**2)
+        + 0.5
+        * p["c_tr"]
+        * ((p["a_k"] * wL - p["r_s"] * wds) ** 2 + (p["a_k"] * wR - p["r_r"] * wdr) ** 2)
+        + 0.5 * p["c_m"] * (p["r_s"] * wds - p["r_r"] * wdr) ** 2
+        + 0.5 * p["c_s"] * wds**2
+        + 0.5 * p["c_r"] * wdr**2
+        + 0.5 * p["C_phi"] * wphi**2
+    )
+    pf = p["M"] * sum(_mu_friction(xs[:, i], xs[:, 9 + i], p) * xs[:, i] for i in (5, 6))
+    return 2 * D, pf
+
+
 @pytest.mark.parametrize(
     "overrides", [{}, {"friction_law": 1.0, "M": 20.0}], ids=["stribeck", "hysteretic_M20"]
 )
 @pytest.mark.parametrize("momenta", [False, True], ids=["at_rest", "vy_r"])
 def test_energy_balance_at_standstill(wv, overrides, momenta):
-    """v = 0 (tyre forces off), load transfer off: T+U falls, dE/dt = -(2D + P_f)."""
+    """v = 0 (tyre forces off), load transfer off: T+U falls, dE/dt = -(2D + P_f).
+
+    E, D and the friction power are written here from the spec (sections 5, 6, 7.5), not taken
+    from the model module. Bound on the balance: the spec's 0.1 % (10.1), "limited by the
+    finite-difference derivative of E"; np.gradient at dt = 1e-4 s is second order."""
     ps = wv.param_set({"K_phif": 0.0, "C_phif": 0.0, "h_rf": 0.0, **overrides})
     x0 = wv.excite(10 * DEG, ps)
     x0[wv.state_index("phi_dot")] = 0.05
@@ -252,14 +310,14 @@ def test_energy_balance_at_standstill(wv, overrides, momenta):
     dt = 1e-4
     t, xs, msg = trajectory(wv, x0, wv.pvec(ps, 0.0), 2.0, dt=dt, record_every=1)
     assert msg == "ok"
-    E = energy(xs, ps)
-    two_d, pf = dissipation_power(xs, ps)
+    E = _spec_energy(xs, ps.values)
+    two_d, pf = _spec_power(xs, ps.values)
     assert pf.min() >= 0.0  # friction never feeds energy in
     assert np.diff(E).max() <= 1e-10 * E[0]  # never increases (round-off level)
     dEdt = np.gradient(E, t)
     P = two_d + pf
     rel = np.max(np.abs(dEdt + P)[1:-1]) / np.max(P)
-    assert rel < 0.01, rel
+    assert rel < 1e-3, rel
     assert E[-1] < 0.1 * E[0]  # most energy gone within 2 s ...
     # ... down to the floor of the conserved lateral and yaw momenta (T at rest)
     p = ps.values
@@ -473,8 +531,9 @@ def test_hopf_points_friction_excluded(wv):
     hs = find_hopf_points(wv, ps, 10 * KMH, 250 * KMH, friction="excluded")
     assert [h.direction for h in hs] == ["stability_lost", "stability_regained"]
     lo, hi = hs
-    assert lo.speed_kmh == pytest.approx(45.3, abs=0.2)
-    assert hi.speed_kmh == pytest.approx(197.5, abs=0.2)
+    # the spec quotes one decimal (10.2): ±0.05 km/h; Newton on the exact Jacobian is far finer
+    assert lo.speed_kmh == pytest.approx(45.3, abs=0.05)
+    assert hi.speed_kmh == pytest.approx(197.5, abs=0.05)
     assert lo.frequency_hz == pytest.approx(8.02, abs=0.01)
     assert hi.frequency_hz == pytest.approx(9.92, abs=0.01)
     for h in hs:
@@ -488,6 +547,97 @@ def test_hopf_points_friction_excluded(wv):
 
     assert brentq(abscissa, 30, 100, xtol=1e-6) == pytest.approx(lo.speed_kmh, abs=1e-3)
     assert brentq(abscissa, 100, 250, xtol=1e-6) == pytest.approx(hi.speed_kmh, abs=1e-3)
+
+
+def _spec_rhs(lagrange_fns, x, p, v):
+    """The 16 rates from the spec alone: accelerations of the sympy Lagrange derivation with the
+    section 7 forces of this file, relaxation (7.1) and the memory states (7.5)."""
+    _, acc = _sym_accel(lagrange_fns, x, p, v)
+    d = _spec_derived(p)
+    front = x[10] + p["a"] * x[11]
+    al = [
+        (v * (x[i] + p["eps_f"] * x[4]) - d["l_k"] * x[5 + i] - front - v * x[12 + i]) / p["sigma"]
+        for i in (0, 1)
+    ]
+    af = [(acc[i] - x[14 + i]) / p["tau_f"] for i in (0, 1)]
+    vy_dot = acc[4] - v * x[11]
+    return np.array(
+        [*x[5:10], acc[0], acc[1], acc[2], acc[3], acc[6], vy_dot, acc[5], *al, *af], dtype=float
+    )
+
+
+def _fd_jacobian(fun, x, h=1e-6):
+    """Central differences, one column per state (h in the state's SI unit)."""
+    cols = [(fun(x + h * e) - fun(x - h * e)) / (2 * h) for e in np.eye(x.size)]
+    return np.array(cols).T
+
+
+def test_jacobian_of_the_spec_equations_by_finite_differences(wv, lagrange):
+    """The exact CasADi Jacobian every Hopf and margin computation uses, against central
+    differences of the right-hand side derived independently from the spec (sympy Lagrange
+    equations of T, U, D, Q with the section 7 laws of this file), at straight running and at a
+    shimmy-sized state; then the Hopf speeds of 10.2 from that independent Jacobian alone.
+
+    Bound: central differences with h = 1e-6 err by h² |f'''| / 6 + ε |f| / h. Relative to the
+    largest entry of its row that is 2.6e-9 at most here (it falls by 1e-4 from h = 1e-4 to
+    1e-6: the h² law), so the bound is 1e-8."""
+    fns = lagrange[True]
+    ps0 = wv.param_set()
+    for ov, x in (
+        ({"M": 0.0}, np.zeros(16)),
+        ({}, np.zeros(16)),
+        ({"friction_law": 1.0, "M": 20.0}, _random_state(0.05) * 0.1),
+    ):
+        ps = ps0.copy(**ov)
+        for v in (20.0, 55.0):
+            J = np.asarray(wv.jac_x(x, wv.pvec(ps, v)))
+            Jfd = _fd_jacobian(lambda y, ps=ps, v=v: _spec_rhs(fns, y, ps.values, v), x)
+            row = np.max(np.abs(J), axis=1, keepdims=True) + 1e-12
+            assert np.max(np.abs(J - Jfd) / row) < 1e-8, (ov, v)
+    # Hopf speeds, friction excluded, from the independent Jacobian: sign changes of max Re λ
+    p0 = ps0.copy(M=0.0).values
+
+    def abscissa(v_kmh):
+        Jfd = _fd_jacobian(lambda y: _spec_rhs(fns, y, p0, v_kmh * KMH), np.zeros(16))
+        return np.linalg.eigvals(Jfd[:14, :14]).real.max()
+
+    lo = brentq(abscissa, 30, 100, xtol=1e-6)
+    hi = brentq(abscissa, 100, 250, xtol=1e-6)
+    assert lo == pytest.approx(45.3, abs=0.05) and hi == pytest.approx(197.5, abs=0.05)  # spec
+    hs = find_hopf_points(wv, ps0, 10 * KMH, 250 * KMH, friction="excluded")
+    # the Jacobians agree to 1e-8 relative, so the roots do far below 1e-3 km/h
+    assert [h.speed_kmh for h in hs] == pytest.approx([lo, hi], abs=1e-3)
+
+
+@pytest.mark.parametrize("which", ["lower", "upper"])
+def test_first_lyapunov_coefficient_against_shot_small_cycles(wv, which):
+    """l1 checked by a method that does not use it: the normal-form amplitude
+    |z|² = −μ'Δv / (ω l1) against the small cycle found by shooting the full nonlinear model
+    (friction excluded) just inside each Hopf point; and those cycles against the spec (10.2).
+
+    The prediction is first order in sqrt(Δv), so its relative error is O(Δv): measured
+    0.4 % / 1.6 % (lower) and 0.07 % / 0.26 % (upper) at Δv = 0.05 / 0.2 km/h; bounds 1 % / 3 %
+    and a shrinking error (first order predicts a factor 4)."""
+    ps = wv.param_set({"M": 0.0})
+    hs = find_hopf_points(wv, ps, 10 * KMH, 250 * KMH)
+    h = hs[0] if which == "lower" else hs[1]
+    assert h.kind == "supercritical" and h.first_lyapunov < 0
+    inside = 1.0 if h.direction == "stability_lost" else -1.0
+    errs = []
+    for dk in (0.05, 0.2):
+        v = h.speed + inside * dk * KMH
+        pred = small_cycle_amplitude(h, v)[:2]  # θ_L, θ_R (rad)
+        orb = find_orbit(wv, ps, v, excitation_rad=2 * DEG)
+        assert orb.converged and orb.stable, orb.message
+        errs.append(np.max(np.abs(pred / orb.amplitude[:2] - 1.0)))
+    assert errs[0] < 0.01 and errs[1] < 0.03, errs
+    assert errs[0] < 0.5 * errs[1], errs
+    # spec 10.2: θ_L half peak-to-peak of the small cycle, quoted to two decimals (±0.005°)
+    spec = {"lower": ((45.5, 1.27), (46.0, 2.41)), "upper": ((197.0, 0.57), (196.0, 0.95))}
+    for v_kmh, amp in spec[which]:
+        orb = find_orbit(wv, ps, v_kmh * KMH, excitation_rad=2 * DEG)
+        assert orb.converged, orb.message
+        assert math.degrees(orb.half_p2p[0]) == pytest.approx(amp, abs=0.005), v_kmh
 
 
 def _close(lam, target, re_tol, im_tol):
@@ -542,8 +692,10 @@ def test_limit_cycle_amplitude_100kmh(wv):
     assert not ss.failed[0] and ss.t_end[0] == pytest.approx(60.0)
     hp = np.degrees(ss.half_p2p[0])
     mx = np.degrees(ss.amplitude[0])
-    assert hp[0] == pytest.approx(6.86, rel=0.03)
-    assert hp[1] == pytest.approx(7.53, rel=0.03)
+    # spec 10.3 quotes two decimals (±0.005°) from the same 60-s protocol; the method itself is
+    # step-size independent to 1e-4° (spec) and equals the shot cycle to 1e-5° (next test)
+    assert hp[0] == pytest.approx(6.86, abs=0.005)
+    assert hp[1] == pytest.approx(7.53, abs=0.005)
     assert hp[1] > hp[0]
     for j in (0, 1):  # max|θ| slightly larger (the cycle is not centred on 0)
         assert 1.0 < mx[j] / hp[j] < 1.03
@@ -561,8 +713,8 @@ def test_cycle_branch_is_an_isola_with_saddle_cycle(wv):
     ps = wv.param_set()
     orb = find_orbit(wv, ps, 100 * KMH)
     assert orb.converged and orb.stable
-    assert math.degrees(orb.half_p2p[0]) == pytest.approx(6.86, rel=0.03)
-    assert math.degrees(orb.half_p2p[1]) == pytest.approx(7.53, rel=0.03)
+    assert math.degrees(orb.half_p2p[0]) == pytest.approx(6.86, abs=0.005)  # spec's 2 decimals
+    assert math.degrees(orb.half_p2p[1]) == pytest.approx(7.53, abs=0.005)
     assert 1 / orb.period_s == pytest.approx(9.0, abs=0.5)  # near the in-phase mode
     br = continue_cycles(wv, ps, orb, 30 * KMH, 200 * KMH)
     assert br.closed, br.message

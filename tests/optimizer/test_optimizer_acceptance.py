@@ -14,6 +14,7 @@ import pytest
 
 from app.ranges import parse_range
 from dynamics import KMH
+from dynamics.continuation import stability_report
 from dynamics.sweep import run_sweep
 from optimizer import RecommendOptions, recommend
 
@@ -53,13 +54,28 @@ def _shimmy_broken(rep) -> bool:
 
 
 def test_default_truck_facts(dual, results):
+    """The "before" report of the nominal truck at μ = 0.8 against evidence the optimizer did not
+    produce: a fresh run of the sweep protocol, the spec and the continuation. (Its numbers as
+    such are pinned, as regression pins, in tests/dynamics/test_regression_pins.py.)"""
     assert dual.design_bounds == BOX
     for name, (lo, hi) in BOX.items():  # the recommendation searched that box
         assert results[0.8].bounds[name] == pytest.approx([lo, hi], rel=1e-12)
     b = results[0.8].before
-    assert b.max_swing_deg["axle1"] == pytest.approx(4.97, abs=0.01)
-    assert b.max_swing_deg["axle2"] == pytest.approx(14.19, abs=0.01)
-    assert b.protocol_coexistence_kmh["axle2"] == [[11.0, 22.0], [61.5, 71.5]]
+    # the verification is exactly `shimmy sweep`'s protocol: a fresh run_sweep agrees exactly
+    ps = _ps(dual, 0.8, {})
+    ref = run_sweep(dual, ps, parse_range("5:100:0.5"), (2.0, 10.0))
+    assert b.max_swing_deg == ref.max_swing_deg
+    assert b.protocol_coexistence_kmh == ref.protocol_coexistence_kmh
+    # spec ("Behaviour"): at 65 km/h 10° settles on max|θ3| ≈ 5.68°, 2° decays: the largest axle-2
+    # swing is at least that, and 65 km/h lies in a protocol coexistence interval
+    assert b.max_swing_deg["axle2"] >= 5.68 - 0.005  # the spec quotes two decimals
+    assert any(lo <= 65.0 <= hi for lo, hi in b.protocol_coexistence_kmh["axle2"])
+    # second method: every protocol interval lies inside the attractor coexistence that the
+    # continuation finds from the branches (no excitation protocol involved)
+    co = stability_report(dual, ps, 1 * KMH, 120 * KMH).coexistence_kmh
+    for axle, ivs in b.protocol_coexistence_kmh.items():
+        for lo, hi in ivs:
+            assert any(a <= lo and hi <= c for a, c in co), (axle, lo, hi, co)
 
 
 @pytest.mark.parametrize("mu", MUS)

@@ -10,8 +10,10 @@ import sys
 from pathlib import Path
 
 import httpx
+import numpy as np
 import pytest
 
+from dynamics import KMH, get_model
 from tests.support.server import LiveServer
 
 from .test_service_e2e import read_sse
@@ -81,4 +83,16 @@ def test_recommendation_job_over_http_matches_the_cli(tmp_path):
         served[0]["after"]["max_swing_deg"]["axle2"]
         <= served[0]["before"]["max_swing_deg"]["axle2"]
     )
-    assert served[0]["hopf_margin"]["met"] in (True, False)
+    # the margin verdict, recomputed without the optimizer: −max Re λ of the oscillatory modes
+    # of the friction-excluded Jacobian at x = 0 (numpy) on a 0.5 km/h grid over its speeds
+    hm = served[0]["hopf_margin"]
+    m = get_model("dual_axle_9dof")
+    ps = m.with_adhesion(m.param_set(served[0]["recommended"]), 0.4).copy(M=0.0)
+    lo, hi = hm["speeds_kmh"]
+    worst = -np.inf
+    for v in np.arange(lo, hi + 1e-9, 0.5):
+        lam = np.linalg.eigvals(np.asarray(m.jac_x(np.zeros(m.nx), m.pvec(ps, v * KMH))))
+        worst = max(worst, lam[np.abs(lam.imag) > 0.5].real.max())
+    assert -worst == pytest.approx(hm["achieved"], abs=2e-3)  # 0.5 km/h grid vs 1 km/h + IPOPT
+    assert hm["met"] is (hm["achieved"] >= hm["required"])
+    assert hm["met"] and hm["reachable"]  # low adhesion: the margin is reachable and met

@@ -181,8 +181,15 @@ def test_job_link_and_model_query(client):
     assert r.status_code == 200
     assert '"job": "3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b"' in r.text
     assert '<option value="whole_vehicle_7dof" selected>' in r.text
-    bad = client.get("/", params={"job": "<script>"})
-    assert bad.status_code == 200 and "<script>alert" not in bad.text and '"job": null' in bad.text
+    plain = client.get("/").text
+    for payload in ("<script>alert(1)</script>", "</script><script>alert(1)</script>"):
+        for key in ("job", "model"):  # an injected script must not reach the page, raw or not
+            bad = client.get("/", params={key: payload})
+            assert bad.status_code == 200
+            assert "alert(1)" not in bad.text, (key, payload)
+            assert bad.text.count("<script") == plain.count("<script"), (key, payload)
+            if key == "job":
+                assert '"job": null' in bad.text  # not a job id: the link is dropped
 
 
 def test_units_of_the_run_controls_are_the_schema_units(client):
