@@ -29,6 +29,16 @@ def pytest_collection_modifyitems(config, items):
         rel = Path(str(item.path)).resolve().relative_to(_ROOT)
         if rel.parts and rel.parts[0] in TIERS:
             item.add_marker(getattr(pytest.mark, rel.parts[0]))
+    if hasattr(config, "workerinput"):  # pytest-xdist worker: slow modules first
+        _slow_modules_first(items)
+
+
+def _slow_modules_first(items) -> None:
+    """Stable reorder: modules with a ``slow`` test start first, each module kept whole and in
+    order. With ``--dist loadscope --no-loadscope-reorder`` (./scripts/test) the longest work
+    then starts at once instead of ending the run on one busy process."""
+    slow = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow)
 
 
 @pytest.fixture(scope="session")

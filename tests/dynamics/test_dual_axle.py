@@ -17,6 +17,7 @@ from scipy.optimize import brentq
 from dynamics import KMH
 from dynamics.linear import find_hopf_points
 from dynamics.simulate import simulate, steady_state, trajectory
+from tests.support.finite_differences import fd_jacobian
 
 RNG = np.random.default_rng(12345)
 
@@ -280,11 +281,6 @@ def test_equations_are_the_spec_equations(dual):
         np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-9 * np.max(np.abs(want)))
 
 
-def _fd_jacobian(fun, x, h):
-    cols = [(fun(x + h * e) - fun(x - h * e)) / (2 * h) for e in np.eye(x.size)]
-    return np.array(cols).T
-
-
 def test_jacobian_of_the_spec_equations_by_finite_differences(dual):
     """The exact CasADi Jacobian (behind every Hopf point, margin and Floquet multiplier) against
     central differences of the spec transcription, at x = 0 and at a shimmy-sized state; then
@@ -301,14 +297,14 @@ def test_jacobian_of_the_spec_equations_by_finite_differences(dual):
         pm = dict(p, M=M)
         for v in (10 * KMH, 65 * KMH):
             J = np.asarray(dual.jac_x(x, dual.pvec(ps.copy(M=M), v)))
-            Jfd = _fd_jacobian(lambda y, pm=pm, v=v: _spec_rhs(pm, y, v), x, 1e-7)
+            Jfd = fd_jacobian(lambda y, pm=pm, v=v: _spec_rhs(pm, y, v), x, 1e-7)
             row = np.max(np.abs(J), axis=1, keepdims=True)
             assert np.max(np.abs(J - Jfd) / row) < 1e-7, (M, v)
 
     p0 = dict(p, M=0.0)
 
     def abscissa(v_kmh):
-        Jfd = _fd_jacobian(lambda y: _spec_rhs(p0, y, v_kmh * KMH), np.zeros(22), 1e-7)
+        Jfd = fd_jacobian(lambda y: _spec_rhs(p0, y, v_kmh * KMH), np.zeros(22), 1e-7)
         return np.linalg.eigvals(Jfd).real.max()
 
     lo = brentq(abscissa, 5.0, 10.0, xtol=1e-7)

@@ -25,6 +25,7 @@ from dynamics import (
 )
 from dynamics.contract import check_model
 from dynamics.params import param_table
+from tests.support.finite_differences import fd_jacobian
 from tests.support.plugin import example_package
 
 MODELS = list_models()
@@ -55,6 +56,27 @@ def test_no_installed_plugin_is_broken():
 def test_every_registered_model_keeps_the_contract(name):
     found = check_model(get_model(name), samples=6, seed=7)
     assert not found, _explain(name, found)
+
+
+@pytest.mark.parametrize("name", [*MODELS, "towed_wheel (example)"])
+def test_every_models_jacobian_is_its_right_hand_sides_derivative(name, towed):
+    """The exact Jacobian (CasADi's derivative, behind every Hopf point, margin and Floquet
+    multiplier) against central differences of the model's own right-hand side, for every
+    registered model and the example plug-in, at straight running and at a 1° excitation with
+    rates. This checks the differentiation, whatever the equations; the equations themselves are
+    checked against their specs in test_dual_axle.py, test_whole_vehicle.py and
+    test_towed_wheel.py. Bound: h = 1e-7 gives h² |f'''| / 6 + ε |f| / h; row-relative errors
+    measured 6.4e-9 at most (the friction tanh(50 θ̇) at x = 0), bound 1e-7."""
+    model = towed if name.startswith("towed_wheel") else get_model(name)
+    ps = model.param_set()
+    x1 = model.excite(1 * DEG, ps) + 0.01 * np.random.default_rng(3).standard_normal(model.nx)
+    for x in (np.zeros(model.nx), x1):
+        for v_kmh in (2.0, 60.0):
+            p = model.pvec(ps, v_kmh / 3.6)
+            J = np.asarray(model.jac_x(x, p))
+            Jfd = fd_jacobian(lambda y, p=p: model.rhs(y, p), x, 1e-7)
+            row = np.max(np.abs(J), axis=1, keepdims=True) + 1e-300
+            assert np.max(np.abs(J - Jfd) / row) < 1e-7, (name, v_kmh, x[:3])
 
 
 def test_the_example_plugin_keeps_the_contract(towed):

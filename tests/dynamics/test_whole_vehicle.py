@@ -26,6 +26,7 @@ from dynamics.orbits import find_orbit
 from dynamics.simulate import simulate, steady_state, trajectory
 from dynamics.sweep import run_sweep
 from dynamics.vehicle_path import plot_serpentine, serpentine_path
+from tests.support.finite_differences import fd_jacobian
 
 RNG = np.random.default_rng(20240607)
 DEG = math.pi / 180.0
@@ -566,12 +567,6 @@ def _spec_rhs(lagrange_fns, x, p, v):
     )
 
 
-def _fd_jacobian(fun, x, h=1e-6):
-    """Central differences, one column per state (h in the state's SI unit)."""
-    cols = [(fun(x + h * e) - fun(x - h * e)) / (2 * h) for e in np.eye(x.size)]
-    return np.array(cols).T
-
-
 def test_jacobian_of_the_spec_equations_by_finite_differences(wv, lagrange):
     """The exact CasADi Jacobian every Hopf and margin computation uses, against central
     differences of the right-hand side derived independently from the spec (sympy Lagrange
@@ -591,14 +586,14 @@ def test_jacobian_of_the_spec_equations_by_finite_differences(wv, lagrange):
         ps = ps0.copy(**ov)
         for v in (20.0, 55.0):
             J = np.asarray(wv.jac_x(x, wv.pvec(ps, v)))
-            Jfd = _fd_jacobian(lambda y, ps=ps, v=v: _spec_rhs(fns, y, ps.values, v), x)
+            Jfd = fd_jacobian(lambda y, ps=ps, v=v: _spec_rhs(fns, y, ps.values, v), x, 1e-6)
             row = np.max(np.abs(J), axis=1, keepdims=True) + 1e-12
             assert np.max(np.abs(J - Jfd) / row) < 1e-8, (ov, v)
     # Hopf speeds, friction excluded, from the independent Jacobian: sign changes of max Re λ
     p0 = ps0.copy(M=0.0).values
 
     def abscissa(v_kmh):
-        Jfd = _fd_jacobian(lambda y: _spec_rhs(fns, y, p0, v_kmh * KMH), np.zeros(16))
+        Jfd = fd_jacobian(lambda y: _spec_rhs(fns, y, p0, v_kmh * KMH), np.zeros(16), 1e-6)
         return np.linalg.eigvals(Jfd[:14, :14]).real.max()
 
     lo = brentq(abscissa, 30, 100, xtol=1e-6)

@@ -15,24 +15,10 @@ def planar_model(
     states: tuple[str, str] = ("x", "y"),
     **extra,
 ) -> Model:
-    """A 2-state Model: outputs and "wheels" are the two states, excitation (a, 0)."""
-    fields = dict(
-        name=name,
-        title=title,
-        description="analytic test system",
-        params=params,
-        state_names=states,
-        equations=equations,
-        output_names=states,
-        outputs=lambda x, p, v, xd: [x[0], x[1]],
-        wheels=states,
-        axles={},
-        adhesion_params=(),
-        excitation=lambda a, ps: np.array([a, 0.0]),
-        friction_params=(),
-    )
-    fields.update(extra)
-    return Model(**fields)
+    """A 2-state Model: outputs and "wheels" are the two states, excitation (a, 0), no state
+    bounds unless given."""
+    extra.setdefault("state_bounds", None)
+    return flow_model(name, title, params, equations, states, wheels=states, **extra)
 
 
 def flow_model(
