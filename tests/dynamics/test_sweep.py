@@ -9,7 +9,8 @@ import pytest
 
 from app.cli import main
 from app.ranges import parse_range
-from dynamics import ParameterError
+from dynamics import KMH, ParameterError
+from dynamics.continuation import stability_report
 from dynamics.metrics import intervals_from_mask, protocol_coexistence
 from dynamics.sweep import run_sweep
 
@@ -24,8 +25,10 @@ def test_acceptance_65kmh_two_attractors(capsys):
     amp = d["amplitude_deg"]
     assert d["speeds_kmh"] == [65.0] and d["excitations_deg"] == [2.0, 10.0]
     assert amp["theta1"][0][0] < 0.05  # 2 deg decays to straight running
-    assert amp["theta1"][0][1] == pytest.approx(1.74, rel=0.03)  # spec, "Behaviour"
-    assert amp["theta3"][0][1] == pytest.approx(5.68, rel=0.03)
+    # spec, "Behaviour": 1.74° and 5.68°, two decimals (±0.005°); RK4 at 1 ms is good to 1e-5° and
+    # the convergence rule to 1e-3° + 5e-4 × amplitude (≤ 0.004°), so the quoted digits must hold
+    assert amp["theta1"][0][1] == pytest.approx(1.74, abs=0.005)
+    assert amp["theta3"][0][1] == pytest.approx(5.68, abs=0.005)
     assert amp["theta3"][0][1] > amp["theta1"][0][1]  # axle 2 swings more (paper)
     assert d["converged"] == [[True, True]]
     assert d["protocol_coexistence_kmh"] == {"axle1": [[65.0, 65.0]], "axle2": [[65.0, 65.0]]}
@@ -54,12 +57,39 @@ def test_no_shimmy_at_mu_04(mu_sweeps):
     assert rep.protocol_coexistence_kmh == {"axle1": [], "axle2": []}
 
 
-def test_coexistence_exists_at_mu_08_and_shrinks(mu_sweeps):
-    def length(rep):
-        return sum(hi - lo for lo, hi in rep.protocol_coexistence_kmh["axle2"])
+def _protocol_length(rep) -> float:
+    return sum(hi - lo for lo, hi in rep.protocol_coexistence_kmh["axle2"])
 
-    assert mu_sweeps[0.8].protocol_coexistence_kmh["axle2"]
-    assert length(mu_sweeps[0.4]) <= length(mu_sweeps[0.5]) <= length(mu_sweeps[0.6])
+
+def test_protocol_coexistence_does_not_shrink_from_mu_08_to_06(mu_sweeps):
+    """The protocol measure (speeds where 2° and 10° end on different attractors) is no
+    monotone trend: from μ 0.8 to 0.6 it grows (the paper's own tables show the same,
+    17–27.5 + 62–90.5 vs 21.5–75.5 km/h), below 0.6 it shrinks and it vanishes at 0.4. The
+    measure that shrinks with adhesion is the attractor coexistence (next test)."""
+    lengths = {mu: _protocol_length(rep) for mu, rep in mu_sweeps.items()}
+    assert mu_sweeps[0.8].protocol_coexistence_kmh["axle2"]  # spec: coexistence at μ = 0.8
+    assert lengths[0.6] > lengths[0.8] > 0, lengths  # grows between 0.8 and 0.6 ...
+    assert lengths[0.4] == 0 and lengths[0.4] < lengths[0.5] < lengths[0.6], (
+        lengths
+    )  # ... then shrinks
+
+
+def test_attractor_coexistence_shrinks_with_adhesion(dual):
+    """Spec trend "lower adhesion shrinks ... the speed range of multiple attractors, which
+    vanish at μ = 0.4", read on the attractor coexistence of the stability report (stable
+    straight running and a stable cycle at once, from the branches: independent of any
+    excitation protocol). Each lower μ's interval lies inside the one above."""
+    ps = dual.param_set()
+    co = {
+        mu: stability_report(dual, dual.with_adhesion(ps, mu), 1 * KMH, 120 * KMH).coexistence_kmh
+        for mu in (0.8, 0.6, 0.5, 0.4)
+    }
+    assert co[0.4] == [], co
+    for hi_mu, lo_mu in ((0.8, 0.6), (0.6, 0.5)):
+        assert len(co[hi_mu]) == len(co[lo_mu]) == 1, co
+        (a, b), (c, d) = co[hi_mu][0], co[lo_mu][0]
+        assert a < c < d < b, (hi_mu, co[hi_mu], lo_mu, co[lo_mu])  # strictly nested
+    assert co[0.8][0][0] < 65.0 < co[0.8][0][1]  # spec: excitation-dependent at 60–70 km/h
 
 
 def test_second_axle_adhesion_matters_more(dual):
