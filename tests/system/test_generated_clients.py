@@ -2,13 +2,17 @@
 settings drive a live ``shimmy serve``: openapi-python-client (Python) and openapi-typescript +
 openapi-fetch (TypeScript, type-checked by tsc --strict and run by node). Each submits a sweep job
 and a recommendation job, streams their server-sent events (phases, ETA) through the generated
-operation and reads the typed results."""
+operation and reads the typed results. Authentication is on (the server has users): both clients
+send the user's API key as a Bearer token (openapi-python-client's ``AuthenticatedClient``, from
+the document's security scheme; openapi-fetch's headers), and the Python one is refused (401)
+without a key or with a wrong one."""
 
 from __future__ import annotations
 
 import importlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -84,13 +88,15 @@ def _check_events(events: list[dict], what: str) -> None:
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
     d = tmp_path_factory.mktemp("clients")
-    with LiveServer(d / "srv", env={"SHIMMY_WORKERS": "2"}) as srv:
+    srv = LiveServer(d / "srv", env={"SHIMMY_WORKERS": "2"})
+    key = srv.add_user("client-user")  # a server with users needs a key on every job route
+    with srv:
         spec = httpx.get(srv.url + "/openapi.json", timeout=30).json()
         (d / "openapi.json").write_text(json.dumps(spec))
-        yield srv, d
+        yield srv, d, key
 
 
-def _python_client(srv, d: Path, out: dict) -> None:
+def _python_client(srv, d: Path, key: str, out: dict) -> None:
     """Generate with defaults (no config file), then run a sweep and a recommendation job."""
     exe = Path(sys.executable).with_name("openapi-python-client")
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
@@ -122,8 +128,25 @@ def _python_client(srv, d: Path, out: dict) -> None:
         create_sweep = importlib.import_module(api + "sweeps.create_sweep")
         create_rec = importlib.import_module(api + "recommendations.create_recommendation")
         events_op = importlib.import_module(api + "jobs.stream_job_events")
+        get_job = importlib.import_module(api + "jobs.get_job")
         get_result = importlib.import_module(api + "jobs.get_job_result")
-        client = client_mod.Client(base_url=srv.url, timeout=httpx.Timeout(300.0))
+        timeout = httpx.Timeout(300.0)
+        client = client_mod.AuthenticatedClient(base_url=srv.url, token=key, timeout=timeout)
+        anonymous = client_mod.Client(base_url=srv.url, timeout=timeout)
+        wrong = client_mod.AuthenticatedClient(
+            base_url=srv.url, token="shimmy_000000000000_" + "x" * 43, timeout=timeout
+        )
+        for c in (anonymous, wrong):
+            denied = get_job.sync_detailed("0" * 32, client=c)
+            assert denied.status_code == 401
+            assert denied.headers["www-authenticate"].startswith("Bearer")
+            assert isinstance(denied.parsed, models.ErrorResponse)
+        bad = models.DualAxle9DofSweepRequest.from_dict(
+            {"model": "dual_axle_9dof", "speeds_kmh": [40.0], "mu": 3.0}
+        )
+        err = create_sweep.sync(client=client, body=bad)
+        assert isinstance(err, models.ValidationErrorResponse)
+        assert err.detail[0].field.startswith("mu")
         body = models.DualAxle9DofSweepRequest.from_dict(
             {
                 "model": "dual_axle_9dof",
@@ -133,6 +156,7 @@ def _python_client(srv, d: Path, out: dict) -> None:
         )
         job = create_sweep.sync_detailed(client=client, body=body, prefer="respond-async")
         assert job.status_code == 202 and isinstance(job.parsed, models.JobStatus)
+        assert job.parsed.owner == "client-user"
         ev = events_op.sync_detailed(job.parsed.id, client=client)
         sweep_events = [models.JobEvent.from_dict(e).to_dict() for e in _sse_events(ev.content)]
         res = get_result.sync(job.parsed.id, client=client)
@@ -160,7 +184,7 @@ def _python_client(srv, d: Path, out: dict) -> None:
 
 
 def test_python_and_typescript_clients_generated_with_defaults_run_jobs_and_stream(served):
-    srv, d = served
+    srv, d, key = served
     tools = _npm_tools()
     ts = d / "tsclient"
     ts.mkdir()
@@ -203,14 +227,14 @@ def test_python_and_typescript_clients_generated_with_defaults_run_jobs_and_stre
 
     def run_py() -> None:
         try:
-            _python_client(srv, d, py)
+            _python_client(srv, d, key, py)
         except BaseException as exc:  # noqa: BLE001 - re-raised below
             errors.append(exc)
 
     t = threading.Thread(target=run_py)
     t.start()
     node = subprocess.run(
-        ["node", "client.js", srv.url], cwd=ts, capture_output=True, text=True, timeout=900
+        ["node", "client.js", srv.url, key], cwd=ts, capture_output=True, text=True, timeout=900
     )
     t.join(900)
     if errors:
@@ -218,7 +242,13 @@ def test_python_and_typescript_clients_generated_with_defaults_run_jobs_and_stre
     assert node.returncode == 0, node.stderr + srv.log()
     tsout = json.loads(node.stdout)
 
-    assert "Warning" not in py["generate"], py["generate"]  # defaults, no config, no warning
+    # defaults, no config: the one piece left out is the text/csv upload (openapi-python-client
+    # sends only JSON, form, multipart and octet-stream bodies); its client calls the JSON route
+    # POST /v1/calibrations with the CSV as text instead
+    warned = re.findall(r"WARNING parsing (\S+ \S+)", py["generate"])
+    assert warned in ([], ["POST /v1/calibrations/csv"]), py["generate"]
+    assert "Unsupported content type text/csv" in py["generate"] or not warned
+    assert py["generate"].count("WARNING") == len(warned), py["generate"]
     assert "dual_axle_9dof" in tsout["models"]
     assert tsout["sweep"]["cases"] == 6
     for what, events in (
