@@ -2,7 +2,7 @@
 import * as P from "./plots.js";
 import { $, $$, API, LABEL, MODELS, TERMINAL, jobPath, state } from "./form-state.js";
 import { showErrors } from "./form-messages.js";
-import { apiFetch } from "./form-auth.js";
+import { apiFetch, askForKey } from "./form-auth.js";
 import { model } from "./form-model.js";
 
 // ------------------------------------------------------------------ results
@@ -59,8 +59,37 @@ export function reportLinks(kind, jobId) {
     a.href = jobPath("report", jobId) + "?format=" + a.dataset.format;
     a.setAttribute("download", "shimmy-" + kind + "-" + jobId + "." + a.dataset.format);
     a.hidden = false;
+    if (!a.dataset.fetches) { a.dataset.fetches = "1"; a.addEventListener("click", fetchReport); }
   });
   $$('[data-report-hint="' + kind + '"]').forEach((h) => { h.hidden = Boolean(jobId); });
+}
+/** A report link's click: the report is fetched with the API key (a plain link cannot send
+ *  the Authorization header) and saved under the link's file name. */
+async function fetchReport(ev) {
+  const a = ev.currentTarget;
+  ev.preventDefault();
+  try {
+    const r = await apiFetch(a.getAttribute("href"), { headers: { Accept: "text/html, application/pdf" } });
+    if (r.status === 401) { showErrors(askForKey((await r.json()).detail)); return; }
+    if (!r.ok) {
+      const d = (await r.json().catch(() => ({}))).detail;
+      showErrors("Report: " + (d || "HTTP " + r.status));
+      return;
+    }
+    saveBlob(await r.blob(), a.getAttribute("download"));
+  } catch (e) {
+    showErrors("Report download failed: " + e.message);
+  }
+}
+/** Save a blob as a file download named `name`. */
+function saveBlob(blob, name) {
+  const a = document.createElement("a");
+  a.href = URL.createObjectURL(blob);
+  a.download = name;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(a.href), 10000);
 }
 // ------------------------------------------------------------------ before/after sweeps
 export const sleep = (ms) => new Promise((res) => setTimeout(res, ms));
@@ -121,12 +150,6 @@ export function download(kind, format) {
   const m = MODELS[(res.request && res.request.model) || state.model];
   const text = format === "json" ? JSON.stringify(res, null, 2) + "\n" : P.CSV[kind](res, m);
   const blob = new Blob([text], { type: format === "json" ? "application/json" : "text/csv" });
-  const a = document.createElement("a");
-  a.href = URL.createObjectURL(blob);
   const stamp = res.job_id || new Date().toISOString().replace(/[:.]/g, "-");
-  a.download = "shimmy-" + kind + "-" + stamp + "." + format;
-  document.body.append(a);
-  a.click();
-  a.remove();
-  setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+  saveBlob(blob, "shimmy-" + kind + "-" + stamp + "." + format);
 }

@@ -449,6 +449,8 @@ def test_recommendation_job_progress_table_and_link(page, server, catalogue):
         page.click("#report-pdf")
     assert Path(dl.value.path()).read_bytes()[:5] == b"%PDF-"
     assert dl.value.suggested_filename == f"shimmy-recommendation-{job}.pdf"
+    asked = [r for r in page.rec.requests if "/report" in r.url]  # fetched with the key
+    assert asked and asked[-1].headers["authorization"] == f"Bearer {SHARED['key']}"
     traces_rec = traces(page, "plot-recommendation")
     assert {t["name"] for t in traces_rec} >= {
         "coexistence, before",
