@@ -16,7 +16,7 @@ from app.service.users import Users, split_key, verify_secret
 from tests.service.test_service import client, fake_kind, registry
 from tests.support.jobs import failing_job, slow_job
 
-JOB_ROUTES = ("", "/result", "/events")
+JOB_ROUTES = ("", "/result", "/events", "/report", "/report.pdf")  # the report: issue 17
 
 
 def kinds():
