@@ -24,12 +24,25 @@ def _complement(stable, lo: float, hi: float) -> list[tuple[float, float]]:
 
 def unstable_kmh(report, friction: str) -> list[tuple[float, float]]:
     """Speed intervals (km/h) of the report's range where straight running is unstable with
-    the given friction treatment: the complement of the equilibrium curve's stable intervals,
-    each end moved onto the refined Hopf point within one grid step of it."""
+    the given friction treatment.
+
+    With Hopf points that change the stability of straight running (no other mode already
+    unstable there), the intervals run from each "stability_lost" to the next
+    "stability_regained" (before the first point: the opposite of its direction), so they do
+    not depend on how fine the equilibrium curve's grid is (the optimizer's reports sample it
+    at the range's ends only). Without such points: the complement of the curve's stable
+    intervals, each end moved onto a refined Hopf point within one grid step of it."""
     eq = next((e for e in report.equilibrium if e.friction == friction), None)
     if eq is None:
         return []
     lo, hi = report.speed_range_kmh
+    pts = sorted(
+        (h.speed_kmh, h.direction)
+        for h in report.hopf_points
+        if h.friction == friction and not h.other_unstable and lo <= h.speed_kmh <= hi
+    )
+    if pts and all(d in ("stability_lost", "stability_regained") for _, d in pts):
+        return _from_directions(pts, lo, hi)
     grid = eq.speeds_kmh
     step = max((b - a for a, b in zip(grid, grid[1:])), default=1.0)
     hopf = [h.speed_kmh for h in report.hopf_points if h.friction == friction]
@@ -43,6 +56,24 @@ def unstable_kmh(report, friction: str) -> list[tuple[float, float]]:
         a2 = a if a <= lo else snap(a)
         b2 = b if b >= hi else snap(b)
         out.append((a2, b2))
+    return out
+
+
+def _from_directions(
+    pts: list[tuple[float, str]], lo: float, hi: float
+) -> list[tuple[float, float]]:
+    """Unstable intervals (km/h) on [lo, hi] from sorted (speed, direction) stability changes."""
+    out: list[tuple[float, float]] = []
+    start = lo if pts[0][1] == "stability_regained" else None
+    for v, d in pts:
+        if d == "stability_lost" and start is None:
+            start = v
+        elif d == "stability_regained" and start is not None:
+            if v > start:
+                out.append((start, v))
+            start = None
+    if start is not None and hi > start:
+        out.append((start, hi))
     return out
 
 

@@ -4,11 +4,26 @@ import {
   shade, intervalsText,
 } from "./plot-base.js";
 
-/** Complement of stable intervals within [lo, hi]: where straight running is unstable. */
-export function unstableIntervals(eq, lo, hi) {
+/** Speed intervals (km/h) within [lo, hi] where straight running is unstable with `friction`. */
+export function unstableIntervals(r, friction, lo, hi) {
+  // as dynamics.explain.unstable_kmh: from the Hopf points that change straight running's
+  // stability (lost opens, regained closes), else the complement of the curve's stable intervals
+  const eq = (r.equilibrium || []).find((e) => e.friction === friction);
+  if (!eq) return [];
+  const pts = (r.hopf_points || []).filter((h) => h.friction === friction && !h.other_unstable && h.speed_kmh >= lo && h.speed_kmh <= hi)
+    .sort((a, b) => a.speed_kmh - b.speed_kmh);
   const out = [];
+  if (pts.length && pts.every((h) => h.direction === "stability_lost" || h.direction === "stability_regained")) {
+    let start = pts[0].direction === "stability_regained" ? lo : null;
+    pts.forEach((h) => {
+      if (h.direction === "stability_lost" && start === null) start = h.speed_kmh;
+      else if (h.direction === "stability_regained" && start !== null) { if (h.speed_kmh > start) out.push([start, h.speed_kmh]); start = null; }
+    });
+    if (start !== null && hi > start) out.push([start, hi]);
+    return out;
+  }
   let cur = lo;
-  ((eq && eq.stable_kmh) || []).slice().sort((a, b) => a[0] - b[0]).forEach(([a, b]) => {
+  (eq.stable_kmh || []).slice().sort((a, b) => a[0] - b[0]).forEach(([a, b]) => {
     if (a > cur) out.push([cur, Math.min(a, hi)]);
     cur = Math.max(cur, b);
   });
@@ -119,7 +134,7 @@ export function analysisFigure(res, model) {
       });
     });
     const exEq = (r.equilibrium || []).find((e) => e.friction === "excluded");
-    unstableIntervals(exEq, vlo, vhi).forEach(([a, b]) => shapes.push({
+    unstableIntervals(r, "excluded", vlo, vhi).forEach(([a, b]) => shapes.push({
       type: "rect", xref: "x", yref: ya + " domain", x0: a, x1: b, y0: 0, y1: 0.08, fillcolor: NOFRICTION, line: { width: 0 }, layer: "below",
     }));
     if (exEq && once("nofriction")) {

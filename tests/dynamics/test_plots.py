@@ -76,3 +76,35 @@ def test_straight_running_has_its_own_colour_and_the_title_the_variant(cli_plot)
     assert straight and not straight & cycles
     title = fig._suptitle.get_text()
     assert "μ = 0.6" in title and "caster_deg = 2.6 deg" in title
+
+
+def test_unstable_speeds_do_not_depend_on_the_equilibrium_grid(cli_plot):
+    """The friction-excluded unstable band from the report on its 1 km/h grid equals the band
+    from the same report with its equilibrium curves sampled at the range's ends only (as the
+    optimizer's stability reports are): both follow the Hopf points' directions."""
+    import copy
+
+    from dynamics.analysis import AnalysisReport
+    from dynamics.dataload import from_dict
+    from dynamics.explain import unstable_kmh
+
+    rep, _ = cli_plot
+    fine = unstable_kmh(from_dict(AnalysisReport, rep), "excluded")
+    coarse_d = copy.deepcopy(rep)
+    for e in coarse_d["equilibrium"]:
+        e["speeds_kmh"] = [e["speeds_kmh"][0], e["speeds_kmh"][-1]]
+        e["max_real_per_s"] = [e["max_real_per_s"][0], e["max_real_per_s"][-1]]
+        e["stable_kmh"] = [[e["speeds_kmh"][0], e["speeds_kmh"][-1]]]  # what 2 samples say
+    coarse = unstable_kmh(from_dict(AnalysisReport, coarse_d), "excluded")
+    assert fine and coarse == fine
+    # each band starts where stability is lost and ends where it is regained (or at the range)
+    lost = {h["speed_kmh"] for h in rep["hopf_points"] if h["friction"] == "excluded"}
+    lo, hi = rep["speed_range_kmh"]
+    for a, b in fine:
+        assert a in lost | {lo} and b in lost | {hi}, (a, b)
+    # the grid curve agrees where it resolves the band: unstable at 1 km/h samples inside
+    eq = next(e for e in rep["equilibrium"] if e["friction"] == "excluded")
+    for v, s in zip(eq["speeds_kmh"], eq["max_real_per_s"]):
+        inside = any(a + 1 < v < b - 1 for a, b in fine)
+        outside = all(v < a - 1 or v > b + 1 for a, b in fine)
+        assert (s > 0) if inside else (s < 0) if outside else True, (v, s)

@@ -59,8 +59,20 @@ def coloured(img: np.ndarray) -> float:
     return float(np.mean(img.max(axis=2) - img.min(axis=2) > 0.25))
 
 
-def check_pdf(pdf: Path, tmp: Path, figures: int) -> int:
-    """Page count and embedded figures of a report PDF; returns the page count."""
+def frame_width(img: np.ndarray) -> float:
+    """Longest horizontal run of dark pixels, as a fraction of the page width: a plot's axes
+    frame spans most of the page, text and tables do not."""
+    best = 0
+    for row in img.min(axis=2) < 0.75:
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], row.astype(np.int8), [0]))))
+        if edges.size:
+            best = max(best, int(np.max(edges[1::2] - edges[::2])))
+    return best / img.shape[1]
+
+
+def check_pdf(pdf: Path, tmp: Path, figures: int, colour: bool = True) -> int:
+    """Page count and embedded figures of a report PDF; returns the page count. colour: the
+    figures have coloured lines (cycles); without cycles they are black and grey only."""
     if shutil.which("pdftoppm") is None:
         pytest.skip("pdftoppm (poppler-utils) is needed; scripts/setup installs it")
     info = subprocess.run(["pdfinfo", str(pdf)], capture_output=True, text=True, check=True)
@@ -73,8 +85,12 @@ def check_pdf(pdf: Path, tmp: Path, figures: int) -> int:
     assert all(int(im[3]) >= 1000 for im in images)  # width in px: figures at 200 dpi
     on = [int(im[0]) for im in images]  # the page of each embedded figure
     assert len(set(on)) == figures and 1 not in on  # one page each, after the text
-    for page in on:  # what pdftoppm draws there is a plot: coloured lines and shading
-        assert coloured(pages[page - 1]) > 0.002, (page, coloured(pages[page - 1]))
+    for page in on:  # what pdftoppm draws there is a plot: axes frames (and coloured lines)
+        assert frame_width(pages[page - 1]) > 0.5, (page, frame_width(pages[page - 1]))
+        if colour:
+            assert coloured(pages[page - 1]) > 0.002, (page, coloured(pages[page - 1]))
+    text = [k for k in range(1, n + 1) if k not in on]
+    assert all(frame_width(pages[k - 1]) < 0.3 for k in text)  # the check tells them apart
     return n
 
 

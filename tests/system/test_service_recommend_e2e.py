@@ -63,7 +63,8 @@ def test_recommendation_job_over_http_matches_the_cli(tmp_path):
             assert needle in html, needle
         pdf = c.get(f"/v1/jobs/{job_id}/report.pdf", timeout=300)
         (tmp_path / "r.pdf").write_bytes(pdf.content)
-        check_pdf(tmp_path / "r.pdf", tmp_path, figures)
+        # μ = 0.4: no limit cycles before or after, so the figures are black and grey
+        check_pdf(tmp_path / "r.pdf", tmp_path, figures, colour=False)
     assert len(served) == 1
 
     exe = Path(sys.executable).with_name("shimmy")
