@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from dynamics.plots import analysis_figure, fold_curves_figure  # noqa: E402
+from dynamics.units import AMPLITUDE_RESOLUTION_DEG  # noqa: E402
 from dynamics.variant import variant_label  # noqa: E402
 
 __all__ = ["analysis", "fold_curves", "amplitude_curves"]
@@ -39,7 +40,8 @@ def fold_curves(report, rec: dict | None, preset: str | None = None):
 
 def amplitude_curves(model, rec: dict, preset: str | None = None):
     """Steady amplitude vs speed per axle, nominal (grey) and recommended (green), one marker
-    per excitation; the operating range shaded."""
+    per excitation; the operating range shaded. Amplitudes below the amplitude resolution
+    (decayed runs, 1e-6° of numerical rest) are drawn as 0, on an axis of at least 1°."""
     axles = list(rec["after"]["amplitude_curves"]["axles"])
     fig, axes = plt.subplots(
         len(axles), 1, figsize=(8.5, 3.0 * len(axles) + 0.8), sharex=True, squeeze=False
@@ -61,7 +63,7 @@ def amplitude_curves(model, rec: dict, preset: str | None = None):
                 ]
                 ax.plot(
                     [p[0] for p in pts],
-                    [max(0.0, p[1]) for p in pts],
+                    [p[1] if p[1] >= AMPLITUDE_RESOLUTION_DEG else 0.0 for p in pts],
                     ls="none",
                     marker=markers[e % len(markers)],
                     ms=3,
@@ -69,7 +71,7 @@ def amplitude_curves(model, rec: dict, preset: str | None = None):
                     color=col,
                     label=f"{label}, excitation {exc:g}°",
                 )
-        ax.set_ylim(bottom=0.0)
+        ax.set_ylim(bottom=0.0, top=max(1.0, ax.get_ylim()[1]))
         ax.set_ylabel(f"{axle}: max |θ| (deg)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
