@@ -34,11 +34,13 @@ def render(
     result: dict,
     job_id: str | None = None,
     created_at: datetime | None = None,
+    calibration: dict | None = None,
 ) -> bytes:
-    """The report of a job in ``fmt`` ("html" or "pdf")."""
+    """The report of a job in ``fmt`` ("html" or "pdf"); calibration: the result of the
+    calibration job a recommendation names (its fit section)."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown report format {fmt!r}; use html or pdf")
-    rep = build_report(kind, request, result, job_id, created_at)
+    rep = build_report(kind, request, result, job_id, created_at, calibration)
     return to_html(rep).encode("utf-8") if fmt == "html" else to_pdf(rep)
 
 

@@ -6,7 +6,8 @@ stores and the CLI prints): the vehicle variant with every parameter that differ
 preset, the model and its spec version, per adhesion case the bifurcation diagrams before and
 after, the fold curves with the design points, the amplitude curves and the table of
 recommended values with margins, coexistence intervals and max swing; the robust-design audit
-and the calibration fit when the result has them; the assumptions and the model's known
+when the result has one and the calibration fit when the request names a calibration job
+(:mod:`.calibration`); the assumptions and the model's known
 departures from the papers; the software version, job id and date.
 """
 
@@ -137,7 +138,7 @@ def _departures(model) -> Section:
 
 
 def _extra(result: dict, key: str, title: str) -> Section | None:
-    """A section for a result block another feature adds (robust audit, calibration fit)."""
+    """A section for a result block another feature adds (the robust-design audit)."""
     block = result.get(key)
     if not block:
         return None
@@ -338,8 +339,12 @@ def build_report(
     result: dict,
     job_id: str | None = None,
     created_at: datetime | None = None,
+    calibration: dict | None = None,
 ) -> Report:
-    """The design-review report of a finished job (see the module docstring)."""
+    """The design-review report of a finished job (see the module docstring); calibration:
+    the result of the calibration job a recommendation names (calibration_job_id)."""
+    from .calibration import calibration_section
+
     if kind not in REPORT_KINDS:
         raise ValueError(
             f"no design-review report for {kind} jobs; kinds: {', '.join(REPORT_KINDS)}"
@@ -350,15 +355,14 @@ def build_report(
     sections = [_variant(model, request, params), _model_section(model)]
     if kind == "recommendation":
         _recommendation(model, request, result, sections)
-        for key, title in (("robust", "Robust-design audit"), ("calibration", "Calibration fit")):
-            extra = _extra(result, key, title)
-            if extra:
-                sections.append(extra)
-    else:
-        _analysis(model, request, result, sections)
-        extra = _extra(result, "calibration", "Calibration fit")
+        extra = _extra(result, "robust", "Robust-design audit")
         if extra:
             sections.append(extra)
+        fit = calibration_section(request, calibration)
+        if fit:
+            sections.append(fit)
+    else:
+        _analysis(model, request, result, sections)
     sections.append(_departures(model))
     meta = [
         ("software", f"shimmy {project_version()}"),

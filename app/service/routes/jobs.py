@@ -278,8 +278,10 @@ async def _report(job: JobRecord, store: JobStore, fmt: str) -> Response:
     result = await run_in_threadpool(store.get_result, job.id)
     if result is None:
         raise Conflict(f"job {job.id} has no stored result")
+    cal_id = (job.request or {}).get("calibration_job_id")  # the caller could see it to name it
+    cal = await run_in_threadpool(store.get_result, cal_id) if cal_id else None
     body = await run_in_threadpool(
-        render, fmt, job.kind, job.request, result, job.id, job.finished_at
+        render, fmt, job.kind, job.request, result, job.id, job.finished_at, cal
     )
     name = f"shimmy-{job.kind}-{job.id}.{fmt}"
     return Response(
