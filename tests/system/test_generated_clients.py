@@ -16,13 +16,13 @@ import re
 import shutil
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import httpx
 import pytest
 
 from tests.support.server import LiveServer
+from tests.support.skip_policy import strict_skips
 
 pytestmark = pytest.mark.slow
 
@@ -42,10 +42,18 @@ REC_BODY = {
 }
 
 
+def _unavailable(why: str) -> None:
+    """Outside CI the TypeScript half skips with the reason; under CI (strict skips) it fails:
+    scripts/setup installs node and npm there and the npm registry must be reachable."""
+    if strict_skips():
+        pytest.fail(f"CI: {why}")
+    pytest.skip(why)
+
+
 def _npm_tools() -> Path:
     """node_modules with the TypeScript tools, installed once into the shimmy cache folder."""
     if shutil.which("npm") is None or shutil.which("node") is None:
-        pytest.skip(
+        _unavailable(
             "node and npm are needed for the TypeScript client (scripts/setup installs them)"
         )
     cache = Path(os.environ.get("SHIMMY_CACHE_DIR", Path.home() / ".cache" / "shimmy"))
@@ -62,7 +70,8 @@ def _npm_tools() -> Path:
             text=True,
             timeout=600,
         )
-        assert out.returncode == 0, out.stdout + out.stderr
+        if out.returncode != 0:  # offline: no npm registry to install the tools from
+            _unavailable(f"npm install {' '.join(NPM_TOOLS)} failed: {out.stderr.strip()[-300:]}")
     return home
 
 
@@ -183,7 +192,35 @@ def _python_client(srv, d: Path, key: str, out: dict) -> None:
             del sys.modules[m]
 
 
-def test_python_and_typescript_clients_generated_with_defaults_run_jobs_and_stream(served):
+@pytest.fixture(scope="module")
+def python_run(served) -> dict:
+    """The Python client's run (generated with defaults), shared by both tests."""
+    srv, d, key = served
+    py: dict = {}
+    _python_client(srv, d, key, py)
+    return py
+
+
+def test_python_client_generated_with_defaults_runs_jobs_and_streams(python_run):
+    py = python_run
+    # defaults, no config: the one piece left out is the text/csv upload (openapi-python-client
+    # sends only JSON, form, multipart and octet-stream bodies); its client calls the JSON route
+    # POST /v1/calibrations with the CSV as text instead
+    warned = re.findall(r"WARNING parsing (\S+ \S+)", py["generate"])
+    assert warned in ([], ["POST /v1/calibrations/csv"]), py["generate"]
+    assert "Unsupported content type text/csv" in py["generate"] or not warned
+    assert py["generate"].count("WARNING") == len(warned), py["generate"]
+    for what, events in (
+        ("python sweep", py["sweep_events"]),
+        ("python recommendation", py["rec_events"]),
+    ):
+        _check_events(events, what)
+    phases = {e.get("phase") or "" for e in py["rec_events"]}
+    assert any("sampling" in p for p in phases) and any("verifying" in p for p in phases), phases
+    assert "friction excluded" in py["definition"]
+
+
+def test_typescript_client_generated_with_defaults_runs_jobs_and_streams(served, python_run):
     srv, d, key = served
     tools = _npm_tools()
     ts = d / "tsclient"
@@ -220,47 +257,20 @@ def test_python_and_typescript_clients_generated_with_defaults_run_jobs_and_stre
         timeout=300,
     )
     assert tsc.returncode == 0, tsc.stdout + tsc.stderr  # the generated types check the calls
-
-    # both clients at once (the server has two workers)
-    py: dict = {}
-    errors: list[BaseException] = []
-
-    def run_py() -> None:
-        try:
-            _python_client(srv, d, key, py)
-        except BaseException as exc:  # noqa: BLE001 - re-raised below
-            errors.append(exc)
-
-    t = threading.Thread(target=run_py)
-    t.start()
     node = subprocess.run(
         ["node", "client.js", srv.url, key], cwd=ts, capture_output=True, text=True, timeout=900
     )
-    t.join(900)
-    if errors:
-        raise errors[0]
     assert node.returncode == 0, node.stderr + srv.log()
     tsout = json.loads(node.stdout)
-
-    # defaults, no config: the one piece left out is the text/csv upload (openapi-python-client
-    # sends only JSON, form, multipart and octet-stream bodies); its client calls the JSON route
-    # POST /v1/calibrations with the CSV as text instead
-    warned = re.findall(r"WARNING parsing (\S+ \S+)", py["generate"])
-    assert warned in ([], ["POST /v1/calibrations/csv"]), py["generate"]
-    assert "Unsupported content type text/csv" in py["generate"] or not warned
-    assert py["generate"].count("WARNING") == len(warned), py["generate"]
     assert "dual_axle_9dof" in tsout["models"]
     assert tsout["sweep"]["cases"] == 6
     for what, events in (
-        ("python sweep", py["sweep_events"]),
-        ("python recommendation", py["rec_events"]),
         ("ts sweep", tsout["sweep"]["events"]),
         ("ts recommendation", tsout["recommendation"]["events"]),
     ):
         _check_events(events, what)
-    phases = {e.get("phase") or "" for e in py["rec_events"]}
-    assert any("sampling" in p for p in phases) and any("verifying" in p for p in phases), phases
     # the same request gives the same answer through both clients
+    py = python_run
     assert py["rec_status"] == tsout["recommendation"]["status"]
     assert py["margin"] == tsout["recommendation"]["margin"]
     assert py["nominal"] == tsout["recommendation"]["nominal_margin"]
