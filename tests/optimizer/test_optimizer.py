@@ -251,7 +251,8 @@ def test_cli_parses_and_prints_json(monkeypatch, capsys):
     ]
     assert cli.main(argv) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out == [{"mu": [0.4]}, {"mu": [0.6]}, {"mu": [0.8, 0.5]}]
+    # the API's result body: {"recommendations": [...]}, one object per adhesion case
+    assert out == {"recommendations": [{"mu": [0.4]}, {"mu": [0.6]}, {"mu": [0.8, 0.5]}]}
     assert seen["cases"] == [[0.4], [0.6], [0.8, 0.5]]
     assert seen["bounds"] == {"caster_deg": (0.5, 4.0)}
     assert seen["speeds"] == (10.0, 90.0)
