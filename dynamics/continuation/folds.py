@@ -196,6 +196,8 @@ def continue_fold(
         np.array(amps),
         BRANCH_COMPLETE if normal else BRANCH_INCOMPLETE,
         msg,
+        np.array([cyc.x0(zz) for zz in zs]),
+        np.asarray(scale, float).copy(),
     )
 
 
@@ -222,11 +224,13 @@ def fold_curves(
     *,
     settings: ContinuationSettings = DEFAULT,
     report: StabilityReport | None = None,
+    q_min: float | None = None,
+    q_max: float | None = None,
     **tuning: Any,
 ) -> list[FoldCurve]:
     """Fold-of-cycles curves in (speed, param) through every fold of the report's branches
     (computed if not given); a fold already on a computed curve is not continued again.
-    tuning goes to :func:`continue_fold`."""
+    q_min, q_max and tuning go to :func:`continue_fold`."""
     if report is None:
         report = stability_report(model, ps, v_min, v_max, settings=settings)
     curves: list[FoldCurve] = []
@@ -242,7 +246,17 @@ def fold_curves(
                 continue
             curves.append(
                 continue_fold(
-                    model, ps, sp, param, v_min, v_max, scale=br.scale, settings=settings, **tuning
+                    model,
+                    ps,
+                    sp,
+                    param,
+                    v_min,
+                    v_max,
+                    q_min,
+                    q_max,
+                    scale=br.scale,
+                    settings=settings,
+                    **tuning,
                 )
             )
     return curves

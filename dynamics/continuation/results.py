@@ -204,7 +204,10 @@ class StabilityReport:
 @dataclass
 class FoldCurve:
     """Fold of cycles continued in (speed, parameter): speed (k,) m/s, value (k,) SI,
-    period_s (k,), amplitude (k, ny); status "complete" if both ends ended normally."""
+    period_s (k,), amplitude (k, ny); status "complete" if both ends ended normally.
+    states (k, nx): a point of each fold cycle (on its phase section), scale (nx,): the state
+    scales the curve was computed with (both None where not computed); they let a point be
+    refined again (:func:`dynamics.continuation.tips.refine_tip`)."""
 
     param: str
     speed: np.ndarray
@@ -213,6 +216,8 @@ class FoldCurve:
     amplitude: np.ndarray
     status: str
     message: str
+    states: np.ndarray | None = None
+    scale: np.ndarray | None = None
 
     @property
     def speed_kmh(self) -> np.ndarray:

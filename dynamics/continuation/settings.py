@@ -192,6 +192,21 @@ class ContinuationSettings:
     n_eq: int = 120
     #: Absolute floor of the largest probe amplitude (rad).
     probe_amplitude_floor: float = 1e-9
+    # ---- tips of fold curves and edge folds (critical manifolds, :mod:`.tips`)
+    #: Step of the directional difference of the fold system's Jacobian in the tip system
+    #: (along h's unit null vector in z = (W x0, T, v)).
+    tip_jacobian_step: float = 1e-5
+    #: Newton iterations of a tip (or edge-fold) refinement.
+    tip_newton_max_iter: int = 15
+    #: Tip refinement: tolerance of the residual ∞-norm (shooting rows, g and h).
+    tip_tol: float = 1e-8
+    #: Side test of a critical point: speed offset (fraction of the point's speed, floored at
+    #: tip_side_speed_floor m/s) of the two fold points that tell which side has the folds.
+    tip_side_speed_fraction: float = 0.02
+    #: Floor of that speed offset (m/s).
+    tip_side_speed_floor: float = 0.01
+    #: Side test of an edge fold: step along the fold's null vector (scaled state units).
+    edge_side_step: float = 0.02
 
     @property
     def branch_steps(self) -> StepLimits:

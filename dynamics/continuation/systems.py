@@ -20,14 +20,35 @@ from ..params import ParamSet
 from .results import BranchPoint
 from .settings import DEFAULT, ContinuationSettings
 
-__all__ = ["CycleSystem", "FoldSystem"]
+__all__ = ["CycleSystem", "FoldSystem", "bordered_test"]
+
+
+def bordered_test(
+    A: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> tuple[np.ndarray, float, np.ndarray]:
+    """Bordered test function of a square matrix A (n, n) with borders b, c (n,):
+    [[A, b], [cᵀ, 0]] [w; g] = [0; 1] and its transpose for ψ. Returns (w (n,), g, ψ (n,));
+    g = 0 exactly where A is singular, w and ψ then its right and left null vectors. Raises
+    LinAlgError when the bordered matrix is singular."""
+    n = A.shape[0]
+    B = np.zeros((n + 1, n + 1))
+    B[:n, :n] = A
+    B[:n, n] = b
+    B[n, :n] = c
+    rhs = np.zeros(n + 1)
+    rhs[n] = 1.0
+    sol = np.linalg.solve(B, rhs)
+    adj = np.linalg.solve(B.T, rhs)
+    return sol[:n], float(sol[n]), adj[:n]
 
 
 class CycleSystem:
     """Shooting system F(z) = [W(φ_T(x0) − x0); <n, W x0 − ξ_ref>], z = (W x0, T, v[, q]).
 
     scale (nx,): state scales; period (s): start period (mesh and arclength weight);
-    q_indices: indices in the full parameter vector of the free design parameter (or group).
+    q_indices: indices in the full parameter vector of the free design parameter (or group);
+    more_q: further free parameters (each a group of indices), unknowns after q:
+    z = (W x0, T, v, q, q_2, ...).
     """
 
     def __init__(
@@ -37,26 +58,31 @@ class CycleSystem:
         scale: np.ndarray,
         period: float,
         q_indices: Sequence[int] | None = None,
+        more_q: Sequence[Sequence[int]] = (),
     ) -> None:
         self.model = model
         self.q_idx = list(q_indices or [])
-        self.shooting = ShootingSystem(get_shooter(model), scale, period, self.q_idx)
+        self.more_q = [list(g) for g in more_q]
+        if self.more_q and not self.q_idx:
+            raise ValueError("more_q needs q_indices (the first free parameter)")
+        self.shooting = ShootingSystem(get_shooter(model), scale, period, self.q_idx, self.more_q)
         self.sh = self.shooting.sh
         self.nx = model.nx
         self.W = self.shooting.W
         self.scale = self.shooting.scale
         self.base = model.pvec(ps, 0.0)
-        self.nz = self.nx + 2 + (1 if self.q_idx else 0)
+        self.nz = self.nx + 2 + (1 if self.q_idx else 0) + len(self.more_q)
         self.neq = self.nx + 1
         self.T0 = period
         self.n_evals = 0
 
     # -------------------------------------------------------------- coordinates
     def z_of(self, x0, T, v, q=None) -> np.ndarray:
-        """z (nz,) from a state x0 (nx,), period T (s), speed v (m/s) and parameter q (SI)."""
+        """z (nz,) from a state x0 (nx,), period T (s), speed v (m/s) and parameter q (SI; a
+        sequence (q, q_2, ...) with ``more_q``)."""
         z = [self.W * np.asarray(x0, float), [T, v]]
         if self.q_idx:
-            z.append([q])
+            z.append(np.atleast_1d(np.asarray(q, float)))
         return np.concatenate(z)
 
     def x0(self, z) -> np.ndarray:
@@ -69,16 +95,19 @@ class CycleSystem:
         p[-1] = z[self.nx + 1]
         if self.q_idx:
             p[self.q_idx] = z[self.nx + 2]
+        for j, group in enumerate(self.more_q):
+            p[group] = z[self.nx + 3 + j]
         return p
 
     def weights(self, settings: ContinuationSettings = DEFAULT, q_scale: float = 1.0):
-        """Arclength weights ω (nz,): 1/nx per scaled state, 1/T0², 1/speed_scale², 1/q_scale²."""
+        """Arclength weights ω (nz,): 1/nx per scaled state, 1/T0², 1/speed_scale², 1/q_scale²
+        (q_scale: one scale, or one per free parameter)."""
         w = np.empty(self.nz)
         w[: self.nx] = 1.0 / self.nx
         w[self.nx] = 1.0 / self.T0**2
         w[self.nx + 1] = 1.0 / settings.speed_scale**2
         if self.nz > self.nx + 2:
-            w[self.nx + 2] = 1.0 / q_scale**2
+            w[self.nx + 2 :] = 1.0 / np.asarray(q_scale, float) ** 2
         return w
 
     # -------------------------------------------------------------- evaluation
@@ -162,16 +191,7 @@ class FoldSystem:
         return cls(cyc, out[1][:, : cyc.nx + 1], settings)
 
     def _bordered(self, A):
-        nu = self.nu
-        B = np.zeros((nu + 1, nu + 1))
-        B[:nu, :nu] = A
-        B[:nu, nu] = self.b
-        B[nu, :nu] = self.c
-        rhs = np.zeros(nu + 1)
-        rhs[nu] = 1.0
-        sol = np.linalg.solve(B, rhs)
-        adj = np.linalg.solve(B.T, rhs)
-        return sol[:nu], sol[nu], adj[:nu]
+        return bordered_test(A, self.b, self.c)
 
     def _eval(self, z):
         if self._cache is not None and np.array_equal(self._cache[0], z):

@@ -26,7 +26,8 @@ class ShootingSystem:
 
     scale (nx,): state scales (W = 1/scale); period (s): sets the first mesh; q_indices:
     indices in the full parameter vector of the design parameter moved by the second parameter
-    direction (the first is the speed, the last entry of p).
+    direction (the first is the speed, the last entry of p); more_q: further parameter
+    directions (each a group of indices moved together), after the second.
     """
 
     def __init__(
@@ -35,16 +36,19 @@ class ShootingSystem:
         scale: np.ndarray,
         period: float,
         q_indices: Sequence[int] = (),
+        more_q: Sequence[Sequence[int]] = (),
     ) -> None:
         self.sh = shooter
         self.nx = shooter.nx
         self.W = 1.0 / np.asarray(scale, dtype=float)
         self.scale = np.asarray(scale, dtype=float)
         self.m = shooter.segments_for(period)
-        self.D = np.zeros((shooter.model.np_full, 2))
+        self.D = np.zeros((shooter.model.np_full, 2 + len(more_q)))
         self.D[-1, 0] = 1.0
         if len(q_indices):
             self.D[list(q_indices), 1] = 1.0
+        for j, group in enumerate(more_q):
+            self.D[list(group), 2 + j] = 1.0
         self.xi_ref = np.zeros(self.nx)
         self.n = np.zeros(self.nx)
 
@@ -76,10 +80,15 @@ class ShootingSystem:
         """(F (nx+1,), dF/d(ξ, T, parameters) (nx+1, nx+1+n_params), monodromy M (nx, nx)).
 
         n_params: how many parameter columns (0: none, 1: speed, 2: speed and design
-        parameter); F here comes from the sensitivity map.
+        parameter, more: the ``more_q`` directions, two per extra pass of the sensitivity map);
+        F here comes from the sensitivity map.
         """
         nx, W = self.nx, self.W
-        xT, M, dT, dD = self.sh.flow_jac(xi / W, T, p, self.m, self.D)
+        xT, M, dT, dD = self.sh.flow_jac(xi / W, T, p, self.m, self.D[:, :2])
+        for k in range(2, n_params, 2):  # the compiled segment carries two directions a pass
+            Dk = np.zeros((self.D.shape[0], 2))
+            Dk[:, : min(2, n_params - k)] = self.D[:, k : k + 2]
+            dD = np.hstack([dD, self.sh.flow_jac(xi / W, T, p, self.m, Dk)[3]])
         J = np.zeros((nx + 1, nx + 1 + n_params))
         J[:nx, :nx] = (W[:, None] * M) / W[None, :] - np.eye(nx)
         J[:nx, nx] = W * dT
