@@ -1,0 +1,387 @@
+"""Tips of fold-of-cycles curves and folds at the speed edges: the critical points of robust design.
+
+A fold curve (the LPC continued in (speed v, parameter α), :mod:`.folds`) has a **tip** where its
+tangent has no α component: two folds of cycles meet there and the speed interval of coexisting
+attractors is born (an isola of cycles appears) or dies. With z = (W x0, T, v) and the fold
+system G(z; α) = [F; g] = 0 (:class:`.systems.FoldSystem`, nx + 2 equations) a tip is where
+∂G/∂z ((nx+2) × (nx+2)) is singular. Its bordered test function h
+([[G_z, b], [cᵀ, 0]] [w; h] = [0; 1]) closes the **tip system** T(z, α) = [G; h] = 0 (nx + 3
+equations). With k free parameters α the tips form a manifold of dimension k − 1 in α-space; for
+k = 1 the tip is a point (:func:`refine_tip`, from a fold curve's lowest or highest point).
+
+The second kind of critical point is an **edge fold**: a fold at an edge v_e of the operating
+speed range, G(W x0, T; v_e, α) = 0 (nx + 2 equations in nx + 1 + k unknowns,
+:class:`EdgeSystem`), where the coexistence interval enters the range through that edge. It is
+critical only where the fold's cycles lie outside the range (else the interval already reaches
+the edge from inside).
+
+**Normal vector.** With u the left null vector of the z-part of the Jacobian (G_z at a tip,
+G_(x0,T) at an edge fold), points of the manifold near α* satisfy uᵀ G_α δα = 0 to first order,
+so n = G_αᵀ u is its normal in α. Its orientation (towards the side with coexistence) comes from
+two fold points at v* ± Δv on the line α* + t n: the folds exist on the side where t lies.
+
+**What is exact.** The shooting residual F and its Jacobian with respect to (x0, T, v, α) are
+exact derivatives of the discrete RK4 period map (compiled sensitivities). g's value is a
+bordered solve with that Jacobian; g's gradient is a directional difference of the exact
+Jacobian along the fold's null vector (step ``fold_jacobian_step``). h's value is a bordered
+solve with G_z, which holds g's gradient; h's gradient is a directional difference of G's
+Jacobian along h's null vector (step ``tip_jacobian_step``).
+
+Units: speeds m/s, parameters SI, y = the system's unknowns (scaled states W x0, T in s, v in
+m/s, α SI). Failures are data (``converged`` False and a message), never exceptions or NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import Model
+from ..orbits import orbit_amplitude
+from ..params import ParamSet
+from ..units import KMH
+from .folds import ParamName, _param_indices
+from .results import FoldCurve
+from .settings import DEFAULT, ContinuationSettings
+from .systems import CycleSystem, FoldSystem, bordered_test
+
+__all__ = [
+    "TIP",
+    "EDGE",
+    "TipSystem",
+    "EdgeSystem",
+    "TipPoint",
+    "fold_system",
+    "newton",
+    "refine_tip",
+    "curve_tips",
+]
+
+#: Kind of a critical point: a tip of a fold curve (extremum in α).
+TIP = "tip"
+#: Kind of a critical point: a fold at an edge of the operating speed range.
+EDGE = "edge"
+
+
+class TipSystem:
+    """T(y) = [G(y); h(y)] (nx+3,), y = (W x0, T, v, α_1..α_k) the fold system's unknowns.
+
+    A pseudo-arclength system (:mod:`.pac`): nz, shooting, reanchor, remesh, residual,
+    jacobian. Build it with :meth:`at` (None where the Jacobian fails at the start)."""
+
+    def __init__(
+        self, fold: FoldSystem, Gz: np.ndarray, settings: ContinuationSettings = DEFAULT
+    ) -> None:
+        self.fold = fold
+        self.cyc = fold.cyc
+        self.shooting = fold.shooting
+        self.nx = fold.cyc.nx
+        self.nzz = self.nx + 2  # (W x0, T, v)
+        self.nz = fold.nz
+        self.neq = self.nzz + 1
+        self.eps = settings.tip_jacobian_step
+        u, _, vt = np.linalg.svd(Gz)
+        self.b, self.c = u[:, -1].copy(), vt[-1].copy()
+        self._cache: tuple | None = None
+
+    @classmethod
+    def at(
+        cls, fold: FoldSystem, y: np.ndarray, settings: ContinuationSettings = DEFAULT
+    ) -> TipSystem | None:
+        """Tip system bordered by the singular vectors of G_z at y."""
+        out = fold.jacobian(y)
+        if out is None:
+            return None
+        return cls(fold, out[1][:, : fold.cyc.nx + 2], settings)
+
+    def _eval(self, y: np.ndarray):
+        if self._cache is not None and np.array_equal(self._cache[0], y):
+            return self._cache[1]
+        out = self.fold.jacobian(y)
+        if out is None:
+            return None
+        G, GY, M = out
+        try:
+            w, h, psi = bordered_test(GY[:, : self.nzz], self.b, self.c)
+        except np.linalg.LinAlgError:
+            return None
+        res = (G, GY, M, w, h, psi)
+        self._cache = (y.copy(), res)
+        return res
+
+    def residual(self, y: np.ndarray) -> np.ndarray | None:
+        """T(y) (nx+3,) or None."""
+        ev = self._eval(y)
+        return None if ev is None else np.concatenate([ev[0], [ev[4]]])
+
+    def jacobian(self, y: np.ndarray):
+        """(T (nx+3,), dT/dy (nx+3, nz), monodromy) or None."""
+        ev = self._eval(y)
+        if ev is None:
+            return None
+        G, GY, M, w, h, psi = ev
+        wn = float(np.linalg.norm(w))
+        dy = np.zeros(self.nz)
+        dy[: self.nzz] = w / wn
+        out2 = self.fold.jacobian(y + self.eps * dy)
+        if out2 is None:
+            return None
+        hy = -psi @ ((out2[1] - GY) / self.eps * wn)
+        return np.concatenate([G, [h]]), np.vstack([GY, hy]), M
+
+    def null_vectors(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(w, ψ, G_y) at y: right and left null vectors of G_z (where h = 0) and G's Jacobian."""
+        ev = self._eval(y)
+        return None if ev is None else (ev[3], ev[5], ev[1])
+
+    def reanchor(self, y: np.ndarray) -> bool:
+        """Phase section, fold borders and tip borders at y."""
+        ok = self.fold.reanchor(y)
+        self._cache = None
+        ev = self._eval(y)
+        if ev is not None:
+            self.b = ev[5] / np.linalg.norm(ev[5])
+            self.c = ev[3] / np.linalg.norm(ev[3])
+            self._cache = None
+        return ok
+
+    def remesh(self, y: np.ndarray) -> bool:
+        changed = self.fold.remesh(y)
+        if changed:
+            self._cache = None
+        return changed
+
+
+class EdgeSystem:
+    """The fold system with the speed fixed at v_edge (m/s): y = (W x0, T, α_1..α_k)
+    (nz = nx+1+k), G(y) (nx+2,). Same interface as :class:`TipSystem`."""
+
+    def __init__(self, fold: FoldSystem, v_edge: float) -> None:
+        self.fold = fold
+        self.cyc = fold.cyc
+        self.shooting = fold.shooting
+        self.nx = fold.cyc.nx
+        self.v = float(v_edge)
+        self.iv = self.nx + 1
+        self.nz = fold.nz - 1
+        self.neq = fold.neq
+
+    def full(self, y: np.ndarray) -> np.ndarray:
+        """The fold system's unknowns (W x0, T, v_edge, α) of y."""
+        return np.insert(np.asarray(y, float), self.iv, self.v)
+
+    def reduce(self, z: np.ndarray) -> np.ndarray:
+        """y of the fold system's unknowns z (the speed dropped)."""
+        return np.delete(np.asarray(z, float), self.iv)
+
+    def residual(self, y: np.ndarray) -> np.ndarray | None:
+        return self.fold.residual(self.full(y))
+
+    def jacobian(self, y: np.ndarray):
+        out = self.fold.jacobian(self.full(y))
+        if out is None:
+            return None
+        return out[0], np.delete(out[1], self.iv, axis=1), out[2]
+
+    def reanchor(self, y: np.ndarray) -> bool:
+        return self.fold.reanchor(self.full(y))
+
+    def remesh(self, y: np.ndarray) -> bool:
+        return self.fold.remesh(self.full(y))
+
+
+# =========================================================================== building blocks
+def fold_system(
+    model: Model,
+    ps: ParamSet,
+    params: Sequence[ParamName],
+    x0: np.ndarray,
+    period_s: float,
+    speed: float,
+    alpha: Sequence[float],
+    scale: np.ndarray,
+    settings: ContinuationSettings = DEFAULT,
+) -> tuple[FoldSystem | None, np.ndarray]:
+    """Fold system with free parameters ``params`` (each a name, a group or "mu") at a fold
+    cycle through x0 (nx,) with period (s) at speed (m/s) and α (k,) SI. Returns (system or
+    None, y (nx+2+k,)); the phase section and borders are set at y."""
+    groups = [_param_indices(model, p)[1] for p in params]
+    cyc = CycleSystem(model, ps, scale, period_s, groups[0], groups[1:])
+    y = cyc.z_of(x0, period_s, speed, alpha)
+    cyc.reanchor(y)
+    return FoldSystem.at(cyc, y, settings), y
+
+
+def newton(
+    sys_,
+    y: np.ndarray,
+    A: np.ndarray | None = None,
+    b: np.ndarray | None = None,
+    settings: ContinuationSettings = DEFAULT,
+    col_scale: np.ndarray | None = None,
+) -> tuple[np.ndarray | None, int, float]:
+    """Newton on [sys_(y); A y − b] = 0 (A (r, nz), b (r,)): a square system by solve, an
+    under-determined one by the least-norm step in the variables y / col_scale. Returns (y or
+    None, iterations, residual ∞-norm)."""
+    nz = sys_.nz
+    A = np.zeros((0, nz)) if A is None else np.atleast_2d(np.asarray(A, float))
+    b = np.zeros(0) if b is None else np.atleast_1d(np.asarray(b, float))
+    S = np.ones(nz) if col_scale is None else np.asarray(col_scale, float)
+    y = np.asarray(y, float).copy()
+    rn = math.inf
+    for it in range(1, settings.tip_newton_max_iter + 1):
+        out = sys_.jacobian(y)
+        if out is None:
+            return None, it, rn
+        r = np.concatenate([out[0], A @ y - b])
+        J = np.vstack([out[1], A]) * S[None, :]
+        rn = float(np.max(np.abs(r)))
+        if not math.isfinite(rn):
+            return None, it, rn
+        if rn < settings.tip_tol:
+            return y, it, rn
+        try:
+            if J.shape[0] == J.shape[1]:
+                dy = np.linalg.solve(J, -r)
+            else:
+                dy = np.linalg.lstsq(J, -r, rcond=None)[0]
+        except np.linalg.LinAlgError:
+            return None, it, rn
+        y = y + S * dy
+    return None, settings.tip_newton_max_iter, rn
+
+
+@dataclass
+class TipPoint:
+    """A refined tip of a fold curve: the curve's parameter (label, SI value), the speed (m/s),
+    period (s), a state x0 (nx,) of the fold cycle and its amplitudes (ny,, SI); extremum "min"
+    or "max" in the parameter; curve_index: the curve point it started from. converged False
+    means the fields hold the start point and ``message`` says why."""
+
+    param: str
+    value: float
+    speed: float
+    period_s: float
+    x0: np.ndarray
+    amplitude: np.ndarray
+    extremum: str
+    converged: bool
+    message: str
+    iterations: int
+    residual: float
+    curve_index: int
+
+    @property
+    def speed_kmh(self) -> float:
+        return self.speed / KMH
+
+
+def _interior_extrema(values: np.ndarray) -> list[tuple[int, str]]:
+    """Indices of the interior local minima and maxima of a sampled curve."""
+    d = np.diff(values)
+    out = []
+    for i in range(1, len(values) - 1):
+        if d[i - 1] < 0 <= d[i] or d[i - 1] <= 0 < d[i]:
+            out.append((i, "min"))
+        elif d[i - 1] > 0 >= d[i] or d[i - 1] >= 0 > d[i]:
+            out.append((i, "max"))
+    return out
+
+
+def refine_tip(
+    model: Model,
+    ps: ParamSet,
+    curve: FoldCurve,
+    index: int | None = None,
+    settings: ContinuationSettings = DEFAULT,
+) -> TipPoint:
+    """Refine a tip of a fold curve by Newton on the tip system, from the curve point ``index``
+    (default: its lowest interior point, else its highest). ps: the parameters the curve was
+    computed with (its own parameter is taken from the curve)."""
+    ext = _interior_extrema(np.asarray(curve.value))
+    if index is None:
+        pick = [e for e in ext if e[1] == "min"] or ext
+        if not pick:
+            return _tip_failed(model, curve, 0, "the curve has no interior extremum")
+        i = min(pick, key=lambda e: curve.value[e[0]] * (1 if e[1] == "min" else -1))[0]
+    else:
+        i = int(index)
+    kind = next((k for j, k in ext if j == i), "min" if i in (0,) else "max")
+    if curve.states is None or curve.scale is None:
+        return _tip_failed(model, curve, i, "the curve carries no fold states")
+    names = curve.param.split("+") if "+" in curve.param else curve.param
+    fs, y = fold_system(
+        model,
+        ps,
+        [names],
+        curve.states[i],
+        float(curve.period_s[i]),
+        float(curve.speed[i]),
+        [float(curve.value[i])],
+        curve.scale,
+        settings,
+    )
+    ts = TipSystem.at(fs, y, settings) if fs is not None else None
+    if ts is None:
+        return _tip_failed(model, curve, i, "tip system: Jacobian failed at the start point")
+    ts.reanchor(y)
+    y_t, its, rn = newton(ts, y, settings=settings)
+    if y_t is None:
+        return _tip_failed(model, curve, i, f"Newton on the tip system failed (residual {rn:.2e})")
+    nx = model.nx
+    return TipPoint(
+        curve.param,
+        float(y_t[nx + 2]),
+        float(y_t[nx + 1]),
+        float(y_t[nx]),
+        ts.cyc.x0(y_t),
+        _amplitude(ts.cyc, y_t),
+        kind,
+        True,
+        f"converged in {its} Newton iterations",
+        its,
+        rn,
+        i,
+    )
+
+
+def curve_tips(
+    model: Model, ps: ParamSet, curve: FoldCurve, settings: ContinuationSettings = DEFAULT
+) -> list[TipPoint]:
+    """Every interior extremum of a fold curve in its parameter, refined (issue 17's special
+    points of the design plane)."""
+    return [
+        refine_tip(model, ps, curve, i, settings)
+        for i, _ in _interior_extrema(np.asarray(curve.value))
+    ]
+
+
+def _amplitude(cyc: CycleSystem, y: np.ndarray) -> np.ndarray:
+    T = float(y[cyc.nx])
+    _, _, Y = cyc.sh.trajectory(cyc.x0(y), T, cyc.p(y), cyc.sh.segments_for(T))
+    return orbit_amplitude(Y)[0]
+
+
+def _tip_failed(model: Model, curve: FoldCurve, i: int, message: str) -> TipPoint:
+    """A failed refinement: the start point's values (zeros for an empty curve)."""
+
+    def at(a, default) -> np.ndarray:
+        return np.asarray(a[i], float) if a is not None and len(a) > i else default
+
+    return TipPoint(
+        curve.param,
+        float(at(curve.value, np.zeros(()))),
+        float(at(curve.speed, np.zeros(()))),
+        float(at(curve.period_s, np.zeros(()))),
+        at(curve.states, np.zeros(model.nx)),
+        at(curve.amplitude, np.zeros(model.ny)),
+        "min",
+        False,
+        message,
+        0,
+        0.0,
+        i,
+    )
