@@ -31,7 +31,9 @@ class CriticalPoint:
 
     kind: "tip" or "edge"; params: labels of α; alpha (k,) SI; speed (m/s), period_s (s), x0
     (nx,): the fold cycle there. normal (k,): unit normal in α (SI coordinates) pointing to the
-    side with coexisting attractors (zeros where that side could not be told, side_known False).
+    side with coexisting attractors (zeros where that side could not be told, side_known False;
+    at an edge fold: the side where the fold speed moves into the range, which is the
+    coexistence side where the point is critical).
     critical: the point bounds the region with coexistence inside the speed range (always for a
     tip; for an edge fold, only if the fold's cycles lie outside the range). y: the system's
     unknowns. message: how side and criticality were found.

@@ -198,6 +198,9 @@ class ContinuationSettings:
     tip_jacobian_step: float = 1e-5
     #: Newton iterations of a tip (or edge-fold) refinement.
     tip_newton_max_iter: int = 15
+    #: Step halvings of a Newton step of the tip (or edge-fold) refinement that does not
+    #: lower the residual.
+    tip_newton_backtracks: int = 4
     #: Tip refinement: tolerance of the residual ∞-norm (shooting rows, g and h).
     tip_tol: float = 1e-8
     #: Side test of a critical point: speed offset (fraction of the point's speed, floored at

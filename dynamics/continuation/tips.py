@@ -224,8 +224,9 @@ def newton(
     col_scale: np.ndarray | None = None,
 ) -> tuple[np.ndarray | None, int, float]:
     """Newton on [sys_(y); A y − b] = 0 (A (r, nz), b (r,)): a square system by solve, an
-    under-determined one by the least-norm step in the variables y / col_scale. Returns (y or
-    None, iterations, residual ∞-norm)."""
+    under-determined one by the least-norm step in the variables y / col_scale; a step that
+    does not lower the residual is halved (up to ``tip_newton_backtracks`` times). Returns
+    (y or None, iterations, residual ∞-norm)."""
     nz = sys_.nz
     A = np.zeros((0, nz)) if A is None else np.atleast_2d(np.asarray(A, float))
     b = np.zeros(0) if b is None else np.atleast_1d(np.asarray(b, float))
@@ -250,8 +251,21 @@ def newton(
                 dy = np.linalg.lstsq(J, -r, rcond=None)[0]
         except np.linalg.LinAlgError:
             return None, it, rn
-        y = y + S * dy
+        y = _backtrack(sys_, y, S * dy, A, b, rn, settings.tip_newton_backtracks)
     return None, settings.tip_newton_max_iter, rn
+
+
+def _backtrack(sys_, y, dy, A, b, rn: float, tries: int) -> np.ndarray:
+    """y + λ dy with the first λ = 1, 1/2, ... that lowers the residual (else the last one)."""
+    lam = 1.0
+    for _ in range(tries):
+        r = sys_.residual(y + lam * dy)
+        if r is not None:
+            rr = float(np.max(np.abs(np.concatenate([r, A @ (y + lam * dy) - b]))))
+            if math.isfinite(rr) and rr < rn:
+                break
+        lam *= 0.5
+    return y + lam * dy
 
 
 @dataclass
