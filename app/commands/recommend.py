@@ -18,6 +18,8 @@ import sys
 from dynamics import ParameterError, get_model
 from optimizer import parse_bounds_text, recommend
 
+from .robust import add_robust_arguments, is_robust, run_robust
+
 __all__ = ["register", "cmd_recommend", "parse_mu_cases", "parse_speed_range"]
 
 
@@ -95,9 +97,15 @@ def cmd_recommend(args: argparse.Namespace) -> int:
 
     model = get_model(args.model)
     ps = model.param_set(_overrides(args.set))
-    cases = parse_mu_cases(args.mu) or [[ps.values[n] for n in model.adhesion_params]]
     bounds = parse_bounds_text(args.bounds)
     speeds = parse_speed_range(args.speeds)
+    if is_robust(args):
+        bar = _Progress("robust", None if args.progress is None else args.progress)
+        try:
+            return run_robust(args, model, ps, bounds, speeds, _options(args), bar)
+        finally:
+            bar.close()
+    cases = parse_mu_cases(args.mu) or [[ps.values[n] for n in model.adhesion_params]]
     bar = _Progress("recommend", None if args.progress is None else args.progress)
     try:
         res = recommend(model, ps, cases, bounds or None, speeds, _options(args), bar, args.seed)
@@ -174,4 +182,5 @@ def register(subparsers, add_common) -> None:
         action="store_true",
         help="skip the folds-of-cycles stability report",
     )
+    add_robust_arguments(p)
     p.set_defaults(func=cmd_recommend)
