@@ -36,7 +36,14 @@ from dynamics.params import ParamSet
 
 from .uncertainty import UncertainBox
 
-__all__ = ["ClosestPoint", "solve_closest", "project", "design_gradient", "NLP_MAX_ITER"]
+__all__ = [
+    "ClosestPoint",
+    "critical_system",
+    "solve_closest",
+    "project",
+    "design_gradient",
+    "NLP_MAX_ITER",
+]
 
 #: IPOPT iterations per round of the minimum-distance NLP.
 NLP_MAX_ITER = 60
@@ -176,7 +183,7 @@ def _bounds(model: Model, sys_, box: UncertainBox, y0, ia: slice, speeds) -> tup
     return lbx, ubx
 
 
-def _system(
+def critical_system(
     model: Model,
     ps: ParamSet,
     box: UncertainBox,
@@ -218,7 +225,7 @@ def project(
 ) -> tuple[np.ndarray, float, float, np.ndarray] | None:
     """A point of the design's manifold near a start (least-norm Newton in the box's scaled
     units): (x0 (nx,), period s, speed m/s, alpha (n,) SI) or None."""
-    sys_, y, ia = _system(model, ps, box, kind, start, scale, settings)
+    sys_, y, ia = critical_system(model, ps, box, kind, start, scale, settings)
     if sys_ is None:
         return None
     sys_.reanchor(y)
@@ -244,7 +251,7 @@ def solve_closest(
     from a start point (a critical point of this or a nearby design): the tip system
     (kind "tip") or the edge system at the start's speed (kind "edge"); speeds (m/s): the
     operating range. None where the systems fail (no manifold reached from this start)."""
-    sys_, y, ia = _system(model, ps, box, kind, start, scale, settings)
+    sys_, y, ia = critical_system(model, ps, box, kind, start, scale, settings)
     if sys_ is None:
         return None
     col = _col_scale(sys_, ia, box)

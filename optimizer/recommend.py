@@ -30,6 +30,7 @@ from .result import (
 )
 from .search import Candidate, CaseSearch
 from .space import build_space, mu_case
+from .stages import StageClock
 from .surrogate import pareto_front
 from .verify import design_report, hopf_points, margin_info, sensitivities
 
@@ -180,15 +181,8 @@ def recommend_case(
     space = build_space(model, ps_case, bounds, opts.weights, opts.min_caster_deg)
     S = CaseSearch(model, ps_case, space, opts, speeds_kmh, seed)
     lin_in = LinearDesign(model, ps_case, space, friction="included")
-    stage_s: dict[str, float] = {}
-    tick = [time.perf_counter()]
-
-    def lap(name: str, frac: float) -> None:
-        now = time.perf_counter()
-        stage_s[name] = stage_s.get(name, 0.0) + now - tick[0]
-        tick[0] = now
-        prog(frac)
-
+    clock = StageClock(prog)
+    stage_s, lap = clock.seconds, clock.lap
     extra = S.linear_stage()
     lap("linear", 0.08)
     S.sampling_stage(extra)

@@ -212,7 +212,9 @@ class Recommendation(_Dict):
     meets them), "margin_unreachable" (shimmy goals and closeness met, the margin not reachable in
     the box: see ``margin_first``), "shimmy_goal_unreachable" (no design of the box removed the
     coexistence / amplitude; the best found is recommended), "verification_failed" (the final
-    full-model check did not confirm the goals). message says why in words.
+    full-model check did not confirm the goals). message says why in words. robust: only in
+    a robust recommendation (:func:`optimizer.robust_recommend.recommend_robust`): the box, the
+    distance to the critical manifold, its closest point and normal, and the audits.
     """
 
     model: str
@@ -242,3 +244,11 @@ class Recommendation(_Dict):
     options: dict[str, Any]
     seed: int
     wall_seconds: float
+    robust: dict[str, Any] | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready data; ``robust`` only for a robust recommendation."""
+        out = super().to_dict()
+        if out.get("robust") is None:
+            out.pop("robust", None)
+        return out

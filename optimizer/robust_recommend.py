@@ -5,8 +5,9 @@ distance to the critical manifold and audited by brute force.
 manifold through the closest point (two uncertain parameters: for plots), re-verifies the design
 at the box centre with today's machinery (``before`` / ``after``), computes today's per-μ
 recommendation at the top of the adhesion range (the nominal per-μ design) and audits both
-designs over the box (:mod:`.audit`). The result is a :class:`RobustRecommendation`: today's
-keys plus ``robust``. Infeasibility is reported (status and message), never raised.
+designs over the box (:mod:`.audit`). The result is a :class:`~.result.Recommendation` with
+``robust`` set: today's keys plus ``robust``. Infeasibility is reported (status and message),
+never raised.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -22,7 +22,7 @@ import numpy as np
 from dynamics.continuation.critical import trace_manifold
 from dynamics.continuation.pac import Bound
 from dynamics.continuation.settings import DEFAULT, ContinuationSettings
-from dynamics.continuation.tips import TIP, EdgeSystem, TipSystem, fold_system
+from dynamics.continuation.tips import TIP
 from dynamics.linear import spectral_abscissa
 from dynamics.model import Model
 from dynamics.params import ParamSet
@@ -31,16 +31,18 @@ from dynamics.units import KMH
 
 from .audit import AUDIT_SAMPLES, AuditResult, run_audit
 from .linear import LinearDesign
+from .normal_vector import critical_system
 from .options import RecommendOptions, make_options
 from .recommend import _check_speeds, _report, recommend_case
 from .result import HopfMarginResult, Recommendation, SolverRun, clean
 from .robust import DistanceEval, RobustSearch
 from .search import CaseSearch
 from .space import build_space
+from .stages import StageClock
 from .uncertainty import UncertainBox
 from .verify import sensitivities
 
-__all__ = ["RobustRecommendation", "recommend_robust", "ROBUST_STATUSES"]
+__all__ = ["recommend_robust", "ROBUST_STATUSES"]
 
 #: Statuses of a robust recommendation.
 ROBUST_STATUSES = ("ok", "nominal_ok", "distance_unreachable", "audit_failed", "no_critical_point")
@@ -48,14 +50,6 @@ ROBUST_STATUSES = ("ok", "nominal_ok", "distance_unreachable", "audit_failed", "
 TRACE_POINTS = 25
 #: The traced manifold stays within this many half-widths of the box centre.
 TRACE_EXTENT = 2.5
-
-
-@dataclass
-class RobustRecommendation(Recommendation):
-    """Today's recommendation keys (at the box centre) plus ``robust`` (see
-    :func:`recommend_robust`; edge units, scaled coordinates s = (α − c)/h)."""
-
-    robust: dict[str, Any] = field(default_factory=dict)
 
 
 def _centre_case(model: Model, ps: ParamSet, box: UncertainBox) -> tuple[ParamSet, list[float]]:
@@ -121,18 +115,11 @@ def _trace(
     cp = ev.closest
     if cp is None or box.n != 2:
         return None
-    groups = [p.group for p in box.params]
-    fs, z = fold_system(
-        model, ps_d, groups, cp.x0, cp.period_s, cp.speed, cp.alpha, cp.scale, settings
-    )
-    if fs is None:
-        return None
-    nx = model.nx
-    ia = nx + 2 if cp.kind == TIP else nx + 1
-    sys_ = TipSystem.at(fs, z, settings) if cp.kind == TIP else EdgeSystem(fs, cp.speed)
+    sys_, y0, ia_s = critical_system(model, ps_d, box, cp.kind, cp, cp.scale, settings)
     if sys_ is None:
         return None
-    y0 = z if cp.kind == TIP else sys_.reduce(z)
+    nx = model.nx
+    ia = ia_s.start
     lo = box.centre - TRACE_EXTENT * box.half
     hi = box.centre + TRACE_EXTENT * box.half
     specs = {s.name: s for s in model.params}
@@ -183,7 +170,7 @@ def recommend_robust(
     audit_samples: int = AUDIT_SAMPLES,
     settings: ContinuationSettings = DEFAULT,
     nominal_design: Mapping[str, float] | None = None,
-) -> RobustRecommendation:
+) -> Recommendation:
     """Robust recommendation over the uncertain box (see the module docstring).
 
     bounds, speeds_kmh, options, seed: as :func:`optimizer.recommend`. runner: chunk runner of
@@ -198,15 +185,8 @@ def recommend_robust(
     ps_c, mu_c = _centre_case(model, ps, box)
     space = build_space(model, ps_c, bounds, opts.weights, opts.min_caster_deg)
     prog = progress or (lambda f: None)
-    stage: dict[str, float] = {}
-    tick_t = [time.perf_counter()]
-
-    def lap(name: str, frac: float) -> None:
-        now = time.perf_counter()
-        stage[name] = stage.get(name, 0.0) + now - tick_t[0]
-        tick_t[0] = now
-        prog(frac)
-
+    clock = StageClock(prog)
+    stage, lap = clock.seconds, clock.lap
     calls = [0]
 
     def tick() -> None:  # the search's length is not known: approach 0.35
@@ -297,7 +277,7 @@ def recommend_robust(
     goals["robust_distance"] = bool(reached)
     goals["audit_clean"] = audit.shimmy == 0 and audit.coexistence == 0
     m = rep_after.margin
-    return RobustRecommendation(
+    return Recommendation(
         model=model.name,
         mu=mu_c,
         speeds_kmh=[lo, hi],

@@ -85,7 +85,7 @@ def _fold_side(
     if not ts or (len(ts) == 2 and ts[0] * ts[1] <= 0):
         return 0, f"side not told: fold offsets {ts} at ±{dv / KMH:.3g} km/h"
     return int(math.copysign(1.0, sum(ts))), (
-        f"folds at ±{dv / KMH:.3g} km/h lie {'along' if sum(ts) > 0 else 'against'} the normal"
+        f"coexistence side: the fold points at ±{dv / KMH:.3g} km/h from the tip"
     )
 
 
