@@ -2,11 +2,14 @@
 
 Wraps ``optimizer.recommend(model, ps, mu_cases, bounds=None, speeds_kmh=(lo, hi), options=None,
 progress=None, seed=0) -> list[Recommendation]``. The result is ``{"recommendations":
-[Recommendation.to_dict(), ...]}``.
+[Recommendation.to_dict(), ...]}``. With a robust box (``mu_range``, ``uncertain`` or
+``calibration``, :mod:`.robust_fields`) it wraps ``optimizer.robust_recommend.recommend_robust``
+instead: one recommendation, today's keys plus ``robust``.
 """
 
 from __future__ import annotations
 
+import os
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field, TypeAdapter, create_model, model_validator
@@ -15,6 +18,7 @@ from dynamics import get_model
 from dynamics.errors import ParameterError
 from optimizer import Recommendation, recommend
 from optimizer.options import make_options
+from optimizer.robust_recommend import recommend_robust
 from optimizer.space import build_space, mu_case
 
 from ..field_docs import dataclasses_of, declare_units
@@ -31,6 +35,7 @@ from ..schemas import (
     resolve,
     unit_extra,
 )
+from .robust_fields import is_robust, robust_box, robust_fields
 
 __all__ = ["RecommendationRequest", "run", "check", "make_kind"]
 
@@ -174,10 +179,13 @@ def _fields(model) -> dict[str, Any]:
     per_axle = f", {axles} (per axle)" if n == len(model.wheels) and axles != n else ""
     return {
         "mu_cases": (
-            Annotated[list[Case], Field(min_length=1, max_length=MAX_MU_CASES)],
+            Annotated[list[Case], Field(min_length=1, max_length=MAX_MU_CASES)] | None,
             Field(
+                default=None,
                 description=(
-                    f"Road adhesion cases, one recommendation each (1 to {MAX_MU_CASES}). "
+                    f"Road adhesion cases, one recommendation each (1 to {MAX_MU_CASES}); "
+                    "required unless the request gives a robust box (mu_range, uncertain or "
+                    "calibration), which it cannot be combined with. "
                     f"A case is one μ for every wheel, or a list of 1{per_axle} or {n} values "
                     f"in the order {', '.join(model.adhesion_params)} "
                     f"(dimensionless, [{lo:g}, {hi:g}]). "
@@ -231,6 +239,7 @@ def _fields(model) -> dict[str, Any]:
                 examples=[0],
             ),
         ),
+        **robust_fields(model),
     }
 
 
@@ -251,8 +260,12 @@ def _args(req: Any) -> tuple[Any, Any, dict]:
     options = req.options.model_dump(exclude_unset=True) if req.options is not None else None
     if options and "priorities" in options:
         options["priorities"] = tuple(options["priorities"])
+    if req.mu_cases is None and not is_robust(req):
+        raise ParameterError(
+            "mu_cases", "give adhesion cases, or a robust box (mu_range, uncertain, calibration)"
+        )
     kw = {
-        "mu_cases": list(req.mu_cases),
+        "mu_cases": None if req.mu_cases is None else list(req.mu_cases),
         "bounds": bounds or None,
         "speeds_kmh": (req.speeds_kmh.lo, req.speeds_kmh.hi),
         "options": options,
@@ -266,13 +279,34 @@ def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) ->
     req = _ADAPTER.validate_python(request)
     model, ps, kw = _args(req)
     kw["progress"] = cancellable(progress, cancel_check)
+    if is_robust(req):
+        return {"recommendations": [_run_robust(req, model, ps, kw, cancel_check).to_dict()]}
     return {"recommendations": [r.to_dict() for r in recommend(model, ps, **kw)]}
+
+
+def _run_robust(req: Any, model, ps, kw: dict, cancel_check: CancelCheck) -> Any:
+    """The robust recommendation; the audits' chunks run in this worker (the C kernel's threads)
+    or on Dask when DASK_SCHEDULER_ADDRESS is set."""
+    from dynamics.runners import InlineRunner, get_runner
+
+    box = robust_box(req, model, ps)
+    dask = os.environ.get("DASK_SCHEDULER_ADDRESS")
+    runner = get_runner(None, fallback=True) if dask else InlineRunner()
+    kw.pop("mu_cases")
+    try:
+        return recommend_robust(
+            model, ps, box, runner=runner, audit_samples=req.audit_samples, **kw
+        )
+    finally:
+        runner.close()
 
 
 def check(req: Any) -> None:
     """Validate what the schema cannot (mu case lengths, design box) before queueing."""
     model, ps, kw = _args(req)
-    for i, case in enumerate(req.mu_cases):
+    if is_robust(req):
+        robust_box(req, model, ps)
+    for i, case in enumerate(req.mu_cases or []):
         try:
             mu_case(get_model(req.model), case)
         except ParameterError as exc:

@@ -1,0 +1,88 @@
+"""Robust recommendations on POST /v1/recommendations: bad boxes are 422 naming the field before
+any job exists; a valid box becomes one job whose result carries ``robust``."""
+
+from __future__ import annotations
+
+import dataclasses
+from types import SimpleNamespace
+
+import pytest
+
+pytest.importorskip("fastapi")
+
+from app.service.jobs import KindRegistry  # noqa: E402
+from app.service.kinds import recommendation as rec_kind  # noqa: E402
+from app.service.kinds import sweep as sweep_kind  # noqa: E402
+from tests.service.test_service import DUAL, client, wait_state  # noqa: E402
+
+BASE = {"model": DUAL, "speeds_kmh": {"lo": 5, "hi": 100}}
+
+
+@dataclasses.dataclass
+class FakeRobust:
+    """Stand-in for a robust Recommendation (the fields the test reads)."""
+
+    mu: list[float]
+    status: str
+    recommended: dict[str, float]
+    robust: dict
+
+
+def _registry() -> KindRegistry:
+    reg = KindRegistry([sweep_kind.KIND])
+    reg.register(rec_kind.make_kind(rec_kind.run, FakeRobust))
+    return reg
+
+
+@pytest.mark.parametrize(
+    ("extra", "field"),
+    [
+        ({"mu_range": [0.8, 0.4]}, "mu_range"),
+        ({"mu_range": [0.6, 0.6]}, "mu_range"),
+        ({"mu_range": [0.4, 1.5]}, "mu_range"),
+        ({"mu_range": [0.4]}, "mu_range"),
+        ({"mu_range": [0.4, 0.8], "uncertain": {"Mx": [40, 65]}}, "uncertain.Mx"),
+        ({"mu_range": [0.4, 0.8], "uncertain": {"M": [65, 40]}}, "uncertain.M"),
+        ({"mu_range": [0.4, 0.8], "uncertain": {"M": [-1, 65]}}, "uncertain.M"),
+        ({"mu_range": [0.4, 0.8], "uncertain": {"caster_deg": [1, 2]}}, "uncertain.caster_deg"),
+        ({"mu_range": [0.4, 0.8], "mu_cases": [0.8]}, "mu_range"),
+        ({}, "mu_cases"),
+        (
+            {"calibration": {"parameters": {"M": {"ci95_profile": None}}}},
+            "calibration.parameters.M",
+        ),
+        ({"mu_range": [0.4, 0.8], "audit_samples": 10}, "audit_samples"),
+    ],
+)
+def test_bad_robust_requests_are_422_naming_the_field_and_queue_nothing(tmp_path, extra, field):
+    with client(tmp_path, kinds=_registry()) as c:
+        r = c.post("/v1/recommendations", json={**BASE, **extra})
+        jobs = c.get("/v1/jobs").json()
+    assert r.status_code == 422, r.text
+    fields = [d["field"] for d in r.json()["detail"]]
+    assert any(f == field or f.startswith(field + ".") for f in fields), fields
+    assert jobs["items"] == []
+
+
+def test_robust_request_is_one_job_with_the_box(tmp_path, monkeypatch):
+    seen = {}
+
+    def fake(model, ps, box, runner=None, audit_samples=0, progress=None, **kw):
+        seen.update(box=box.to_dict(), audit_samples=audit_samples, speeds=kw["speeds_kmh"])
+        progress(1.0)
+        robust = {"box": box.to_dict(), "distance": 1.5, "required_distance": box.required_distance}
+        out = {"mu": [0.6] * 4, "status": "ok", "recommended": {"caster_deg": 0.75}}
+        return SimpleNamespace(to_dict=lambda: {**out, "robust": robust})
+
+    monkeypatch.setattr(rec_kind, "recommend_robust", fake)
+    body = {**BASE, "mu_range": [0.4, 0.8], "uncertain": {"M": [40, 65]}, "audit_samples": 64}
+    with client(tmp_path, kinds=_registry()) as c:
+        r = c.post("/v1/recommendations", json=body)
+        assert r.status_code == 202, r.text
+        st = wait_state(c, r.json()["id"])
+        res = c.get(f"/v1/jobs/{st['id']}/result").json()
+    assert st["state"] == "done", st
+    (rec,) = res["result"]["recommendations"]
+    assert rec["robust"]["box"]["M"]["lo"] == 40.0 and rec["robust"]["box"]["mu"]["hi"] == 0.8
+    assert seen["audit_samples"] == 64 and seen["speeds"] == (5.0, 100.0)
+    assert res["request"]["mu_range"] == [0.4, 0.8] and res["request"]["mu_cases"] is None
