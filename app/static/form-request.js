@@ -5,6 +5,7 @@ import { isActive, errorTarget, setError } from "./form-messages.js";
 import {
   model, pane, presetSel, paramInputs, presetValue, setModel, casesEl, cases, addCase, caseValue, markChanged, applyPreset,
 } from "./form-model.js";
+import { robustOn, validateRobust, robustFields, fillRobust } from "./form-robust.js";
 
 // ------------------------------------------------------------------ validation
 export function numericIn(root) { return $$("input[data-field]", root).filter(isActive); }
@@ -13,7 +14,8 @@ export function validate(kind) {
   const problems = [];
   const flag = (el, msg) => { setError(el, msg); problems.push({ el, msg }); };
   const inputs = [...paramInputs()];
-  const caseList = kind === "recommendation" ? cases() : cases().slice(0, 1);
+  const robust = kind === "recommendation" && robustOn();
+  const caseList = robust ? [] : kind === "recommendation" ? cases() : cases().slice(0, 1);
   caseList.forEach((fs) => inputs.push(...numericIn(fs)));
   inputs.push(...numericIn($("#speeds")));
   if (kind === "sweep") inputs.push($("#excitations"));
@@ -46,6 +48,7 @@ export function validate(kind) {
       }
     }
   }
+  if (robust) validateRobust(flag);
   if (kind === "recommendation") {
     $$("fieldset.bound", pane("bounds") || document.createElement("div")).forEach((fs) => {
       const [a, b] = $$("input", fs);
@@ -102,7 +105,7 @@ export function buildRequest(kind) {
   req.options = options;
   const seed = $("#seed");
   if (seed) req.seed = valueOf(seed);
-  return req;
+  return robustFields(req);
 }
 
 /** The form element for an API field name (FieldError.field), most specific first. */
@@ -159,6 +162,7 @@ export function fillForm(kind, req) {
       if (el.tagName === "SELECT") el.value = Array.isArray(v) ? v.join(",") : String(v); else setInput(el, v);
     });
     if (req.seed !== undefined) setInput($("#seed"), req.seed);
+    fillRobust(req, setInput);
   }
   markChanged();
 }

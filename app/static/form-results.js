@@ -36,6 +36,16 @@ export function show(kind, res) {
       delete cmp.dataset.traces;
       $("#compare-status").textContent = "";
       P.draw($("#plot-recommendation"), P.recommendationFigure(res, m));
+      const r0 = ((res.result && res.result.recommendations) || [])[0];
+      const rob = $("#robust-result");
+      if (rob) {
+        rob.hidden = !(r0 && r0.robust);
+        if (r0 && r0.robust) {
+          $("#robust-caption").textContent = P.robustCaption(r0);
+          P.robustTable($("#robust-table"), r0);
+          P.draw($("#plot-robust"), P.robustFigure(r0));
+        }
+      }
     }
   } catch (e) {
     showErrors("Could not draw the " + LABEL[kind].toLowerCase() + ": " + e.message);

@@ -10,6 +10,7 @@ import {
 export { draw, muLabel, num } from "./plot-base.js";
 export { analysisFigure, analysisCaption } from "./plot-analysis.js";
 export { recommendationTable, recommendationFigure, recommendationCaption } from "./plot-recommendation.js";
+export { robustFigure, robustTable, robustCaption } from "./plot-robust.js";
 export { CSV } from "./csv.js";
 
 // ------------------------------------------------------------------ sweep

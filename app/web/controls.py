@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import itertools
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from app.service.schemas import X_UNIT
@@ -110,6 +110,7 @@ class RunControls:
     seed: NumberField | None
     mu_cases_max: int
     kinds: dict[str, bool]
+    robust: list[NumberField] = field(default_factory=list)  # mu_range lo, hi; audit_samples
 
 
 def _excitation_item(doc: dict, sweep: dict) -> tuple[NumberField, list[float], int]:
@@ -187,6 +188,43 @@ def _goal_fields(doc: dict, rec: dict) -> list[NumberField | ChoiceField]:
     return out
 
 
+def _robust_fields(doc: dict, rec: dict) -> list[NumberField]:
+    """Adhesion range (lo, hi: one range for every wheel) and audit samples of a robust
+    recommendation, with the API's constraints; [] when the server has no robust fields."""
+    props = rec["properties"]
+    if "mu_range" not in props:
+        return []
+    prop = _deref(doc, props["mu_range"])
+    pair = next(
+        (
+            _deref(doc, o)
+            for o in prop.get("anyOf") or prop.get("oneOf") or [prop]
+            if _deref(doc, _deref(doc, o).get("items", {})).get("type") == "number"
+        ),
+        None,
+    )
+    if pair is None:
+        return []
+    item = {**_deref(doc, pair["items"]), "description": prop.get("description", "")}
+    out = [
+        number_field(doc, item, id=f"robust-mu-{k}", name=k, data_field=f"mu_range.{i}", label=lab)
+        for i, (k, lab) in enumerate((("lo", "Lowest adhesion μ"), ("hi", "Highest adhesion μ")))
+    ]
+    out[0].default, out[1].default = 0.4, 0.8
+    if "audit_samples" in props:
+        out.append(
+            number_field(
+                doc,
+                props["audit_samples"],
+                id="robust-audit",
+                name="audit_samples",
+                data_field="audit_samples",
+                label="Audit samples",
+            )
+        )
+    return out
+
+
 def build_run_controls(doc: dict, model: str, kind_paths: dict[str, str]) -> RunControls:
     """The run controls of ``model`` from the request schemas of the kinds' POST routes
     (kind_paths: kind -> path; a kind the server does not offer has no controls)."""
@@ -209,6 +247,7 @@ def build_run_controls(doc: dict, model: str, kind_paths: dict[str, str]) -> Run
     seed = None
     op_lo_excl = False
     mu_max = 1
+    robust: list[NumberField] = []
     rec = recs.get(model)
     if rec:
         goals = _goal_fields(doc, rec)
@@ -224,6 +263,7 @@ def build_run_controls(doc: dict, model: str, kind_paths: dict[str, str]) -> Run
         op = _deref(doc, rec["properties"]["speeds_kmh"])
         op_lo_excl = "exclusiveMinimum" in _deref(doc, op.get("properties", {}).get("lo", {}))
         mu_max = int(_non_null(doc, rec["properties"]["mu_cases"]).get("maxItems") or 1)
+        robust = _robust_fields(doc, rec)
     return RunControls(
         speeds=speeds,
         operating_lo_exclusive=op_lo_excl,
@@ -238,4 +278,5 @@ def build_run_controls(doc: dict, model: str, kind_paths: dict[str, str]) -> Run
             "analysis": bool(analyses.get(model)),
             "recommendation": bool(rec),
         },
+        robust=robust,
     )
