@@ -175,7 +175,7 @@ def _check_interval(field: str, lo: float, hi: float) -> None:
         raise BoundsError(field, f"empty or inverted interval [{lo:g}, {hi:g}]: need lo < hi")
 
 
-def _mu_params(model: Model, ps: ParamSet, mu_range: Any) -> list[UncertainParam]:
+def _mu_params(model: Model, mu_range: Any) -> list[UncertainParam]:
     """Adhesion range: (lo, hi) for every wheel, or ((lo, hi), ...) one per axle."""
     rng = np.asarray(mu_range, dtype=float) if mu_range is not None else None
     if rng is None:
@@ -274,7 +274,7 @@ def build_box(
     """Validated uncertain box: the adhesion range first, then the calibration's intervals, then
     ``uncertain`` (an explicit interval replaces a calibration's). Raises BoundsError naming the
     field: ``mu_range`` (or ``mu_range.K``), ``uncertain.NAME``, ``calibration...``."""
-    out = _mu_params(model, ps, mu_range)
+    out = _mu_params(model, mu_range)
     given: dict[str, UncertainParam] = {}
     for name, (lo, hi) in (calibration_intervals(calibration) if calibration else {}).items():
         p = _param(model, ps, name, lo, hi, "calibration", f"calibration.parameters.{name}")

@@ -206,8 +206,6 @@ def edge_point(
 class _Trace(Strategy):
     """A critical curve (k = 2) inside a box of α (and, for tips, of the speed)."""
 
-    boundary_tangent = False
-
     def __init__(self, bounds: Sequence[Bound]) -> None:
         self.bounds = tuple(bounds)
 

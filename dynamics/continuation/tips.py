@@ -323,7 +323,7 @@ def refine_tip(
         i = min(pick, key=lambda e: curve.value[e[0]] * (1 if e[1] == "min" else -1))[0]
     else:
         i = int(index)
-    kind = next((k for j, k in ext if j == i), "min" if i in (0,) else "max")
+    kind = dict(ext).get(i, "min")
     if curve.states is None or curve.scale is None:
         return _tip_failed(model, curve, i, "the curve carries no fold states")
     names = curve.param.split("+") if "+" in curve.param else curve.param
