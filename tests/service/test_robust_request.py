@@ -86,3 +86,28 @@ def test_robust_request_is_one_job_with_the_box(tmp_path, monkeypatch):
     assert rec["robust"]["box"]["M"]["lo"] == 40.0 and rec["robust"]["box"]["mu"]["hi"] == 0.8
     assert seen["audit_samples"] == 64 and seen["speeds"] == (5.0, 100.0)
     assert res["request"]["mu_range"] == [0.4, 0.8] and res["request"]["mu_cases"] is None
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["--mu-range", "0.8:0.4", "--uncertain", "M=40:65"], "mu_range"),
+        (["--mu-range", "0.4-0.8"], "mu_range"),
+        (["--mu-range", "0.4:0.8", "--uncertain", "Mx=40:65"], "uncertain.Mx"),
+        (["--mu-range", "0.4:0.8", "--uncertain", "M=65:40"], "uncertain.M"),
+        (["--mu-range", "0.4:0.8", "--uncertain", "k_t1=1e5:2e5"], "uncertain.k_t1"),
+        (["--mu-range", "0.4:0.8", "--mu", "0.8"], "mu"),
+        (["--calibration", "/nonexistent/fit.json"], "calibration"),
+        (["--calibration", "NOCI"], "calibration.parameters.M"),
+    ],
+)
+def test_cli_rejects_a_bad_box_before_any_work(argv, field, tmp_path, capsys):
+    from app.cli import main
+
+    noci = tmp_path / "fit.json"
+    noci.write_text('{"parameters": {"M": {"value": 50.0, "ci95_profile": null}}}')
+    argv = [str(noci) if a == "NOCI" else a for a in argv]
+    rc = main(["recommend", "--no-progress", *argv])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.startswith(f"shimmy: error: {field}: "), err
