@@ -44,6 +44,7 @@ __all__ = [
     "ClusterStatus",
     "cluster_status",
     "get_runner",
+    "describe",
     "run_chunk",
     "make_chunks",
     "merge",
@@ -267,6 +268,7 @@ class DaskRunner:
 
     def map(self, fn, items, progress=None, cancel=None):
         from distributed.client import FutureCancelledError
+        from distributed.comm.core import CommClosedError
 
         expect = identity(it.model for it in items if isinstance(it, Chunk))
         self.check_workers(expect)
@@ -276,10 +278,13 @@ class DaskRunner:
         while todo:
             try:
                 self._collect(fn, items, todo, expect, out, progress, cancel)
-            except FutureCancelledError as exc:
+            except (FutureCancelledError, CommClosedError) as exc:
+                # the scheduler went away: its futures are cancelled, or a gather in flight
+                # sees the connection close first (a race between the two)
                 done = f"{len(items) - len(todo)} of {len(items)} chunks done"
-                if exc.reason != "scheduler-connection-lost":
-                    raise ClusterError(f"Dask cancelled {exc.key} ({exc.reason}); {done}") from exc
+                reason = getattr(exc, "reason", "scheduler-connection-lost")
+                if reason != "scheduler-connection-lost":
+                    raise ClusterError(f"Dask cancelled {exc.key} ({reason}); {done}") from exc
                 lost += 1
                 if lost > self.restarts:
                     raise ClusterError(f"lost the Dask scheduler {lost} times; {done}") from exc
@@ -321,12 +326,16 @@ class DaskRunner:
     def _await_scheduler(self, done: str) -> None:
         """Wait until a scheduler with workers answers at this runner's address again."""
         from distributed import Client
+        from distributed.comm.core import CommClosedError
 
         deadline = time.monotonic() + self.restart_timeout
         while time.monotonic() < deadline:
             status = self.client.status
-            if status == "running" and self.client.nthreads():
-                return
+            try:
+                if status == "running" and self.client.nthreads():
+                    return
+            except (OSError, CommClosedError):  # the old scheduler's socket is still closing
+                pass
             if status in ("closing", "closed") and self._own:  # the client gave up: a new one
                 try:
                     self.client = Client(self.address, set_as_default=False, timeout=5)
@@ -381,6 +390,18 @@ def cluster_status(address: str, timeout: float = 5.0) -> ClusterStatus:
         return ClusterStatus("unreachable", 0, f"scheduler {address}: {exc}", address)
     finally:
         client.close()
+
+
+def describe(runner: ChunkRunner) -> dict:
+    """Where a runner computes, for results and logs: {name, address, workers, fallback}; fallback
+    is the reason a configured cluster was not used (:func:`get_runner` with fallback), or None."""
+    status = getattr(runner, "fallback", None)
+    return {
+        "name": {DaskRunner: "dask", ProcessPoolRunner: "process-pool"}.get(type(runner), "inline"),
+        "address": getattr(runner, "address", None),
+        "workers": int(getattr(runner, "workers", 0) or 0) or None,
+        "fallback": status.message if status is not None else None,
+    }
 
 
 def get_runner(

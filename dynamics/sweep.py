@@ -20,7 +20,7 @@ from .errors import ParameterError
 from .metrics import intervals_from_mask, protocol_coexistence
 from .model import Model
 from .params import ParamSet
-from .simulate import DT, case_grid, steady_state
+from .simulate import DT, case_grid, lane_quantum, steady_state
 from .units import KMH, edge_output
 
 __all__ = [
@@ -65,7 +65,8 @@ class SweepReport:
     [lo, hi] speed intervals (km/h) where excitations end on different attractors.
     max_swing_deg[axle]: largest amplitude of the axle's wheels over the sweep.
     output_amplitudes[name]: other recorded signals (vehicle-level), with their unit.
-    simulated_s[i][j]: simulated time of the case (s), longer where convergence was slow.
+    simulated_s[i][j]: simulated time of the case (s), longer where convergence was slow,
+    shorter where the case decayed onto straight running and stopped early.
     """
 
     model: str
@@ -102,9 +103,12 @@ def run_sweep(
     nthreads: int | None = None,
     chunk_cases: int | None = None,
     max_seconds: float = 0.0,
+    early_stop: bool = True,
 ) -> SweepReport:
     """Run the sweep protocol; see :class:`SweepReport` for the result. max_seconds: wall-time
-    cap per case and simulated stage (0: none); a case over it fails with its reason."""
+    cap per case and simulated stage (0: none); a case over it fails with its reason.
+    early_stop: a case that has decayed onto straight running stops there (see
+    :func:`dynamics.simulate.steady_state`; simulated_s then says where)."""
     t0 = time.perf_counter()
     speeds = [float(v) for v in speeds_kmh]
     excs = [float(a) for a in excitations_deg]
@@ -127,7 +131,8 @@ def run_sweep(
     grid = case_grid(model, [ps], [v * KMH for v in speeds], [math.radians(a) for a in excs])
     x0, p = grid.x0, grid.p
 
-    chunk = chunk_cases or max(16, int(math.ceil(n / 20)))
+    q = lane_quantum(nthreads)  # chunks of whole lane blocks per thread
+    chunk = chunk_cases or q * max(1, int(math.ceil(n / 20 / q)))
     parts = []
     for k in range(0, n, chunk):
         parts.append(
@@ -140,6 +145,7 @@ def run_sweep(
                 t_max=t_max,
                 nthreads=nthreads,
                 max_seconds=max_seconds,
+                early_stop=early_stop,
             )
         )
         if progress is not None:

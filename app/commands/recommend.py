@@ -96,7 +96,7 @@ def cmd_recommend(args: argparse.Namespace) -> int:
     from app.cli import _overrides, _Progress
 
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set))
+    ps = model.param_set(_overrides(args.set), preset=args.preset)
     bounds = parse_bounds_text(args.bounds)
     speeds = parse_speed_range(args.speeds)
     if is_robust(args):

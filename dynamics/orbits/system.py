@@ -84,11 +84,12 @@ class ShootingSystem:
         F here comes from the sensitivity map.
         """
         nx, W = self.nx, self.W
-        xT, M, dT, dD = self.sh.flow_jac(xi / W, T, p, self.m, self.D[:, :2])
-        for k in range(2, n_params, 2):  # the compiled segment carries two directions a pass
+        xT, M, dT, dD = self.sh.flow_jac(xi / W, T, p, self.m, self.D[:, :2], ndir=min(n_params, 2))
+        for k in range(2, n_params, 2):  # the compiled flow carries two directions a pass
             Dk = np.zeros((self.D.shape[0], 2))
             Dk[:, : min(2, n_params - k)] = self.D[:, k : k + 2]
-            dD = np.hstack([dD, self.sh.flow_jac(xi / W, T, p, self.m, Dk)[3]])
+            nd = min(2, n_params - k)
+            dD = np.hstack([dD, self.sh.flow_jac(xi / W, T, p, self.m, Dk, ndir=nd)[3]])
         J = np.zeros((nx + 1, nx + 1 + n_params))
         J[:nx, :nx] = (W[:, None] * M) / W[None, :] - np.eye(nx)
         J[:nx, nx] = W * dT

@@ -2,9 +2,10 @@
 
 Wraps ``optimizer.recommend(model, ps, mu_cases, bounds=None, speeds_kmh=(lo, hi), options=None,
 progress=None, seed=0) -> list[Recommendation]``. The result is ``{"recommendations":
-[Recommendation.to_dict(), ...]}``. With a robust box (``mu_range``, ``uncertain`` or
-``calibration``, :mod:`.robust_fields`) it wraps ``optimizer.robust_recommend.recommend_robust``
-instead: one recommendation, today's keys plus ``robust``.
+[Recommendation.to_dict(), ...]}``. With a robust box (``mu_range``, ``uncertain``,
+``calibration``, or a ``calibration_job_id`` without ``mu_cases``: :mod:`.robust_fields`) it
+wraps ``optimizer.robust_recommend.recommend_robust`` instead: one recommendation, today's keys
+plus ``robust``.
 """
 
 from __future__ import annotations
@@ -35,9 +36,10 @@ from ..schemas import (
     resolve,
     unit_extra,
 )
+from .calibrated import calibration_fields, from_calibration
 from .robust_fields import is_robust, robust_box, robust_fields
 
-__all__ = ["RecommendationRequest", "run", "check", "make_kind"]
+__all__ = ["RecommendationRequest", "run", "check", "prepare", "make_kind"]
 
 MAX_MU_CASES = 16
 MAX_SAMPLES = 512
@@ -240,6 +242,7 @@ def _fields(model) -> dict[str, Any]:
             ),
         ),
         **robust_fields(model),
+        **calibration_fields(),
     }
 
 
@@ -262,7 +265,9 @@ def _args(req: Any) -> tuple[Any, Any, dict]:
         options["priorities"] = tuple(options["priorities"])
     if req.mu_cases is None and not is_robust(req):
         raise ParameterError(
-            "mu_cases", "give adhesion cases, or a robust box (mu_range, uncertain, calibration)"
+            "mu_cases",
+            "give adhesion cases, or a robust box (mu_range, uncertain, calibration, "
+            "calibration_job_id)",
         )
     kw = {
         "mu_cases": None if req.mu_cases is None else list(req.mu_cases),
@@ -290,6 +295,8 @@ def _run_robust(req: Any, model, ps, kw: dict, cancel_check: CancelCheck) -> Any
     from dynamics.runners import InlineRunner, get_runner
 
     box = robust_box(req, model, ps)
+    if box is None:  # a calibration job never filled in (prepare does that at submission)
+        raise ParameterError("calibration_job_id", "its intervals are missing: resubmit")
     dask = os.environ.get("DASK_SCHEDULER_ADDRESS")
     runner = get_runner(None, fallback=True) if dask else InlineRunner()
     kw.pop("mu_cases")
@@ -319,6 +326,18 @@ def check(req: Any) -> None:
         build_space(model, ps, kw["bounds"], opts.weights, opts.min_caster_deg)
     except ParameterError as exc:
         raise ParameterError(f"bounds.{exc.field}", exc.reason) from None
+
+
+def prepare(request: dict, store: Any) -> dict:
+    """:func:`.calibrated.from_calibration`, then the box of a robust request again with the
+    calibration job's intervals in it (ParameterError naming the field)."""
+    out = from_calibration(request, store)
+    if out is not request:
+        req = _ADAPTER.validate_python(out)
+        if is_robust(req):
+            model, ps, _ = resolve(req)
+            robust_box(req, model, ps)
+    return out
 
 
 def result_model(item: Any) -> Any:
@@ -400,6 +419,7 @@ def make_kind(run=run, item_schema: Any = Recommendation) -> JobKind:
         ),
         cost=None,
         check=check,
+        prepare=prepare,
     )
 
 
