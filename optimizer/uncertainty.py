@@ -4,8 +4,9 @@ Each uncertain parameter α_j (SI) has an interval [lo_j, hi_j]; the box centre 
 point) and half-widths h give the scaled coordinates s_j = (α_j − c_j) / h_j, in which the box is
 [−1, 1]^n and its circumscribing sphere has radius √n (the distance a robust design needs).
 Sources: ``mu_range`` (one range for every wheel, or one per axle), ``uncertain`` ({edge name:
-(lo, hi)} in edge units) and a calibration result (issue 13's JSON:
-``parameters.NAME.ci95_profile``, else ``ci95``). Validation raises
+(lo, hi)} in edge units) and a calibration result (the JSON of ``shimmy calibrate --json``,
+read by :func:`optimizer.calibration.uncertainty_box`: ``parameters.NAME.ci95_profile``, ends
+it lacks from ``ci95``, a flat side from the fit's ``bounds``). Validation raises
 :class:`~optimizer.errors.BoundsError` naming the field.
 """
 
@@ -230,29 +231,34 @@ def _param(
     )
 
 
-def calibration_intervals(calibration: Mapping[str, Any]) -> dict[str, tuple[float, float]]:
-    """{name: (lo, hi)} from a calibration result (issue 13's JSON): each fitted parameter's
-    profile-likelihood 95 % interval ``ci95_profile``, else its Wald interval ``ci95``.
-    BoundsError naming the field when a parameter has neither (e.g. not identifiable)."""
+def calibration_intervals(
+    calibration: Mapping[str, Any], field: str = "calibration"
+) -> dict[str, tuple[float, float]]:
+    """{name: (lo, hi)} (edge units) from a calibration result, the JSON ``shimmy calibrate
+    --json`` writes (:meth:`optimizer.calibration.CalibrationResult.to_dict`), read by the
+    calibration's own :func:`optimizer.calibration.uncertainty_box`: per fitted parameter the
+    profile-likelihood 95 % interval ``ci95_profile``, an end it lacks from the Wald ``ci95``,
+    and an end that is not defined (a flat side) from the fit's ``bounds``. BoundsError naming
+    ``FIELD.parameters.NAME`` when a parameter has no end on a side."""
+    from .calibration import uncertainty_box
+
     params = calibration.get("parameters") if isinstance(calibration, Mapping) else None
     if not isinstance(params, Mapping) or not params:
-        raise BoundsError("calibration.parameters", "a calibration result with fitted parameters")
+        raise BoundsError(f"{field}.parameters", "a calibration result with fitted parameters")
     out = {}
     for name, entry in params.items():
-        field = f"calibration.parameters.{name}"
-        entry = entry if isinstance(entry, Mapping) else {}
-        for key in ("ci95_profile", "ci95"):
-            iv = entry.get(key)
-            if isinstance(iv, Sequence) and len(iv) == 2 and all(x is not None for x in iv):
-                try:
-                    out[name] = (float(iv[0]), float(iv[1]))
-                except (TypeError, ValueError):
-                    raise BoundsError(f"{field}.{key}", f"not two numbers: {iv!r}") from None
-                break
-        else:
+        where = f"{field}.parameters.{name}"
+        if not isinstance(entry, Mapping):
+            raise BoundsError(where, f"a fitted parameter object, got {entry!r}")
+        try:
+            ((lo, hi),) = uncertainty_box({"parameters": {name: entry}}).values()
+        except (TypeError, ValueError, IndexError, KeyError):
             raise BoundsError(
-                field, "no 95 % interval (ci95_profile or ci95), e.g. not identifiable"
-            )
+                where,
+                "no 95 % interval end (ci95_profile, ci95) nor fit bound on a side, "
+                "e.g. not identifiable",
+            ) from None
+        out[name] = (lo, hi)
     return out
 
 
@@ -270,23 +276,30 @@ def build_box(
     mu_range: Any = None,
     uncertain: Mapping[str, Sequence[float]] | None = None,
     calibration: Mapping[str, Any] | None = None,
+    intervals: Mapping[str, Sequence[float]] | None = None,
 ) -> UncertainBox:
-    """Validated uncertain box: the adhesion range first, then the calibration's intervals, then
-    ``uncertain`` (an explicit interval replaces a calibration's). Raises BoundsError naming the
-    field: ``mu_range`` (or ``mu_range.K``), ``uncertain.NAME``, ``calibration...``."""
+    """Validated uncertain box: the adhesion range first, then a calibration's intervals (a
+    calibration result, or ``intervals`` {edge name: (lo, hi)} already read from one, as the
+    service stores them in ``calibration_intervals``), then ``uncertain`` (an explicit interval
+    replaces a calibration's). Raises BoundsError naming the field: ``mu_range`` (or
+    ``mu_range.K``), ``uncertain.NAME``, ``calibration...``, ``calibration_intervals.NAME``."""
     out = _mu_params(model, mu_range)
     given: dict[str, UncertainParam] = {}
     for name, (lo, hi) in (calibration_intervals(calibration) if calibration else {}).items():
         p = _param(model, ps, name, lo, hi, "calibration", f"calibration.parameters.{name}")
         given[p.names[0]] = p
-    for name, pair in (uncertain or {}).items():
-        field = f"uncertain.{name}"
-        try:
-            lo, hi = (float(x) for x in pair)
-        except (TypeError, ValueError):
-            raise BoundsError(field, f"give [lo, hi], got {pair!r}") from None
-        p = _param(model, ps, name, lo, hi, "uncertain", field)
-        given[p.names[0]] = p
+    for items, source, prefix in (
+        (intervals, "calibration", "calibration_intervals"),
+        (uncertain, "uncertain", "uncertain"),
+    ):
+        for name, pair in (items or {}).items():
+            field = f"{prefix}.{name}"
+            try:
+                lo, hi = (float(x) for x in pair)
+            except (TypeError, ValueError):
+                raise BoundsError(field, f"give [lo, hi], got {pair!r}") from None
+            p = _param(model, ps, name, lo, hi, source, field)
+            given[p.names[0]] = p
     out += list(given.values())
     if not out:
         raise BoundsError("uncertain", "give mu_range, an uncertain parameter or a calibration")

@@ -7,7 +7,9 @@ Example::
 
 ``--mu-range LO:HI`` (every wheel) or ``LO:HI/LO:HI`` (one range per axle); ``--uncertain
 NAME=LO:HI`` in the parameter's edge unit (repeatable); ``--calibration FILE.json`` takes the
-95 % intervals of a calibration result (``parameters.NAME.ci95_profile``, else ``ci95``).
+95 % intervals of what ``shimmy calibrate --json`` wrote (``parameters.NAME.ci95_profile``, an
+end it lacks from ``ci95``, a flat side from the fit's ``bounds``: the calibration's own
+``uncertainty_box``).
 ``--json`` prints a list with one object: today's recommendation keys plus ``robust``.
 """
 
@@ -109,7 +111,7 @@ def add_robust_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--calibration",
         metavar="FILE.json",
-        help="take uncertain intervals from a calibration result (ci95_profile, else ci95)",
+        help="uncertain intervals from a `shimmy calibrate --json` file (95 %% intervals)",
     )
     p.add_argument(
         "--audit-samples",

@@ -3,9 +3,12 @@
 ``mu_range`` (adhesion range for every wheel, or one per axle), ``uncertain`` ({edge name:
 [lo, hi]} in edge units), ``calibration`` (a calibration result: its ``parameters.NAME``
 ``ci95_profile`` / ``ci95`` intervals) and ``audit_samples``. Any of the first three makes the
-request robust: one design for the whole box instead of one per ``mu_cases`` entry. The box is
-validated by :func:`optimizer.uncertainty.build_box` before the job is queued (422 naming the
-field: ``mu_range``, ``uncertain.NAME``, ``calibration.parameters.NAME``).
+request robust: one design for the whole box instead of one per ``mu_cases`` entry; so does a
+``calibration_job_id`` without ``mu_cases`` (:mod:`.calibrated`: the job's fitted values become
+the nominal parameters and its 95 % intervals, stored as ``calibration_intervals``, join the
+box). The box is validated by :func:`optimizer.uncertainty.build_box` before the job is queued
+(422 naming the field: ``mu_range``, ``uncertain.NAME``, ``calibration.parameters.NAME``,
+``calibration_intervals.NAME``).
 """
 
 from __future__ import annotations
@@ -95,13 +98,27 @@ def robust_fields(model) -> dict[str, Any]:
 
 
 def is_robust(req: Any) -> bool:
-    """True when the request asks for a robust recommendation."""
-    return any(getattr(req, f, None) is not None for f in ("mu_range", "uncertain", "calibration"))
+    """True when the request asks for a robust recommendation: a box field, or no ``mu_cases``
+    and a calibration job (whose intervals then make the box; with ``mu_cases`` a calibration
+    job only supplies the nominal values, as for any per-μ recommendation)."""
+    if any(getattr(req, f, None) is not None for f in ("mu_range", "uncertain", "calibration")):
+        return True
+    calibrated = getattr(req, "calibration_job_id", None) or getattr(
+        req, "calibration_intervals", None
+    )
+    return bool(calibrated) and getattr(req, "mu_cases", None) is None
 
 
-def robust_box(req: Any, model, ps) -> UncertainBox:
-    """The validated box of a robust request (ParameterError naming the field)."""
+def robust_box(req: Any, model, ps) -> UncertainBox | None:
+    """The validated box of a robust request (ParameterError naming the field); None while a
+    named calibration job has not yet supplied the only intervals (checked again once it has,
+    :func:`app.service.kinds.recommendation.prepare`)."""
     if req.mu_cases is not None:
         field = "mu_range" if req.mu_range is not None else "mu_cases"
         raise ParameterError(field, "give mu_cases (a design per case) or a robust box, not both")
-    return build_box(model, ps, req.mu_range, req.uncertain, req.calibration)
+    pending = req.calibration_job_id and req.calibration_intervals is None
+    if pending and all(x is None for x in (req.mu_range, req.uncertain, req.calibration)):
+        return None
+    return build_box(
+        model, ps, req.mu_range, req.uncertain, req.calibration, req.calibration_intervals
+    )
