@@ -49,7 +49,9 @@ def test_robust_inputs_are_checked_then_sent_as_the_box(page, server):
     page.locator("#errors:has-text('cancelled')").wait_for(timeout=120_000)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
-        state = httpx.get(f"{server.url}/v1/jobs/{job}", timeout=30).json()["state"]
+        state = httpx.get(f"{server.url}/v1/jobs/{job}", headers=wb.auth(), timeout=30).json()[
+            "state"
+        ]
         if state == "cancelled":
             break
         time.sleep(0.5)
