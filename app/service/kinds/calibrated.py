@@ -37,7 +37,8 @@ def calibration_fields() -> dict[str, Any]:
                 description=(
                     "A finished calibration job of this model: its fitted values become the "
                     "nominal parameters and its 95 % intervals the uncertainty "
-                    "(calibration_intervals). Example: null."
+                    "(calibration_intervals), which the robust design's box takes (with "
+                    "mu_range or uncertain, or without mu_cases). Example: null."
                 ),
                 examples=[None],
             ),
