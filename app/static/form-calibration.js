@@ -5,6 +5,7 @@
 import { $, API, TERMINAL, jobPath, state } from "./form-state.js";
 import { paramInputs, markChanged } from "./form-model.js";
 import { setInput } from "./form-request.js";
+import { apiFetch, openEvents } from "./form-auth.js";
 import { CONFIG, WHEEL_COLORS, baseLayout, draw, num, wheelLabel } from "./plot-base.js";
 
 const cal = { job: null, result: null, es: null };
@@ -27,7 +28,7 @@ async function submit(ev) {
     body.bounds = {};
     bounds.split(",").forEach((p) => { const [n, r] = p.split("="); if (r) body.bounds[n.trim()] = r.split(":").map(Number); });
   }
-  const r = await fetch(API.kinds.calibration, { method: "POST", headers: { "Content-Type": "application/json", Accept: "application/json" }, body: JSON.stringify(body) });
+  const r = await apiFetch(API.kinds.calibration, { method: "POST", headers: { "Content-Type": "application/json", Accept: "application/json" }, body: JSON.stringify(body) });
   const j = await r.json().catch(() => ({}));
   if (r.status !== 202) {
     el("cal-errors").textContent = "Not run: " + (Array.isArray(j.detail) ? j.detail.map(problem).join("; ") : j.detail || r.statusText);
@@ -42,26 +43,33 @@ function follow(id) {
   el("cal-run").disabled = true;
   status("Calibration queued as job " + id.slice(0, 8) + "…");
   if (cal.es) cal.es.close();
-  const es = new EventSource(jobPath("events", id));
+  // with the API key (an EventSource cannot send it): form-auth.js's reader
+  const es = openEvents(jobPath("events", id), {
+    onEvent(type, data) {
+      let d;
+      try { d = JSON.parse(data); } catch (err) { return; }
+      if (typeof d.progress === "number") {
+        el("cal-progress").value = Math.round(100 * d.progress);
+        status("Calibration running: " + Math.round(100 * d.progress) + " %");
+      }
+      if (type === "state" && TERMINAL.includes(d.state)) { es.close(); finish(id, d.state, d.message); }
+    },
+    onError(r) {
+      if (cal.es !== es) return;
+      cal.es = null;
+      el("cal-cancel").disabled = true;
+      el("cal-run").disabled = false;
+      status("Calibration job " + id.slice(0, 8) + ": lost its event stream" + (r ? " (HTTP " + r.status + ")" : "") + "; reload the page to follow it.");
+    },
+  });
   cal.es = es;
-  const onEvent = (e) => {
-    let d;
-    try { d = JSON.parse(e.data); } catch (err) { return; }
-    if (typeof d.progress === "number") {
-      el("cal-progress").value = Math.round(100 * d.progress);
-      status("Calibration running: " + Math.round(100 * d.progress) + " %");
-    }
-    if (e.type === "state" && TERMINAL.includes(d.state)) { es.close(); finish(id, d.state, d.message); }
-  };
-  es.addEventListener("progress", onEvent);
-  es.addEventListener("state", onEvent);
 }
 
 async function finish(id, st, message) {
   el("cal-cancel").disabled = true;
   el("cal-run").disabled = false;
   if (st !== "done") { status("Calibration " + st + (message ? ": " + message : "") + "."); return; }
-  const r = await fetch(jobPath("result", id), { headers: { Accept: "application/json" } });
+  const r = await apiFetch(jobPath("result", id), { headers: { Accept: "application/json" } });
   cal.result = (await r.json()).result;
   show(cal.result);
   status("Calibration done: " + cal.result.message);
@@ -113,7 +121,7 @@ function useValues() {
 }
 
 async function cancel() {
-  if (cal.job) await fetch(jobPath("cancel", cal.job), { method: "DELETE" });
+  if (cal.job) await apiFetch(jobPath("cancel", cal.job), { method: "DELETE" });
 }
 
 /** A calibration job named by ?job=ID: follow it, or show its result. */
