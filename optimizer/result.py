@@ -324,6 +324,8 @@ class Recommendation(_Dict):
     full-model check did not confirm the goals). message says why in words; warnings: what an
     engineer must know before using the design (e.g. it relies on kingpin friction);
     amplitude_resolution_deg: amplitudes below it are numerically zero (print them as 0).
+    robust: only in a robust recommendation (:func:`optimizer.robust_recommend.recommend_robust`):
+    the box, the distance to the critical manifold, its closest point and normal, and the audits.
     """
 
     model: str
@@ -355,3 +357,11 @@ class Recommendation(_Dict):
     wall_seconds: float
     warnings: list[str] = field(default_factory=list)
     amplitude_resolution_deg: float = 0.0
+    robust: dict[str, Any] | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready data; ``robust`` only for a robust recommendation."""
+        out = super().to_dict()
+        if out.get("robust") is None:
+            out.pop("robust", None)
+        return out

@@ -22,6 +22,8 @@ from dynamics import ParameterError, get_model
 from optimizer import parse_bounds_text, recommend
 from optimizer.options import OPERATING_RANGE_KMH, RecommendOptions
 
+from .robust import add_robust_arguments, is_robust, print_robust, run_robust
+
 __all__ = ["register", "cmd_recommend", "parse_mu_cases", "parse_speed_range"]
 
 
@@ -103,12 +105,18 @@ def cmd_recommend(args: argparse.Namespace) -> int:
         report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
     ps = model.param_set(_overrides(args.set), preset=args.preset)
-    cases = parse_mu_cases(args.mu) or [[ps.values[n] for n in model.adhesion_params]]
     bounds = parse_bounds_text(args.bounds)
     speeds = parse_speed_range(args.speeds)
-    bar = _Progress("recommend", None if args.progress is None else args.progress)
+    robust = is_robust(args)
+    cases = None if robust else parse_mu_cases(args.mu)
+    cases = cases or (None if robust else [[ps.values[n] for n in model.adhesion_params]])
+    bar = _Progress("robust" if robust else "recommend", args.progress)
     try:
-        res = recommend(model, ps, cases, bounds or None, speeds, _options(args), bar, args.seed)
+        if robust:
+            res = [run_robust(args, model, ps, bounds, speeds, _options(args), bar)]
+        else:
+            opts = _options(args)
+            res = recommend(model, ps, cases, bounds or None, speeds, opts, bar, args.seed)
     finally:
         bar.close()
     out = {"recommendations": [r.to_dict() for r in res]}  # the API's result body
@@ -117,7 +125,7 @@ def cmd_recommend(args: argparse.Namespace) -> int:
 
         request = {
             "model": model.name,
-            "preset": None,
+            "preset": args.preset,
             "parameters": _overrides(args.set),
             "mu_cases": cases,
             "speeds_kmh": {"lo": speeds[0], "hi": speeds[1]},
@@ -129,7 +137,7 @@ def cmd_recommend(args: argparse.Namespace) -> int:
         sys.stdout.write("\n")
     else:
         for r in res:
-            _print(r)
+            (print_robust if robust else _print)(r)
     return 0
 
 
@@ -226,4 +234,5 @@ def register(subparsers, add_common) -> None:
         metavar="FILE",
         help="write the design-review report to FILE.pdf or FILE.html",
     )
+    add_robust_arguments(p)
     p.set_defaults(func=cmd_recommend)
