@@ -98,6 +98,7 @@ def main() -> None:
     t0 = time.perf_counter()
     if len(sys.argv) > 2 and sys.argv[1] == "--from-json":  # brute force of a stored result
         d = json.loads(open(sys.argv[2]).read())
+        d = d["recommendations"] if isinstance(d, dict) and "recommendations" in d else d
         d = d[0] if isinstance(d, list) else d
     else:
         d = recommend_robust(model, ps, box, speeds_kmh=SPEEDS).to_dict()
