@@ -208,7 +208,8 @@ class Sensitivities(_Dict):
 @dataclass
 class EvaluationCounts(_Dict):
     """The work of one recommendation: simulated cases and designs, simulated time (s),
-    linearisations (Jacobian evaluations), evaluated samples and the wall time per stage (s)."""
+    linearisations (Jacobian evaluations), evaluated samples and the wall time per stage (s);
+    a robust recommendation adds its distance evaluations, closest-point seeks and NLP solves."""
 
     simulated_cases: int
     simulated_designs: int
@@ -216,6 +217,9 @@ class EvaluationCounts(_Dict):
     linearisations: int
     samples: int
     stage_seconds: dict[str, float]
+    distance_evaluations: int | None = None
+    seeks: int | None = None
+    nlp_solves: int | None = None
 
 
 @dataclass

@@ -33,8 +33,8 @@ from .audit import AUDIT_SAMPLES, AuditResult, run_audit
 from .linear import LinearDesign
 from .normal_vector import critical_system
 from .options import RecommendOptions, make_options
-from .recommend import _check_speeds, _report, recommend_case
-from .result import HopfMarginResult, Recommendation, SolverRun, clean
+from .recommend import _check_speeds, _margin_definition, _report, recommend_case
+from .result import EvaluationCounts, HopfMarginResult, Recommendation, SolverRun, clean
 from .robust import DistanceEval, RobustSearch
 from .search import CaseSearch
 from .space import build_space
@@ -290,7 +290,15 @@ def recommend_robust(
         before=rep_before,
         after=rep_after,
         hopf_margin=HopfMarginResult(
-            m.achieved, m.required, m.met, m.met, m.achieved, m.speeds_kmh, False
+            m.achieved,
+            m.required,
+            m.met,
+            m.met,
+            m.achieved,
+            m.speeds_kmh,
+            False,
+            nominal=rep_before.margin.achieved,
+            definition=_margin_definition(rep_after, (lo, hi), opts),
         ),
         margin_first=None,
         sensitivities=sens,
@@ -321,14 +329,18 @@ def recommend_robust(
             ),
         ],
         model_evaluations=audit.cases + nom_audit.cases + S.ev.cases,
-        evaluation_counts={
-            "simulated_cases": audit.cases + nom_audit.cases + S.ev.cases,
-            "distance_evaluations": len(R.evals),
-            "seeks": R.seeks,
-            "nlp_solves": R.nlp_solves,
-            "stage_seconds": stage,
-        },
-        options=opts.to_dict(),
+        evaluation_counts=EvaluationCounts(
+            simulated_cases=audit.cases + nom_audit.cases + S.ev.cases,
+            simulated_designs=S.ev.designs,
+            simulated_seconds=S.ev.simulated_s,
+            linearisations=S.lin.evaluations + lin_in.evaluations,
+            samples=audit.samples + nom_audit.samples,
+            stage_seconds=stage,
+            distance_evaluations=len(R.evals),
+            seeks=R.seeks,
+            nlp_solves=R.nlp_solves,
+        ),
+        options=opts,
         seed=int(seed),
         wall_seconds=time.perf_counter() - t0,
         robust=clean(robust),

@@ -36,8 +36,10 @@ from .schemas.common import X_UNIT
 __all__ = [
     "FIELD_DOCS",
     "FIELD_UNITS",
+    "FIELD_SCHEMAS",
     "document",
     "declare_units",
+    "publish",
     "field_docs",
     "field_units",
     "dataclasses_of",
@@ -48,6 +50,24 @@ __all__ = [
 FIELD_DOCS: dict[type, dict[str, str]] = {}
 #: Dataclass -> field name -> edge unit of its numbers ("km/h", "deg", "s", ...).
 FIELD_UNITS: dict[type, dict[str, str]] = {}
+#: Dataclass -> field name -> pydantic model published as that field's schema (a field the
+#: numerics keep as plain JSON, typed for the API: see :func:`publish`).
+FIELD_SCHEMAS: dict[type, dict[str, Any]] = {}
+
+
+def publish(cls: type, name: str, model: Any) -> None:
+    """Publish ``model`` (a pydantic model) as the schema of field ``name`` of dataclass
+    ``cls`` (nullable), in place of the plain object the dataclass declares."""
+    FIELD_SCHEMAS.setdefault(cls, {})[name] = model
+
+
+def _published(comps: dict, model: Any) -> dict:
+    """A $ref to ``model``'s schema, adding it and its definitions to ``comps``."""
+    js = model.model_json_schema(ref_template="#/components/schemas/{model}")
+    for k, v in js.pop("$defs", {}).items():
+        comps.setdefault(k, v)
+    comps.setdefault(model.__name__, js)
+    return {"$ref": f"#/components/schemas/{model.__name__}"}
 
 
 def document(cls: type, docs: Mapping[str, str | tuple[str, str]]) -> None:
@@ -113,11 +133,18 @@ def apply_field_docs(openapi: dict, types: list[Any]) -> None:
     for cls in dataclasses_of(types):
         docs, units = field_docs(cls), field_units(cls)
         cls_doc = (cls.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
-        for name, schema in comps.items():
+        for name, schema in list(comps.items()):
             if name != cls.__name__ and not name.endswith("__" + cls.__name__):
                 continue
             if cls_doc and not cls_doc.startswith(cls.__name__ + "("):
                 schema["description"] = cls_doc
+            for prop, model in FIELD_SCHEMAS.get(cls, {}).items():
+                if prop in schema.get("properties", {}):
+                    ref = _published(comps, model)
+                    ps = schema["properties"][prop]
+                    for key in ("anyOf", "type", "additionalProperties"):
+                        ps.pop(key, None)
+                    ps["anyOf"] = [ref, {"type": "null"}]
             for prop, ps in schema.get("properties", {}).items():
                 if prop in docs and not ps.get("description"):
                     ps["description"] = docs[prop]

@@ -32,7 +32,8 @@ from optimizer.result import (
     ThresholdSummary,
 )
 
-from ..field_docs import document
+from ..field_docs import document, publish
+from .robust_out import RobustResult
 
 __all__ = ["DESIGN_VALUES"]
 
@@ -129,8 +130,15 @@ document(
             "Amplitudes below this are numerically zero (print them as 0). Unit: {unit}. "
             "Example: 0.001.",
         ),
+        "robust": (
+            "Only in a robust recommendation (mu_range, uncertain or calibration in the "
+            "request): the uncertain box, the scaled distance to the critical manifold, its "
+            "closest point and normal, and brute-force audits of the design and of today's "
+            "per-μ design. Example: null."
+        ),
     },
 )
+publish(Recommendation, "robust", RobustResult)
 document(
     DesignReport,
     {
@@ -464,6 +472,12 @@ document(
             "s",
             "Stage -> wall time. Unit: {unit}. Example: {'linear': 5.0, 'sampling': 5.6}.",
         ),
+        "distance_evaluations": (
+            "Robust design only: distance evaluations of the search (count; null otherwise). "
+            "Example: 12."
+        ),
+        "seeks": "Robust design only: closest-point seeks (count; null otherwise). Example: 3.",
+        "nlp_solves": "Robust design only: IPOPT solves (count; null otherwise). Example: 9.",
     },
 )
 document(

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import Field
+from pydantic import Field, WithJsonSchema
 
 from dynamics import ParameterError
 from optimizer.uncertainty import MAX_UNCERTAIN, UncertainBox, build_box
@@ -27,6 +27,44 @@ MIN_AUDIT, MAX_AUDIT = 64, 8192
 
 _Num = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 _Pair = Annotated[list[_Num], Field(min_length=2, max_length=2)]
+
+
+#: What the ``calibration`` field reads of a calibration result (other keys are allowed and
+#: ignored); validated by :func:`optimizer.uncertainty.build_box` (422 naming the path).
+_CALIBRATION_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "description": "A calibration result (shimmy calibrate --json, or GET /v1/jobs/{id}/result"
+    "'s result of a calibration job); only its parameters are read.",
+    "properties": {
+        "parameters": {
+            "type": "object",
+            "description": "Fitted parameters by edge name.",
+            "additionalProperties": {
+                "type": "object",
+                "description": "One fitted parameter (edge unit of the parameter).",
+                "properties": {
+                    "ci95_profile": {
+                        "type": ["array", "null"],
+                        "items": {"type": ["number", "null"]},
+                        "description": "Profile-likelihood 95 % interval [lo, hi] (edge unit).",
+                    },
+                    "ci95": {
+                        "type": ["array", "null"],
+                        "items": {"type": ["number", "null"]},
+                        "description": "Wald 95 % interval [lo, hi] (edge unit), for a missing "
+                        "profile end.",
+                    },
+                    "bounds": {
+                        "type": "array",
+                        "items": {"type": "number"},
+                        "description": "The fit's bounds [lo, hi] (edge unit), for a flat side.",
+                    },
+                },
+            },
+        }
+    },
+    "required": ["parameters"],
+}
 
 
 def robust_fields(model) -> dict[str, Any]:
@@ -67,7 +105,7 @@ def robust_fields(model) -> dict[str, Any]:
             ),
         ),
         "calibration": (
-            dict[str, Any] | None,
+            Annotated[dict[str, Any], WithJsonSchema(_CALIBRATION_SCHEMA)] | None,
             Field(
                 default=None,
                 description=(
