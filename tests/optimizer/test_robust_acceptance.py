@@ -53,3 +53,14 @@ def test_nominal_per_mu_design_shows_shimmy_over_the_same_box(robust):
     assert n["samples"] == rb["audit"]["samples"]
     assert n["shimmy"] > 0 and n["worst_amplitude_deg"] > 1.0
     assert n["design"] != robust["recommended"]
+
+
+def test_the_robust_block_matches_the_schema_the_api_publishes(robust):
+    """Recommendation.robust is plain JSON in the numerics; the OpenAPI document types it as
+    app.service.kinds.robust_out.RobustResult: a real result must validate, strictly."""
+    from app.service.kinds.robust_out import RobustResult
+
+    RobustResult.model_validate(robust["robust"], strict=True)
+    counts = robust["evaluation_counts"]
+    assert counts["distance_evaluations"] >= 1 and counts["nlp_solves"] >= 1
+    assert robust["hopf_margin"]["definition"] and robust["hopf_margin"]["nominal"] is not None

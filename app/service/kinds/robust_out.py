@@ -125,9 +125,9 @@ class AuditOut(BaseModel):
     seed: int = _f("Sobol seed. Example: 0.")
     runner: str = _f("Chunk runner that ran the cases. Example: 'ProcessPoolRunner'.")
     wall_seconds: float = _f("Wall time. Unit: s. Example: 95.", "s")
-    flagged_scaled: list[list[float]] = _f(
+    flagged_scaled: list[list[float | bool]] = _f(
         "Up to 400 (MAX_FLAGGED) flagged points [s_1..s_n (box-scaled), speed_kmh, shimmy, "
-        "coexistence]. Example: []."
+        "coexistence] (the last two true/false). Example: [[0.98, -0.96, 29.7, true, true]]."
     )
 
 
