@@ -56,6 +56,7 @@ async function main(): Promise<void> {
       mu_cases: [0.8],
       speeds_kmh: { lo: 40, hi: 60 },
       seed: 0,
+      audit_samples: 2048, // the robust audit's default (present in the type, ignored per μ)
       // openapi-typescript (default defaultNonNullable) types fields that have a default as
       // present, so the goals are spelt out (the optimizer's defaults, n_samples lowered)
       options: {
