@@ -18,6 +18,7 @@ import numpy as np
 
 from . import continuation as cont
 from . import linear
+from .continuation.tips import refine_tip as newton_tip
 from .errors import ParameterError
 from .explain import explain_analysis
 from .fold_tips import TipRefiner, fold_curve_tips
@@ -226,12 +227,14 @@ def run_analysis(
     fold_params: Sequence[str] = (),
     progress: Callable[..., None] | None = None,
     n_probe: int = 12,
-    refine_tip: TipRefiner | None = None,
+    refine_tip: TipRefiner | None = newton_tip,
 ) -> AnalysisReport:
     """Stability report over [min(speeds_kmh), max(speeds_kmh)]; the speed list also sets the
     grid of the equilibrium curves. fold_params: parameters (edge names, or "mu") whose
     two-parameter fold curves (speed, parameter) to add, each with its turning points
-    (``refine_tip``: see :mod:`dynamics.fold_tips`; None: estimated from the computed curve).
+    (``refine_tip``: by default Newton on the fold-of-the-fold system,
+    :func:`dynamics.continuation.tips.refine_tip`; None: estimated from the computed curve; see
+    :mod:`dynamics.fold_tips`).
     progress(fraction, phase) is called with a phase text as the work proceeds."""
     t0 = time.perf_counter()
     speeds = np.asarray(sorted(float(v) for v in speeds_kmh))

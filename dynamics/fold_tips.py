@@ -4,10 +4,11 @@ several attractors coexist. There the curve has a fold of its own (a fold of the
 respect to the second parameter), so its lowest *computed* point is not the tip.
 
 :func:`fold_curve_tips` finds the interior turning points of a computed curve and hands each to
-a refiner with the signature ``refine_tip(model, ps, curve, index=k) -> TipPoint`` (Newton on
-the fold-of-the-fold system: :mod:`dynamics.continuation.tips`, written for issue 14, plugs in
-here). Without one, :func:`interpolated_tip` estimates the tip from the computed points (a
-parabola through the three points around the turn) and says so (``converged`` False).
+a refiner with the signature ``refine_tip(model, ps, curve, index=k) -> TipPoint``: Newton on
+the fold-of-the-fold system, :func:`dynamics.continuation.tips.refine_tip`, which
+:func:`dynamics.analysis.run_analysis` uses by default. Without one, or where Newton does not
+converge, :func:`interpolated_tip` estimates the tip from the computed points (a parabola
+through the three points around the turn) and says so (``converged`` False).
 Speeds are m/s, parameter values SI, as in :class:`~dynamics.continuation.FoldCurve`.
 """
 

@@ -46,3 +46,19 @@ def test_a_monotone_curve_has_no_tip_and_a_refiner_is_used_when_given():
     (tip,) = fold_curve_tips(m, m.param_set(), c, fails)
     assert not tip.converged and "singular Jacobian" in tip.message
     assert abs(tip.value - 0.740027) < 1e-9
+
+
+def test_the_stability_report_locates_the_caster_tip_where_auto07p_does():
+    """shimmy analyze --mu 0.8 --fold-curves caster_deg: the (speed, caster) fold curve's tip,
+    refined by Newton on the fold-of-the-fold system (the default), is AUTO-07p's turning
+    point 0.740027° at 29.22 km/h (issue 17; bench/vs_auto.py), not the lowest computed point."""
+    from dynamics.analysis import run_analysis
+
+    m = get_model()
+    rep = run_analysis(m, m.param_set(), [5.0, 100.0], mu=0.8, fold_params=["caster_deg"])
+    (fc,) = rep.fold_curves
+    (tip,) = [s for s in fc.special_points if s.kind == "tip"]
+    assert tip.refined and "Newton" in tip.message
+    assert abs(tip.value - 0.740027) < 2e-6  # AUTO's printed digits
+    assert abs(tip.speed_kmh - 29.22) < 0.01
+    assert tip.value < min(fc.value)  # below every computed point of the curve
