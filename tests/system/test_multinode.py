@@ -3,7 +3,7 @@ own on a private bridge (tests/support/netns.py), each node with its own cold ke
 
 The scheduler and workers start with the README's commands; ``shimmy map`` runs on the scheduler
 host against ``tcp://10.231.0.1:8786``. Checked: the map equals the local process pool's bit for
-bit; each cold node compiles the kernel once although two workers start on it; a node that
+bit, and so does the robust design's audit; each cold node compiles the kernel once although two workers start on it; a node that
 disappears mid-map (link down, processes killed) and a scheduler restarted mid-map cost time, not
 numbers; nothing the test made (namespace or process) outlives it. Skips, saying why, where namespaces cannot be created.
 """
@@ -122,6 +122,41 @@ def test_map_equals_local_pool_and_cold_nodes_compile_once(cluster, local_map, t
     for node in ("node1", "node2"):  # two cold workers per node, one compilation per node
         builds = (cluster.cache_dir(node) / "build.log").read_text().splitlines()
         assert len([b for b in builds if "dual_axle_9dof" in b]) == 1, builds
+
+
+AUDIT = """
+import json, sys
+from dynamics import get_model
+from dynamics.runners import get_runner
+from optimizer import build_box
+from optimizer.audit import run_audit
+m = get_model("dual_axle_9dof")
+ps = m.param_set()
+box = build_box(m, ps, mu_range=(0.4, 0.8), uncertain={"M": (40.0, 65.0)})
+arg = sys.argv[1]
+runner = get_runner(scheduler=arg) if arg.startswith("tcp://") else get_runner(arg)
+res = run_audit(m, ps, box, (5.0, 100.0), {}, n_samples=64, runner=runner)
+out = {k: v for k, v in res.to_dict().items() if k not in ("wall_seconds", "runner")}
+print(json.dumps({"runner": res.runner, "audit": out}))
+"""
+
+
+def _audit(argv: list[str], env=None) -> dict:
+    res = subprocess.run(argv, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return json.loads(res.stdout.splitlines()[-1])
+
+
+def test_robust_audit_on_the_cluster_equals_the_inline_audit(cluster):
+    # the robust design's audit (Sobol samples over the (mu, M) box x speed, and its corners)
+    # sends its chunks to the namespace cluster; the counts and flagged points are the inline ones
+    py = [sys.executable, "-c", AUDIT]
+    net = _audit(cluster.argv("sched", [*py, cluster.scheduler_address]), cluster.env("sched"))
+    here = _audit([*py, "inline"])
+    assert net["runner"] == "DaskRunner" and here["runner"] == "InlineRunner"
+    assert net["audit"] == here["audit"]
+    assert net["audit"]["cases"] == 2 * (64 + 4 * 20)  # 2 excitations, 4 corners x 20 speeds
+    assert net["audit"]["shimmy"] > 0  # the default design shimmies inside this box
 
 
 def test_scheduler_restart_mid_map_same_numbers(cluster, local_map, tmp_path):
