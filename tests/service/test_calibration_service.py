@@ -8,17 +8,15 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+from fastapi.testclient import TestClient
 
-pytest.importorskip("fastapi")
-from fastapi.testclient import TestClient  # noqa: E402
-
-from app.service import Settings, create_app  # noqa: E402
-from app.service.executors import ThreadExecutor  # noqa: E402
-from app.service.jobs import KindRegistry  # noqa: E402
-from app.service.kinds import calibration as cal_kind  # noqa: E402
-from app.service.kinds import recommendation as rec_kind  # noqa: E402
-from tests.service.test_service import wait_state  # noqa: E402
-from tests.support.jobs import FakeRecommendation, fake_recommend_job  # noqa: E402
+from app.service import Settings, create_app
+from app.service.executors import ThreadExecutor
+from app.service.jobs import KindRegistry
+from app.service.kinds import calibration as cal_kind
+from app.service.kinds import recommendation as rec_kind
+from tests.service.test_service import wait_state
+from tests.support.jobs import FakeRecommendation, fake_recommend_job
 
 ROOT = Path(__file__).resolve().parents[2]
 CSV = (ROOT / "examples/calibration/synthetic_M.csv").read_text()

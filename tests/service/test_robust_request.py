@@ -10,12 +10,10 @@ from types import SimpleNamespace
 
 import pytest
 
-pytest.importorskip("fastapi")
-
-from app.service.jobs import KindRegistry  # noqa: E402
-from app.service.kinds import recommendation as rec_kind  # noqa: E402
-from app.service.kinds import sweep as sweep_kind  # noqa: E402
-from tests.service.test_service import DUAL, client, wait_state  # noqa: E402
+from app.service.jobs import KindRegistry
+from app.service.kinds import recommendation as rec_kind
+from app.service.kinds import sweep as sweep_kind
+from tests.service.test_service import DUAL, client, wait_state
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = {"model": DUAL, "speeds_kmh": {"lo": 5, "hi": 100}}

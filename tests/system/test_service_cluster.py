@@ -10,6 +10,7 @@ import socket
 import time
 from pathlib import Path
 
+import distributed
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
@@ -18,8 +19,6 @@ from app.service.app import create_app
 from app.service.executors import ThreadExecutor
 from app.service.routes import health
 from app.service.settings import Settings
-
-distributed = pytest.importorskip("distributed")
 
 BODY = {
     "model": "dual_axle_9dof",

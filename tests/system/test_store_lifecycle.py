@@ -89,7 +89,6 @@ def backend(request, tmp_path):
     if request.param == "postgresql":
         if not PG:
             pytest.skip("DATABASE_URL_TEST not set (no PostgreSQL server)")
-        pytest.importorskip("psycopg")
     b = Backend(request.param, tmp_path)
     yield b
     b.close()
