@@ -4,6 +4,7 @@ Example::
 
     shimmy calibrate --data examples/calibration/synthetic_M.csv --fit M --json
     shimmy calibrate --data DATA.csv --fit M,c_l1 --bounds M=30:90 --mu 0.8 --plot fit.png
+    shimmy calibrate --data examples/calibration/paper_tables.csv --fit M --method two-stage
 
 Columns of the CSV: see :mod:`optimizer.calibration.data`. ``--bounds NAME=LO:HI`` in the
 parameter's edge unit (repeatable). ``--json`` prints one object (the result's ``to_dict()``);
@@ -59,15 +60,30 @@ def _print(d: dict) -> None:
         f"  multistart: {ms['starts']} starts, {ms['converged']} converged, "
         f"best share {ms['best_share']:.2f}"
     )
-    print("  row  quantity           speed   wheel     value     model   residual")
+    side = any("model_start" in r for r in d["residuals"])
+    print(
+        "  row  quantity           speed   wheel     value"
+        + ("     start" if side else "")
+        + "     model   residual"
+    )
     for r in d["residuals"]:
         where = r["speed_kmh"] if r["speed_kmh"] is not None else ""
         model = "—" if r["model"] is None else f"{r['model']:.4g}"
+        start = "" if not side else "—" if r["model_start"] is None else f"{r['model_start']:.4g}"
         who = r["wheel"] or r.get("axle") or ""
         print(
             f"  {r['row']:>3}  {r['quantity']:<16} {where!s:>7} {who:<8}"
-            f" {r['value']:>9.4g} {model:>9} {r['residual']:>9.3f}"
-            + (f"  ({r['reason']})" if r["reason"] else "")
+            f" {r['value']:>9.4g}" + (f" {start:>9}" if side else "") + f" {model:>9}"
+            f" {r['residual']:>9.3f}" + (f"  ({r['reason']})" if r["reason"] else "")
+        )
+    st = d.get("stages")
+    if st:
+        s1 = st["stage1"]
+        print(
+            f"  two-stage: stage 1 (folds, branch peaks) {len(s1['rows'])} rows, "
+            f"chi2 {s1['chi2']:.4g}, {s1['evaluations']} evaluations, {s1['seconds']:.0f} s; "
+            f"stage 2 (protocol, {st['stage2']['speed_step_kmh']:g} km/h, "
+            f"{st['stage2']['caster_step_deg']:g}°) {st['stage2']['seconds']:.0f} s"
         )
     if d["message"]:
         print(f"  {d['message']}")
@@ -92,7 +108,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     mu = _mu(args.mu)
     prepare(model, ps, fit, bounds, mu)  # rejected before any work
     settings = CalibrationSettings().with_(
-        n_starts=args.starts, seed=args.seed, profiles=False if args.no_profiles else None
+        n_starts=args.starts,
+        seed=args.seed,
+        profiles=False if args.no_profiles else None,
+        protocol_method=args.method.replace("-", "_") if args.method else None,
+        protocol_speed_step_kmh=args.protocol_speed_step,
+        protocol_caster_step_deg=args.protocol_caster_step,
     )
     bar = _Progress("calibrate", args.progress)
     try:
@@ -134,5 +155,23 @@ def register(subparsers, add_common) -> None:
     p.add_argument("--starts", type=int, help="multistart starts (default 20)")
     p.add_argument("--seed", type=int, help="Sobol scrambling seed (default 0)")
     p.add_argument("--no-profiles", action="store_true", help="skip the profile likelihoods")
+    p.add_argument(
+        "--method",
+        choices=("derivative-free", "two-stage"),
+        help="solver of protocol-level rows: derivative-free (default) or two-stage (outer "
+        "edges as folds and max swings as branch peaks by least squares, then the protocol)",
+    )
+    p.add_argument(
+        "--protocol-speed-step",
+        type=float,
+        metavar="KMH",
+        help="speed grid of the protocol rows (default 1 km/h; the paper's: 0.5)",
+    )
+    p.add_argument(
+        "--protocol-caster-step",
+        type=float,
+        metavar="DEG",
+        help="caster grid of the caster-edge rows (default 0.05°; the paper's tables: 0.02)",
+    )
     p.add_argument("--plot", help="write the two-panel figure to FILE.png or FILE.svg")
     p.set_defaults(func=cmd_calibrate)

@@ -13,6 +13,8 @@ Quantities (:data:`QUANTITIES`):
 * ``period_s`` / ``frequency_hz``: the shimmy period / frequency at ``speed_kmh`` (of the cycle
   the excitation reaches, 10° when ``excitation_deg`` is empty);
 * ``fold_kmh``: a speed where shimmy appears or disappears (a fold of cycles); ``value`` is it;
+  with ``edge`` lo / hi it is the lowest / highest fold of its condition (the outer edges of
+  the speed range with shimmy), else the model fold nearest to ``value``;
 * ``max_swing_deg``: the largest settled swing of ``axle`` over [speed_lo_kmh, speed_hi_kmh]
   under the 2° and 10° excitations;
 * ``protocol_edge_kmh``: an edge (``edge`` lo or hi) of a speed interval where the 2° and 10°
@@ -97,7 +99,7 @@ QUANTITIES: dict[str, QuantitySpec] = {
     "frequency_hz": QuantitySpec(
         "Hz", ("speed_kmh",), ("excitation_deg",), value_min_inclusive=False, label="frequency"
     ),
-    "fold_kmh": QuantitySpec("km/h", value_is_speed=True, label="fold speed"),
+    "fold_kmh": QuantitySpec("km/h", (), ("edge",), value_is_speed=True, label="fold speed"),
     "max_swing_deg": QuantitySpec(
         "deg", ("axle",), ("speed_lo_kmh", "speed_hi_kmh"), label="max swing"
     ),

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from dynamics.errors import ParameterError
 from dynamics.model import Model
 from dynamics.params import ParamSet
 
@@ -27,6 +28,7 @@ from .result import CalibrationResult, ParameterFit, clean
 from .settings import DEFAULT_SETTINGS, CalibrationSettings
 from .solver import Multistart, fit_derivative_free, fit_multistart
 from .space import FitSpace, build_fit_space
+from .staged import PROTOCOL_METHODS, TwoStage, fit_two_stage
 from .uncertainty import Z95, Profile, goodness_of_fit, profile, wald
 
 __all__ = ["calibrate", "prepare", "uncertainty_box"]
@@ -174,6 +176,46 @@ def _multistart_dict(space: FitSpace, ms: Multistart) -> dict[str, Any]:
     }
 
 
+def _stages(
+    problem: Problem, staged: TwoStage, theta: np.ndarray, settings: CalibrationSettings
+) -> dict[str, Any]:
+    """What the two-stage method did: stage-1 rows and χ², wall times, the protocol's
+    intervals and swings per condition at the fit (and at the start, with every row's model
+    value there under "start", which the caller moves into the residual rows)."""
+    st = staged.stage
+    ev1 = st.evaluate(theta)
+    dof1, p1, s1 = goodness_of_fit(ev1.chi2, st.n, problem.space.k)
+    out: dict[str, Any] = {
+        "method": "two_stage",
+        "stage1": {
+            "rows": _residual_rows(st, ev1),
+            "source_rows": [problem.data.rows[i].row for i in staged.plan.source],
+            "chi2": ev1.chi2,
+            "dof": dof1,
+            "p_value": p1,
+            "chi2_per_dof": s1,
+            "evaluations": st.n_evaluations,
+            "seconds": staged.seconds["stage1"],
+        },
+        "stage2": {
+            "protocol_only_rows": [problem.data.rows[i].row for i in staged.plan.protocol_only],
+            "speed_step_kmh": settings.protocol_speed_step_kmh,
+            "caster_step_deg": settings.protocol_caster_step_deg,
+            "seconds": staged.seconds["stage2"],
+        },
+        "polish": staged.polish,
+        "protocol": {"fitted": problem.protocol_summary(theta)},
+        "start": None,
+    }
+    if settings.evaluate_start:
+        t0 = time.perf_counter()
+        start = problem.space.theta_start
+        out["start"] = problem.evaluate(start).values
+        out["protocol"]["start"] = problem.protocol_summary(start)
+        out["start_seconds"] = time.perf_counter() - t0
+    return clean({k: v for k, v in out.items() if k != "start"}) | {"start": out["start"]}
+
+
 def calibrate(
     model: Model,
     ps: ParamSet,
@@ -195,31 +237,45 @@ def calibrate(
     calls on the same design (replicates) so that solutions at earlier θ warm-start the cases.
     """
     t0 = time.perf_counter()
+    if settings.protocol_method not in PROTOCOL_METHODS:
+        raise ParameterError(
+            "protocol_method",
+            f"unknown method {settings.protocol_method!r}: "
+            f"use one of {', '.join(PROTOCOL_METHODS)}",
+        )
     ps, space = prepare(model, ps, fit, bounds, mu)
     bar = _Progress(progress)
     problem = Problem(model, ps, data, space, settings, tick=bar.tick, warm_store=warm_store)
     n_prof = space.k if settings.profiles else 0
     ms_end = 0.9 if not n_prof else 0.55
     bar.phase(0.0, ms_end)
-    ms = (fit_derivative_free if problem.derivative_free else fit_multistart)(
-        problem, settings, bar.set
-    )
-    theta = ms.theta
+    # the problem the uncertainty is computed on: the stage-1 one of the two-stage method
+    unc, staged = problem, None
+    if problem.derivative_free and settings.protocol_method == "two_stage":
+        staged = fit_two_stage(problem, settings, bar.set)
+        ms, unc, theta = staged.multistart, staged.stage, staged.theta
+    else:
+        ms = (fit_derivative_free if problem.derivative_free else fit_multistart)(
+            problem, settings, bar.set
+        )
+        theta = ms.theta
     ev = problem.evaluate(theta)
-    J = problem.jacobian(theta)
+    J = unc.jacobian(theta)
     w = wald(J, settings)
     profiles: list[Profile] | None = None
     if n_prof:
         profiles = []
+        c_min = unc.evaluate(theta).chi2
         for k in range(space.k):
             lo = ms_end + (0.9 - ms_end) * k / space.k
             bar.phase(lo, lo + (0.9 - ms_end) / space.k)
-            profiles.append(profile(problem, k, theta, ev.chi2, float(w.se[k]), settings, bar.set))
+            profiles.append(profile(unc, k, theta, c_min, float(w.se[k]), settings, bar.set))
         ev = problem.evaluate(theta)
     bar.phase(0.9, 1.0)
     crv = model_curves(problem, theta, ev) if curves else []
     dof, p_value, s2 = goodness_of_fit(ev.chi2, problem.n, space.k)
     params = _parameters(space, theta, w.se, profiles)
+    residual_rows = _residual_rows(problem, ev)
     pen = [v for v in ev.values if v.penalized]
     status = "failed" if len(pen) == problem.n else "ok"
     msgs = []
@@ -230,11 +286,15 @@ def calibrate(
     for name, p in params.items():
         if not p.identifiable:
             msgs.append(f"{name}: {p.message}")
+    stages = _stages(problem, staged, theta, settings) if staged is not None else {}
+    start_values = stages.pop("start", None)
+    for d, v in zip(residual_rows, start_values or []):
+        d["model_start"], d["reason_start"] = v.model, v.reason
     bar.set(1.0)
     return CalibrationResult(
         parameters=params,
         correlation={"names": list(space.edge_names), "matrix": clean(w.corr)},
-        residuals=_residual_rows(problem, ev),
+        residuals=residual_rows,
         chi2=ev.chi2,
         dof=dof,
         p_value=p_value,
@@ -248,8 +308,9 @@ def calibrate(
         model=model.name,
         mu=[ps.values[n] for n in model.adhesion_params],
         parameters_used=ps.copy(**space.values(theta)).edge_dict(),
-        evaluations=problem.n_evaluations,
+        evaluations=problem.n_evaluations + (staged.stage.n_evaluations if staged else 0),
         source=data.source,
+        stages=stages,
     )
 
 

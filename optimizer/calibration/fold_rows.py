@@ -5,7 +5,8 @@ Per condition: the folds are found once by the branch search of the stability re
 parameters each known fold is tracked by Newton on the fold system at fixed parameters
 (:func:`dynamics.continuation.track.track_fold`, from the fold of the nearest earlier θ); the
 branch search runs again only when tracking fails or two folds merge. Each measured fold is
-matched to the nearest model fold; no fold → the penalty and the reason. Derivatives: exact,
+matched to the nearest model fold (a row with ``edge`` lo / hi: the lowest / highest one); no
+fold → the penalty and the reason. Derivatives: exact,
 dv_fold/dp = −(ψᵀ ∂F/∂p)/(ψᵀ ∂F/∂v) (:func:`~dynamics.continuation.track.fold_speed_sensitivity`).
 """
 
@@ -39,9 +40,10 @@ class _FoldCase:
     warm: WarmCache = field(default_factory=lambda: WarmCache(48))
 
 
-def find_folds(model, ps, v_lo: float, v_hi: float) -> list[TrackedFold]:
-    """Every refined fold of cycles in [v_lo, v_hi] (m/s) from the branch search."""
-    rep = stability_report(model, ps, v_lo, v_hi)
+def find_folds(model, ps, v_lo: float, v_hi: float, report=None) -> list[TrackedFold]:
+    """Every refined fold of cycles in [v_lo, v_hi] (m/s) from the branch search (``report``,
+    a :class:`dynamics.continuation.StabilityReport`, if already made)."""
+    rep = report if report is not None else stability_report(model, ps, v_lo, v_hi)
     out = []
     for br in rep.branches:
         for sp in br.folds:
@@ -53,9 +55,10 @@ def find_folds(model, ps, v_lo: float, v_hi: float) -> list[TrackedFold]:
 
 
 def folds_at(
-    model, ps, known: list[TrackedFold] | None, v_lo, v_hi, max_shift
+    model, ps, known: list[TrackedFold] | None, v_lo, v_hi, max_shift, search=None
 ) -> list[TrackedFold]:
-    """Folds for ps: the known ones tracked, or a new branch search when tracking fails."""
+    """Folds for ps: the known ones tracked, or a new branch search when tracking fails
+    (``search()``, if given, makes it and returns the report)."""
     if known:
         tracked = [
             track_fold(model, ps, f.x0, f.period_s, f.speed, f.scale, max_shift=max_shift)
@@ -65,14 +68,14 @@ def folds_at(
         merged = any(b - a < _MERGED for a, b in zip(speeds[:-1], speeds[1:]))
         if all(f.ok for f in tracked) and not merged:
             return sorted(tracked, key=lambda f: f.speed)
-    return find_folds(model, ps, v_lo, v_hi)
+    return find_folds(model, ps, v_lo, v_hi, search() if search is not None else None)
 
 
 class FoldRows:
     """Evaluator of fold_kmh rows (module docstring)."""
 
     def __init__(self, problem, positions: list[int]) -> None:
-        self.model = problem.model
+        self.model, self.problem = problem.model, problem
         self.positions = positions
         s = problem.settings
         by: dict[tuple, list[tuple[int, Row]]] = {}
@@ -100,7 +103,17 @@ class FoldRows:
         for case in self.cases:
             ps = ctx.ps_of(case.cond)
             _, known = case.warm.nearest(ctx.theta)
-            folds = folds_at(self.model, ps, known, case.v_lo, case.v_hi, shift)
+            folds = folds_at(
+                self.model,
+                ps,
+                known,
+                case.v_lo,
+                case.v_hi,
+                shift,
+                lambda c=case, p=ps: self.problem.branch_report(
+                    c.cond, p, c.v_lo, c.v_hi, ctx.theta
+                ),
+            )
             case.warm.add(ctx.theta, folds)
             out[id(case)] = folds
         self._last = (ctx.theta.copy(), out)
@@ -109,6 +122,8 @@ class FoldRows:
     def _match(self, folds: list[TrackedFold], row: Row) -> TrackedFold | None:
         if not folds:
             return None
+        if row.edge is not None:
+            return min(folds, key=lambda f: f.speed if row.edge == "lo" else -f.speed)
         return min(folds, key=lambda f: abs(f.speed / KMH - row.value))
 
     def evaluate(self, ctx: Context) -> list[RowValue]:

@@ -70,7 +70,7 @@ class ProtocolRows:
         self.positions = positions
         self.problem = problem
         self.rows = [problem.data.rows[p] for p in positions]
-        self._last: tuple[np.ndarray, dict] | None = None
+        self._solved: list[tuple[np.ndarray, dict]] = []
 
     def _key(self, row: Row) -> tuple:
         cond = self.problem.condition(row).key
@@ -79,8 +79,9 @@ class ProtocolRows:
         return ("speed", cond, row.speed_lo_kmh, row.speed_hi_kmh)
 
     def _solve(self, ctx: Context) -> dict:
-        if self._last is not None and np.array_equal(self._last[0], ctx.theta):
-            return self._last[1]
+        for th, sol in self._solved:
+            if np.array_equal(th, ctx.theta):
+                return sol
         s = ctx.settings
         out: dict = {}
         for row in self.rows:
@@ -111,7 +112,37 @@ class ProtocolRows:
                     {},
                     s.protocol_caster_step_deg,
                 )
-        self._last = (ctx.theta.copy(), out)
+        self._solved.append((ctx.theta.copy(), out))
+        if len(self._solved) > 4:
+            self._solved.pop(0)
+        return out
+
+    def summary(self, ctx: Context) -> list[dict]:
+        """Per condition at θ: its label, μ, caster (deg or None), kind ("speed": intervals in
+        km/h over the rows' range, with the max swing per axle; "caster": intervals in deg at
+        ``speed_kmh``) and the grid step."""
+        sol = self._solve(ctx)
+        out, seen = [], set()
+        for row in self.rows:
+            key = self._key(row)
+            if key in seen:
+                continue
+            seen.add(key)
+            intervals, swing, step = sol[key]
+            cond = self.problem.condition(row)
+            d = {
+                "condition": cond.label(self.model),
+                "mu": [cond.ps.values[n] for n in self.model.adhesion_params],
+                "caster_deg": row.caster_deg,
+                "kind": key[0],
+                "step": step,
+                "intervals": intervals,
+            }
+            if key[0] == "speed":
+                d.update(speed_range_kmh=[row.speed_lo_kmh, row.speed_hi_kmh], max_swing_deg=swing)
+            else:
+                d["speed_kmh"] = row.speed_kmh
+            out.append(d)
         return out
 
     def _value(self, row: Row, sol: tuple) -> RowValue:

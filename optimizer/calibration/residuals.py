@@ -4,8 +4,10 @@ r_i = (model_i − value_i) / σ_i (standardised); a row the candidate parameter
 gets the finite penalty ``settings.penalty`` and a reason, never NaN and never an exception.
 The rows are grouped by quantity family into evaluators (:mod:`.orbit_rows` for amplitude,
 period and frequency rows, :mod:`.fold_rows` for fold speeds, :mod:`.protocol_rows` for the
-protocol-level quantities); each computes its model values at θ and, on request, their exact
-derivatives dmodel/dθ (edge units per unit θ). Evaluations are cached by θ.
+protocol-level quantities; with ``smooth_swing`` the max-swing rows go to :mod:`.swing_rows`,
+the peak of the stable branch); each computes its model values at θ and, on request, their
+exact derivatives dmodel/dθ (edge units per unit θ). Evaluations are cached by θ, and so is the
+branch search of a condition at θ (shared by the fold and swing rows).
 """
 
 from __future__ import annotations
@@ -164,8 +166,11 @@ class Problem:
         settings: CalibrationSettings = DEFAULT_SETTINGS,
         tick: Callable[[], None] | None = None,
         warm_store: dict | None = None,
+        smooth_swing: bool = False,
     ) -> None:
         self.model, self.ps, self.data, self.space, self.settings = model, ps, data, space, settings
+        self.smooth_swing = smooth_swing
+        self._reports: list[tuple[tuple, Any]] = []
         self.tick = tick or (lambda: None)
         self.warm_store = {} if warm_store is None else warm_store
         if model.caster_param in space.names and any(r.caster_deg is not None for r in data.rows):
@@ -181,20 +186,45 @@ class Problem:
         from .fold_rows import FoldRows
         from .orbit_rows import ORBIT_QUANTITIES, OrbitRows
         from .protocol_rows import PROTOCOL_QUANTITIES, ProtocolRows
+        from .swing_rows import SwingRows
 
-        groups: dict[str, list[int]] = {"orbit": [], "fold": [], "protocol": []}
+        groups: dict[str, list[int]] = {"orbit": [], "fold": [], "swing": [], "protocol": []}
         for i, r in enumerate(self.data.rows):
             if r.quantity in ORBIT_QUANTITIES:
                 groups["orbit"].append(i)
+            elif r.quantity == "max_swing_deg" and self.smooth_swing:
+                groups["swing"].append(i)
             elif r.quantity in PROTOCOL_QUANTITIES:
                 groups["protocol"].append(i)
             else:
                 groups["fold"].append(i)
         out: list[Evaluator] = []
-        for kind, cls in (("orbit", OrbitRows), ("fold", FoldRows), ("protocol", ProtocolRows)):
+        kinds = (
+            ("orbit", OrbitRows),
+            ("fold", FoldRows),
+            ("swing", SwingRows),
+            ("protocol", ProtocolRows),
+        )
+        for kind, cls in kinds:
             if groups[kind]:
                 out.append(cls(self, groups[kind]))
         return out
+
+    def branch_report(self, cond: Condition, ps: ParamSet, v_lo: float, v_hi: float, theta):
+        """The branch search (:func:`dynamics.continuation.stability_report`) of a condition
+        at θ: the one already made at this θ for this condition (whatever its range), else a
+        new one over [v_lo, v_hi] (m/s). The last few are kept."""
+        from dynamics.continuation import stability_report
+
+        key = (cond.key, np.asarray(theta, dtype=float).tobytes())
+        for k, rep in self._reports:
+            if k == key:
+                return rep
+        rep = stability_report(self.model, ps, v_lo, v_hi)
+        self._reports.append((key, rep))
+        if len(self._reports) > 16:
+            self._reports.pop(0)
+        return rep
 
     def warm_cache(self, kind: str, key: tuple) -> WarmCache:
         """The warm-start cache of one case. Shared through ``warm_store`` between problems
@@ -216,7 +246,11 @@ class Problem:
         """True if some rows are piecewise constant (protocol rows): no Jacobian."""
         from .protocol_rows import PROTOCOL_QUANTITIES
 
-        return any(r.quantity in PROTOCOL_QUANTITIES for r in self.data.rows)
+        return any(
+            r.quantity in PROTOCOL_QUANTITIES
+            and not (self.smooth_swing and r.quantity == "max_swing_deg")
+            for r in self.data.rows
+        )
 
     @property
     def n(self) -> int:
@@ -255,6 +289,14 @@ class Problem:
         if len(self._cache) > 8:
             self._cache.pop(0)
         return ev
+
+    def protocol_summary(self, theta: Sequence[float]) -> list[dict[str, Any]]:
+        """The protocol's intervals and max swings per condition of the protocol rows at θ
+        (:meth:`.protocol_rows.ProtocolRows.summary`); [] without protocol rows."""
+        from .protocol_rows import ProtocolRows
+
+        ctx = self.context(theta)
+        return [s for e in self.evaluators if isinstance(e, ProtocolRows) for s in e.summary(ctx)]
 
     def residuals(self, theta: Sequence[float]) -> np.ndarray:
         return self.evaluate(theta).r

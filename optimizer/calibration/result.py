@@ -7,7 +7,9 @@ at_bound; plus flat_side: the side whose profile stays below the threshold, and 
 converged, best_share), ``status``, ``message``, ``wall_seconds``; then what the plots and the
 design need: ``chi2_per_dof`` (s², reported, not used to scale), ``covariance_scaling``,
 ``profiles``, ``curves``, ``model``, ``mu``, ``parameters_used`` (every parameter of the fitted
-model, edge names) and ``evaluations``.
+model, edge names) and ``evaluations``; with the two-stage method of protocol data
+(:mod:`.staged`) also ``stages`` (stage-1 rows and χ², wall times, the protocol's intervals and
+swings per condition at the fit and the start), and each residual row has ``model_start``.
 """
 
 from __future__ import annotations
@@ -81,6 +83,7 @@ class CalibrationResult:
     parameters_used: dict[str, float] = field(default_factory=dict)
     evaluations: int = 0
     source: str = ""
+    stages: dict[str, Any] = field(default_factory=dict)
 
     def fitted(self) -> dict[str, float]:
         """{edge name: fitted value (edge units)}."""
@@ -122,4 +125,6 @@ class CalibrationResult:
             "evaluations": self.evaluations,
             "source": self.source,
         }
+        if self.stages:
+            out["stages"] = self.stages
         return clean(out)

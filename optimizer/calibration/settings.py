@@ -73,6 +73,22 @@ class CalibrationSettings:
     #: Derivative-free path: Brent tolerance (θ) in one parameter; Nelder–Mead evaluations.
     dfo_xatol: float = 2e-3
     dfo_max_evaluations: int = 60
+    #: Solver of data with protocol rows: "derivative_free" (the path above on every row) or
+    #: "two_stage" (:mod:`.staged`: least squares on the smooth equivalents of the outer edges
+    #: and max swings, then every row evaluated by the protocol at that point).
+    protocol_method: str = "derivative_free"
+    #: Two-stage polish (:func:`.staged.polish_along_profile`): protocol evaluations of the
+    #: full χ² along the stage-1 profile of ``polish_parameter`` (None: the first fitted; 0
+    #: evaluations: no polish), of which ``polish_scan`` spread over its box.
+    polish_evaluations: int = 0
+    polish_parameter: str | None = None
+    polish_scan: int = 5
+    #: Two-stage: also evaluate every row at the start values (the side-by-side table).
+    evaluate_start: bool = True
+    #: Branch-peak rows (:mod:`.swing_rows`): speed step (km/h) of the three-point peak search
+    #: and the largest number of moves of its centre.
+    swing_step_kmh: float = 1.0
+    swing_max_moves: int = 8
     # ---- uncertainty
     #: Compute profile likelihoods.
     profiles: bool = True
