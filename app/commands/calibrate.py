@@ -23,6 +23,43 @@ from dynamics import ParameterError, get_model
 __all__ = ["register", "cmd_calibrate"]
 
 
+def _print_rows(rows: list[dict]) -> None:
+    """The residual rows: data value, model value, standardised residual, reason."""
+    print("  row  quantity           speed   wheel     value     model   residual")
+    for r in rows:
+        where = r["speed_kmh"] if r["speed_kmh"] is not None else ""
+        model = "—" if r["model"] is None else f"{r['model']:.4g}"
+        who = r["wheel"] or r.get("axle") or ""
+        print(
+            f"  {r['row']:>3}  {r['quantity']:<16} {where!s:>7} {who:<8}"
+            f" {r['value']:>9.4g} {model:>9} {r['residual']:>9.3f}"
+            + (f"  ({r['reason']})" if r["reason"] else "")
+        )
+
+
+def _print_side_by_side(rows: list[dict]) -> None:
+    """The residual rows with the start's model value beside the fit's (two-stage method):
+    the data value ("paper"), the model at the start values ("start"), at the fit, the unit."""
+    print(
+        f"  row  {'quantity':<17} {'mu':<16} {'where':<10} {'value':>9} {'start':>9}"
+        f" {'model':>9}  {'unit':<5} {'residual':>8}"
+    )
+    for r in rows:
+        mu = "/".join(f"{x:g}" for x in r["mu"]) if r.get("mu") else ""
+        where = " ".join(
+            str(x) for x in (r.get("axle") or r["wheel"], r.get("edge"), r["speed_kmh"]) if x
+        )
+
+        def f(x):
+            return "—" if x is None else f"{x:.4g}"
+
+        print(
+            f"  {r['row']:>3}  {r['quantity']:<17} {mu:<16} {where:<10} {r['value']:>9.4g}"
+            f" {f(r['model_start']):>9} {f(r['model']):>9}  {r['unit']:<5} {r['residual']:>8.2f}"
+            + (f"  ({r['reason']})" if r["reason"] else "")
+        )
+
+
 def _print(d: dict) -> None:
     print(f"model {d['model']}, mu {d['mu']}: {d['status']} ({d['wall_seconds']:.1f} s)")
     for name, p in d["parameters"].items():
@@ -60,22 +97,10 @@ def _print(d: dict) -> None:
         f"  multistart: {ms['starts']} starts, {ms['converged']} converged, "
         f"best share {ms['best_share']:.2f}"
     )
-    side = any("model_start" in r for r in d["residuals"])
-    print(
-        "  row  quantity           speed   wheel     value"
-        + ("     start" if side else "")
-        + "     model   residual"
-    )
-    for r in d["residuals"]:
-        where = r["speed_kmh"] if r["speed_kmh"] is not None else ""
-        model = "—" if r["model"] is None else f"{r['model']:.4g}"
-        start = "" if not side else "—" if r["model_start"] is None else f"{r['model_start']:.4g}"
-        who = r["wheel"] or r.get("axle") or ""
-        print(
-            f"  {r['row']:>3}  {r['quantity']:<16} {where!s:>7} {who:<8}"
-            f" {r['value']:>9.4g}" + (f" {start:>9}" if side else "") + f" {model:>9}"
-            f" {r['residual']:>9.3f}" + (f"  ({r['reason']})" if r["reason"] else "")
-        )
+    if any("model_start" in r for r in d["residuals"]):
+        _print_side_by_side(d["residuals"])
+    else:
+        _print_rows(d["residuals"])
     st = d.get("stages")
     if st:
         s1 = st["stage1"]

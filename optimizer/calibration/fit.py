@@ -202,6 +202,7 @@ def _stages(
             "speed_step_kmh": settings.protocol_speed_step_kmh,
             "caster_step_deg": settings.protocol_caster_step_deg,
             "seconds": staged.seconds["stage2"],
+            "polish_seconds": staged.seconds.get("polish"),
         },
         "polish": staged.polish,
         "protocol": {"fitted": problem.protocol_summary(theta)},
