@@ -12,7 +12,8 @@ law sees, so M, μs and μk together have one flat direction: fit at most two of
 
 Prints the side-by-side table (paper, default, fitted, unit, within the paper's resolution);
 ``--plot FILE.png`` draws the figure (:func:`draw`). Last line: JSON.
-Run: ``python bench/paper_fit.py [--fit M,c_l1,c_l2] [--starts 4] [--plot docs/paper_fit.png]``.
+Run: ``python bench/paper_fit.py [--fit M] [--polish 12] [--plot docs/paper_fit.png]``
+(the defaults are the run behind the ``paper_fit`` preset).
 """
 
 from __future__ import annotations
@@ -217,15 +218,15 @@ def draw(table: list[dict], protocol: dict, path: str, title: str) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--fit", default="M,c_l1,c_l2", help="parameters to fit (comma-separated)")
-    ap.add_argument("--starts", type=int, default=4)
+    ap.add_argument("--fit", default="M", help="parameters to fit (comma-separated)")
+    ap.add_argument("--starts", type=int, default=3)
     ap.add_argument("--speed-step", type=float, default=0.5, help="stage-2 speed grid, km/h")
     ap.add_argument("--caster-step", type=float, default=0.02, help="stage-2 caster grid, deg")
     ap.add_argument("--no-profiles", action="store_true")
     ap.add_argument(
         "--polish",
         type=int,
-        default=0,
+        default=12,
         help="protocol evaluations of the full chi2 along M's stage-1 profile (0: none)",
     )
     ap.add_argument("--polish-scan", type=int, default=6, help="of which spread over M's box")
