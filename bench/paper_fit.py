@@ -81,14 +81,15 @@ def side_by_side(residuals: list[dict]) -> list[dict]:
 
 
 def _f(x: float | None) -> str:
-    return "—" if x is None else f"{x:.4g}"
+    """A table cell: 4 significant digits, 0 below 0.001 (a decayed swing)."""
+    return "—" if x is None else "0" if abs(x) < 1e-3 else f"{x:.4g}"
 
 
 def markdown(table: list[dict]) -> str:
     """The side-by-side table as Markdown (the README's)."""
     lines = [
         "| row | quantity | μ (wheels 1–4) | axle | edge | paper | default | fitted | unit | "
-        "fitted within resolution |",
+        "within resolution: default / fitted |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for t in table:
@@ -96,7 +97,7 @@ def markdown(table: list[dict]) -> str:
         lines.append(
             f"| {t['row']} | {t['quantity']} | {mu} | {t['axle'] or ''} | {t['edge'] or ''} | "
             f"{_f(t['paper'])} | {_f(t['default'])} | {_f(t['fitted'])} | {t['unit']} | "
-            f"{'yes' if t['fitted_within'] else 'no'} |"
+            f"{'yes' if t['default_within'] else 'no'} / {'yes' if t['fitted_within'] else 'no'} |"
         )
     return "\n".join(lines)
 
