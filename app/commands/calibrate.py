@@ -51,7 +51,7 @@ def _print_side_by_side(rows: list[dict]) -> None:
         )
 
         def f(x):
-            return "—" if x is None else f"{x:.4g}"
+            return "—" if x is None else "0" if abs(x) < 1e-3 else f"{x:.4g}"
 
         print(
             f"  {r['row']:>3}  {r['quantity']:<17} {mu:<16} {where:<10} {r['value']:>9.4g}"
@@ -110,6 +110,12 @@ def _print(d: dict) -> None:
             f"stage 2 (protocol, {st['stage2']['speed_step_kmh']:g} km/h, "
             f"{st['stage2']['caster_step_deg']:g}°) {st['stage2']['seconds']:.0f} s"
         )
+        pol = st.get("polish")
+        if pol:
+            print(
+                f"  polish ({pol['message']}): full chi2 {pol['chi2_before']:.5g} -> "
+                f"{pol['chi2_after']:.5g}, {pol['evaluations']} evaluations"
+            )
     if d["message"]:
         print(f"  {d['message']}")
 
@@ -139,6 +145,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         protocol_method=args.method.replace("-", "_") if args.method else None,
         protocol_speed_step_kmh=args.protocol_speed_step,
         protocol_caster_step_deg=args.protocol_caster_step,
+        polish_evaluations=args.polish,
     )
     bar = _Progress("calibrate", args.progress)
     try:
@@ -197,6 +204,13 @@ def register(subparsers, add_common) -> None:
         type=float,
         metavar="DEG",
         help="caster grid of the caster-edge rows (default 0.05°; the paper's tables: 0.02)",
+    )
+    p.add_argument(
+        "--polish",
+        type=int,
+        metavar="N",
+        help="two-stage: N protocol evaluations of the full chi2 along the first fitted "
+        "parameter's stage-1 profile (default 0: none)",
     )
     p.add_argument("--plot", help="write the two-panel figure to FILE.png or FILE.svg")
     p.set_defaults(func=cmd_calibrate)
