@@ -82,7 +82,7 @@ class CalibrationSettings:
     #: evaluations: no polish), of which ``polish_scan`` spread over its box.
     polish_evaluations: int = 0
     polish_parameter: str | None = None
-    polish_scan: int = 5
+    polish_scan: int = 6
     #: Two-stage: also evaluate every row at the start values (the side-by-side table).
     evaluate_start: bool = True
     #: Branch-peak rows (:mod:`.swing_rows`): speed step (km/h) of the three-point peak search
