@@ -287,6 +287,13 @@ def calibrate(
     for name, p in params.items():
         if not p.identifiable:
             msgs.append(f"{name}: {p.message}")
+    if staged is not None:
+        moved = not np.array_equal(theta, staged.stage_theta)
+        msgs.append(
+            "intervals are stage 1's (the smooth rows), "
+            + ("at the polished point, not its optimum; " if moved else "")
+            + "the protocol rows are piecewise constant: see stages.polish.path for the full χ²"
+        )
     stages = _stages(problem, staged, theta, settings) if staged is not None else {}
     start_values = stages.pop("start", None)
     for d, v in zip(residual_rows, start_values or []):

@@ -124,6 +124,8 @@ class TwoStage:
     theta: np.ndarray
     seconds: dict[str, float] = field(default_factory=dict)
     polish: dict | None = None
+    #: The stage-1 optimum (θ before the polish).
+    stage_theta: np.ndarray | None = None
 
 
 def polish_along_profile(
@@ -229,6 +231,7 @@ def fit_two_stage(
     ms = fit_multistart(stage, settings, (lambda f: progress(0.7 * f)) if progress else None)
     t1 = time.perf_counter()
     theta = ms.theta.copy()
+    theta1 = theta.copy()
     chi2 = problem.evaluate(theta).chi2
     t2 = time.perf_counter()
     seconds = {"stage1": t1 - t0, "stage2": t2 - t1}
@@ -243,4 +246,4 @@ def fit_two_stage(
         seconds["polish"] = time.perf_counter() - t2
     if progress is not None:
         progress(1.0)
-    return TwoStage(ms, stage, plan, theta, seconds, polish)
+    return TwoStage(ms, stage, plan, theta, seconds, polish, theta1)

@@ -40,6 +40,7 @@ def test_two_stage_recovers_M_from_protocol_rows():
         model, model.param_set(), parse_rows(rows, model), ["M"], {"M": (30.0, 100.0)}, settings=s
     ).to_dict()
     assert res["status"] == "ok"
+    assert "intervals are stage 1's" in res["message"]
     # stage 1 fitted the smooth equivalents: the folds lie within a grid step of the edges
     st = res["stages"]
     assert st["method"] == "two_stage" and len(st["stage1"]["rows"]) == 4
