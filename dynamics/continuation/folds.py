@@ -177,7 +177,8 @@ def continue_fold(
         return _failed(label, model, "start point: tangent failed")
     if t0[iq] < 0:
         t0 = -t0
-    bounds = (Bound(iv, v_min, v_max, "speed"), Bound(iq, lo, hi, "parameter"))
+    qname = "μ" if param in ("mu", "adhesion") else "+".join(model.params[i].edge_name for i in idx)
+    bounds = (Bound(iv, v_min, v_max, "speed"), Bound(iq, lo, hi, qname))
 
     def strategy_for(forward: bool) -> _FoldRun:
         closure = CurveClosure(z, iv, iq, q0, qs, s) if forward else None

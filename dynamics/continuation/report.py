@@ -59,6 +59,18 @@ def _on_branches(
     return False
 
 
+def _slow_transient(
+    model: Model, x: np.ndarray, p: np.ndarray, nw: int, s: ContinuationSettings
+) -> bool:
+    """Whether the run from state x (nx,) at parameters p decays over s.probe_recheck_s more
+    seconds: its last amplitude window below probe_decaying_ratio times its first."""
+    res = simulate(model, x[None, :], p[None, :], s.probe_recheck_s, window=s.probe_window_s)
+    if not res.ok[0]:
+        return False
+    amp = np.maximum(np.abs(res.window_max[0]), np.abs(res.window_min[0]))[:, :nw].max(axis=1)
+    return bool(amp[-1] < s.probe_decaying_ratio * amp[0])
+
+
 def find_branches(
     model: Model,
     ps: ParamSet,
@@ -116,6 +128,13 @@ def find_branches(
             continue
         orb = shoot(model, ps, v, seed.x0, seed.period_s, max_iter=s.probe_shoot_max_iter)
         if not orb.converged:
+            if _slow_transient(model, res.xf[i], P[i], nw, s):
+                notes.append(
+                    f"probe at {v / KMH:.1f} km/h: slow transient, no cycle (shooting failed, "
+                    f"and the run decays over a further {s.probe_recheck_s:g} s: the ghost of "
+                    "a nearby fold of cycles)"
+                )
+                continue
             notes.append(f"probe at {v / KMH:.1f} km/h: shooting failed ({orb.message})")
             lost += 1
             continue

@@ -180,6 +180,10 @@ class ContinuationSettings:
     probe_decaying_ratio: float = 0.5
     #: Recorded time after a probe for the Poincaré seed (s).
     probe_record_s: float = 5.0
+    #: A probe whose cycle shooting cannot converge runs on this much longer (s): if it then
+    #: decays (last window below probe_decaying_ratio of its first), it was a slow transient
+    #: (the ghost of a nearby fold of cycles), not a lost cycle.
+    probe_recheck_s: float = 60.0
     #: Newton iteration cap of the shooting from a probe seed.
     probe_shoot_max_iter: int = 15
     #: A probe lies on a known branch if its amplitudes are within this fraction.

@@ -22,7 +22,7 @@ from dynamics.continuation import (
 )
 from dynamics.orbits import find_orbit, shoot
 from dynamics.simulate import steady_state
-from tests.support.toy_models import planar_model
+from tests.support.toy_models import fold_tip_model, planar_model
 
 DEG = math.pi / 180.0
 
@@ -249,8 +249,9 @@ def test_fold_curve_in_speed_and_adhesion(model, report08):
     upper = max((s for s in report08.special if s.kind == "LPC"), key=lambda s: s.speed)
     curve = continue_fold(model, ps, upper, "mu", 1 * KMH, 120 * KMH, q_min=0.45, q_max=0.85)
     assert curve.status == BRANCH_COMPLETE, curve.message
-    assert "mu boundary" in curve.message
+    assert curve.message.count("reached μ boundary") == 2, curve.message
     mu, v = curve.value, curve.speed_kmh
+    assert mu[0] == pytest.approx(0.85) and mu[-1] == pytest.approx(0.85)  # both ends at q_max
     assert 0.45 < mu.min() < 0.6
 
     def crossings(level):
@@ -262,3 +263,22 @@ def test_fold_curve_in_speed_and_adhesion(model, report08):
     rep06 = stability_report(model, model.with_adhesion(ps, 0.6), 1 * KMH, 120 * KMH)
     assert len(rep06.folds_kmh) == 2
     assert crossings(0.6) == pytest.approx(rep06.folds_kmh, abs=0.05)
+
+
+def test_a_probe_in_the_ghost_of_a_fold_is_a_slow_transient_not_a_lost_cycle():
+    """ṙ = r(λ + 2r² − r⁴) with λ = p0 − 1 − (v − 2)² (fold_tip_model, p0 = 0.5): cycles
+    r² = 1 ± sqrt(1 + λ) exist for |v − 2| < sqrt(0.5) and fold at r = 1. Just past the fold
+    (v = 2.72, λ + 1 = −0.0184) a run from r = 1 lingers for about π/(2·sqrt(0.0184)) ≈ 12 s
+    and then decays: a transient, not a cycle. Inside (v = 2.5) the stable cycle r² = 1.5
+    stays: not a transient."""
+    from dynamics.continuation.report import _slow_transient
+
+    m = fold_tip_model()
+    ps = m.param_set({"p0": 0.5})
+    s = DEFAULT
+    x1 = np.array([1.0, 0.0])
+    assert _slow_transient(m, x1, m.pvec(ps, 2.72), 1, s)
+    x_cycle = np.array([np.sqrt(1.5), 0.0])
+    assert not _slow_transient(m, x_cycle, m.pvec(ps, 2.5), 1, s)
+    # over a recheck shorter than the passage the ghost still looks like a cycle
+    assert not _slow_transient(m, x1, m.pvec(ps, 2.72), 1, s.with_(probe_recheck_s=6.0))

@@ -25,7 +25,9 @@ BODY = {
     "model": "dual_axle_9dof",
     "mu": 0.6,
     "speeds_kmh": {"lo": 1.0, "hi": 120.0, "step": 1.0},
-    "fold_params": ["caster_deg"],
+    # two fold curves: a job of several seconds even on a quiet machine (the gap check below
+    # means something only when the job runs for longer than the gap bound)
+    "fold_params": ["caster_deg", "k_t1"],
 }
 
 
@@ -60,13 +62,16 @@ def coloured(img: np.ndarray) -> float:
 
 
 def frame_width(img: np.ndarray) -> float:
-    """Longest horizontal run of dark pixels, as a fraction of the page width: a plot's axes
-    frame spans most of the page, text and tables do not."""
+    """Widest row of axes frames, as a fraction of the page width: per pixel row the summed
+    length of its dark runs longer than a fifth of the page (the frames of panels side by
+    side add up); a plot's frames span most of the page, text and tables have no such runs."""
     best = 0
+    long_run = img.shape[1] // 5
     for row in img.min(axis=2) < 0.75:
         edges = np.flatnonzero(np.diff(np.concatenate(([0], row.astype(np.int8), [0]))))
         if edges.size:
-            best = max(best, int(np.max(edges[1::2] - edges[::2])))
+            runs = edges[1::2] - edges[::2]
+            best = max(best, int(runs[runs > long_run].sum()))
     return best / img.shape[1]
 
 
@@ -87,8 +92,8 @@ def check_pdf(pdf: Path, tmp: Path, figures: int, colour: bool = True) -> int:
     assert len(set(on)) == figures and 1 not in on  # one page each, after the text
     for page in on:  # what pdftoppm draws there is a plot: axes frames (and coloured lines)
         assert frame_width(pages[page - 1]) > 0.5, (page, frame_width(pages[page - 1]))
-        if colour:
-            assert coloured(pages[page - 1]) > 0.002, (page, coloured(pages[page - 1]))
+        if colour:  # thin red fold curves in two panels cover about 0.2 % of the page
+            assert coloured(pages[page - 1]) > 0.001, (page, coloured(pages[page - 1]))
     text = [k for k in range(1, n + 1) if k not in on]
     assert all(frame_width(pages[k - 1]) < 0.3 for k in text)  # the check tells them apart
     return n

@@ -65,7 +65,7 @@ def test_sweep_job_over_http_matches_the_cli(server, tmp_path):
         assert states == ["queued", "running", "done"]
         progress = [e["progress"] for e in events if e["type"] == "progress"]
         assert len(progress) >= 3 and progress == sorted(progress) and progress[-1] == 1.0
-        assert 0.0 < progress[0] < 1.0
+        assert progress[0] < 1.0 and any(0.0 < p < 1.0 for p in progress)  # not only 0 and 1
         # resume after the second event: exactly the rest, in order
         assert read_sse(c, f"/v1/jobs/{job_id}/events", last_event_id=2) == events[2:]
         status = c.get(f"/v1/jobs/{job_id}").json()

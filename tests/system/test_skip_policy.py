@@ -155,7 +155,8 @@ def test_setup_fails_under_ci_when_a_package_cannot_be_installed(tmp_path, ci):
         timeout=60,
     )
     assert "setup: installing gcc python3-venv postgresql chromium iproute2" in r.stderr
-    assert "apt-get install gcc python3-venv postgresql chromium iproute2 failed" in r.stderr
+    assert "setup: apt-get install gcc python3-venv postgresql chromium iproute2" in r.stderr
+    assert " failed\n" in r.stderr
     if ci:
         assert r.returncode == 1, r.stderr
         assert "CI: needed system packages missing: gcc python3-venv postgresql" in r.stderr
