@@ -270,7 +270,8 @@ class DaskRunner:
         from distributed.client import FutureCancelledError
         from distributed.comm.core import CommClosedError
 
-        expect = identity(it.model for it in items if isinstance(it, Chunk))
+        # every item that names a model (chunks, calibration starts) is checked on the workers
+        expect = identity(m for it in items if isinstance(m := getattr(it, "model", None), str))
         self.check_workers(expect)
         out: list = [None] * len(items)
         todo = set(range(len(items)))

@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
 from dynamics import ParameterError, get_model
+from dynamics.runners import get_runner
 
 __all__ = ["register", "cmd_calibrate"]
 
@@ -120,6 +122,10 @@ def _print(d: dict) -> None:
         print(f"  {d['message']}")
 
 
+def _env_scheduler() -> str | None:
+    return os.environ.get("DASK_SCHEDULER_ADDRESS")
+
+
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from app.cli import _mu, _overrides, _Progress
     from optimizer import parse_bounds_text
@@ -147,6 +153,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         protocol_caster_step_deg=args.protocol_caster_step,
         polish_evaluations=args.polish,
     )
+    # a Dask scheduler (--scheduler or DASK_SCHEDULER_ADDRESS) runs the starts as its tasks
+    runner = get_runner("inline", args.scheduler) if args.scheduler or _env_scheduler() else None
     bar = _Progress("calibrate", args.progress)
     try:
         res = calibrate(
@@ -159,9 +167,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             settings=settings,
             progress=bar,
             curves=bool(args.plot),
+            runner=runner,
         )
     finally:
         bar.close()
+        if runner is not None:
+            runner.close()
     d = res.to_dict()
     if args.plot:
         plot_calibration(d, args.plot)
@@ -185,6 +196,11 @@ def register(subparsers, add_common) -> None:
         help="search bounds in edge units, e.g. M=30:90 (repeatable)",
     )
     p.add_argument("--starts", type=int, help="multistart starts (default 20)")
+    p.add_argument(
+        "--scheduler",
+        help="Dask scheduler address: the multistart's starts run as its tasks "
+        "(default: DASK_SCHEDULER_ADDRESS; none: one after another here)",
+    )
     p.add_argument("--seed", type=int, help="Sobol scrambling seed (default 0)")
     p.add_argument("--no-profiles", action="store_true", help="skip the profile likelihoods")
     p.add_argument(

@@ -19,10 +19,12 @@ import numpy as np
 from dynamics.errors import ParameterError
 from dynamics.model import Model
 from dynamics.params import ParamSet
+from dynamics.runners import ChunkRunner, InlineRunner, describe
 
 from ..space import mu_case
 from .curves import model_curves
 from .data import CalibrationData
+from .parallel import fit_multistart_on
 from .residuals import Evaluation, Problem
 from .result import CalibrationResult, ParameterFit, clean
 from .settings import DEFAULT_SETTINGS, CalibrationSettings
@@ -229,6 +231,7 @@ def calibrate(
     progress: Callable[[float], None] | None = None,
     curves: bool = False,
     warm_store: dict | None = None,
+    runner: ChunkRunner | None = None,
 ) -> CalibrationResult:
     """Fit the named parameters (edge or SI names) to the data (module docstring).
 
@@ -236,6 +239,9 @@ def calibrate(
     their own (one value, per axle or per wheel). curves: also compute the model curves of the
     plots (a protocol run per condition and excitation). warm_store: a dict shared between
     calls on the same design (replicates) so that solutions at earlier θ warm-start the cases.
+    runner: a chunk runner other than the inline one (a Dask cluster) runs the least-squares
+    multistart's starts as its tasks (:mod:`.parallel`); the result's multistart.runner says
+    where they ran. Derivative-free and two-stage fits run here.
     """
     t0 = time.perf_counter()
     if settings.protocol_method not in PROTOCOL_METHODS:
@@ -252,13 +258,19 @@ def calibrate(
     bar.phase(0.0, ms_end)
     # the problem the uncertainty is computed on: the stage-1 one of the two-stage method
     unc, staged = problem, None
+    # where the starts ran (an inline runner given by a service carries its fallback reason)
+    ran_on: ChunkRunner = runner if isinstance(runner, InlineRunner) else InlineRunner()
     if problem.derivative_free and settings.protocol_method == "two_stage":
         staged = fit_two_stage(problem, settings, bar.set)
         ms, unc, theta = staged.multistart, staged.stage, staged.theta
     else:
-        ms = (fit_derivative_free if problem.derivative_free else fit_multistart)(
-            problem, settings, bar.set
-        )
+        if problem.derivative_free:
+            ms = fit_derivative_free(problem, settings, bar.set)
+        elif runner is not None and not isinstance(runner, InlineRunner):
+            ms = fit_multistart_on(runner, problem, settings, bar.set)
+            ran_on = runner
+        else:
+            ms = fit_multistart(problem, settings, bar.set)
         theta = ms.theta
     ev = problem.evaluate(theta)
     J = unc.jacobian(theta)
@@ -306,7 +318,7 @@ def calibrate(
         chi2=ev.chi2,
         dof=dof,
         p_value=p_value,
-        multistart=_multistart_dict(space, ms),
+        multistart=_multistart_dict(space, ms) | {"runner": describe(ran_on)},
         status=status,
         message="; ".join(msgs),
         wall_seconds=time.perf_counter() - t0,

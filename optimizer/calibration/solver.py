@@ -29,6 +29,8 @@ __all__ = [
     "fit_multistart",
     "fit_derivative_free",
     "refit_fixed",
+    "run_start",
+    "summarise",
 ]
 
 
@@ -144,12 +146,27 @@ def fit_multistart(
         runs.append(run)
         if progress is not None:
             progress((i + 1) / len(starts))
+    return summarise(runs, tol)
+
+
+def summarise(runs: list[StartRun], tol: float) -> Multistart:
+    """The multistart of these runs: the best χ², the converged count and best_share (the
+    share of runs within tol · max(1, χ²_best) of the best)."""
     chis = np.array([r.chi2 for r in runs])
     best = int(np.argmin(chis))
     cb = chis[best]
     share = float(np.mean(chis <= cb + tol * max(1.0, cb)))
     conv = sum(r.status in ("converged", "joined") for r in runs)
     return Multistart(runs, best, conv, share)
+
+
+def run_start(problem: Problem, th0: np.ndarray, settings: CalibrationSettings) -> StartRun:
+    """One least-squares run from th0 (k,) to convergence, without joining other starts."""
+    sp = problem.space
+    res = _lsq(problem.residuals, problem.jacobian, th0, sp.theta_lo, sp.theta_hi, settings)
+    th = np.asarray(res.x, dtype=float)
+    status = {0: "evaluation_limit", -1: "failed"}.get(int(res.status), "converged")
+    return StartRun(th0.copy(), th, problem.evaluate(th).chi2, status, res.nfev, str(res.message))
 
 
 def refit_fixed(

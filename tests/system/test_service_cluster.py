@@ -88,3 +88,46 @@ def test_unreachable_scheduler_fails_over_to_the_local_pool(
     assert res["runner"]["name"] == "inline" and address in res["runner"]["fallback"]
     for k, a in _arrays(local_result).items():
         assert np.array_equal(a, _arrays(res)[k]), k
+
+
+CSV = (
+    Path(__file__).resolve().parents[2] / "examples" / "calibration" / "synthetic_M.csv"
+).read_text()
+CALIBRATION = {"model": "dual_axle_9dof", "csv": CSV, "fit": ["M"], "mu": 0.8, "starts": 4}
+
+
+def _calibration_job(c: TestClient) -> dict:
+    r = c.post("/v1/calibrations", json=CALIBRATION | {"profiles": False})
+    assert r.status_code == 202, r.text
+    jid = r.json()["id"]
+    for _ in range(3000):
+        st = c.get(f"/v1/jobs/{jid}").json()
+        if st["state"] in ("done", "failed", "cancelled"):
+            break
+        time.sleep(0.1)
+    assert st["state"] == "done", st
+    return c.get(f"/v1/jobs/{jid}/result").json()["result"]
+
+
+def test_calibration_multistart_runs_on_the_cluster_and_finds_the_same_fit(
+    tmp_path: Path, monkeypatch
+):
+    with TestClient(create_app(Settings(data_dir=tmp_path / "a"), executor=ThreadExecutor())) as c:
+        here = _calibration_job(c)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True) as cluster:
+        monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", cluster.scheduler_address)
+        health._probe.clear()
+        app = create_app(Settings(data_dir=tmp_path / "b"), executor=ThreadExecutor())
+        with TestClient(app) as c:
+            net = _calibration_job(c)
+    assert here["multistart"]["runner"]["name"] == "inline"
+    ms = net["multistart"]
+    assert ms["runner"]["name"] == "dask" and ms["runner"]["workers"] == 2, ms["runner"]
+    # the same Sobol starts; on the cluster each runs to convergence (no joining), so the
+    # optimum agrees to the solver's tolerance, not bit for bit
+    assert [r["start"] for r in ms["runs"]] == [r["start"] for r in here["multistart"]["runs"]]
+    assert all(r["status"] == "converged" for r in ms["runs"]), ms["runs"]
+    m_net, m_here = net["parameters"]["M"]["value"], here["parameters"]["M"]["value"]
+    assert m_net == pytest.approx(m_here, rel=1e-4)
+    assert abs(m_net - 60.0) < 2.0  # the data were made at 60 N·m with 1 % noise
+    assert net["chi2"] == pytest.approx(here["chi2"], rel=1e-4, abs=1e-6)

@@ -10,10 +10,12 @@ before the job is queued. The result has the CLI's fields (``CalibrationResult.t
 
 from __future__ import annotations
 
+import os
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field, TypeAdapter, model_validator
 
+from dynamics.runners import get_runner
 from optimizer.calibration import (
     QUANTITIES,
     CalibrationSettings,
@@ -172,17 +174,26 @@ def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) ->
     req = _ADAPTER.validate_python(request)
     model, ps, mu, data, bounds = _setup(req)
     settings = CalibrationSettings(n_starts=req.starts, seed=req.seed, profiles=req.profiles)
-    res = calibrate(
-        model,
-        ps,
-        data,
-        list(req.fit),
-        bounds,
-        mu=mu,
-        settings=settings,
-        progress=cancellable(progress, cancel_check),
-        curves=True,
-    )
+    # the starts go to the cluster when DASK_SCHEDULER_ADDRESS names a healthy one (else they
+    # run here, and the result's multistart.runner says why)
+    address = os.environ.get("DASK_SCHEDULER_ADDRESS")
+    runner = get_runner("inline", fallback=True) if address else None
+    try:
+        res = calibrate(
+            model,
+            ps,
+            data,
+            list(req.fit),
+            bounds,
+            mu=mu,
+            settings=settings,
+            progress=cancellable(progress, cancel_check),
+            curves=True,
+            runner=runner,
+        )
+    finally:
+        if runner is not None:
+            runner.close()
     return res.to_dict()
 
 
@@ -215,10 +226,31 @@ class ParameterFitOut(BaseModel):
     message: str = Field(description="Notes on this parameter. Example: ''.")
 
 
+class MultistartRunnerOut(BaseModel):
+    """Where the multistart's starts ran: a Dask cluster, or the job's worker process."""
+
+    model_config = OUT
+    name: Literal["dask", "process-pool", "inline"] = Field(
+        description="dask: one task per start on the cluster; inline: one after another in the "
+        "job's worker process. Example: 'inline'."
+    )
+    address: str | None = Field(
+        description="The Dask scheduler's address; null when inline. Example: null."
+    )
+    workers: int | None = Field(description="Workers of the cluster (count); null when inline.")
+    fallback: str | None = Field(
+        description="Why a configured cluster (DASK_SCHEDULER_ADDRESS) was not used; null: it "
+        "was, or none is configured. Example: null."
+    )
+
+
 class MultistartOut(BaseModel):
     """The Sobol multistart."""
 
     model_config = OUT
+    runner: MultistartRunnerOut = Field(
+        description="Where the starts ran (derivative-free and two-stage fits run inline)."
+    )
     starts: int = Field(description="Starts run. Example: 20.")
     converged: int = Field(description="Starts that converged (or joined an optimum).")
     best_share: float = Field(
