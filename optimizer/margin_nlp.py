@@ -82,37 +82,55 @@ def _initial_pairs(lin: LinearDesign, d: np.ndarray, speeds: np.ndarray) -> list
     return out
 
 
-def _build(
-    lin: LinearDesign, space: DesignSpace, pairs: list[EigenPair], mode: str, eps: float, reg: float
-):
-    """NLP dict and index layout for the tracked pairs."""
+def _build(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: float) -> dict:
+    """NLP dict for n_pairs tracked pairs. The pairs enter as parameters p: per pair its speed
+    and the real and imaginary part of its normalisation c ((2 nx + 1) values, :func:`_params`),
+    so one solver serves every set of pairs of that size (:func:`_solver`)."""
     m, nx = space.m, lin.nx
     u = ca.SX.sym("u", m)
     pn = ca.SX.sym("pn", 2 * m)
     t = ca.SX.sym("t")
-    zs = [ca.SX.sym(f"z{k}", 2 * nx + 2) for k in range(len(pairs))]
+    zs = [ca.SX.sym(f"z{k}", 2 * nx + 2) for k in range(n_pairs)]
+    qs = [ca.SX.sym(f"q{k}", 2 * nx + 1) for k in range(n_pairs)]
     d = ca.DM(space.lo) + u * ca.DM(space.width)
     cost = ca.DM(space.cost_u)
     dist = ca.dot(cost, pn[:m] + pn[m:])
-    g, lbg, ubg = [u - ca.DM(space.u_nominal) - pn[:m] + pn[m:]], [0.0] * m, [0.0] * m
-    for z, pr in zip(zs, pairs):
-        c = np.conj(pr.w) / np.vdot(pr.w, pr.w)
-        Jk = ca.substitute(lin.J_sym, ca.vertcat(lin.d_sym, lin.v_sym), ca.vertcat(d, pr.speed))
-        g.append(eigenpair_residual(Jk, z, ca.DM(c.real), ca.DM(c.imag)))
-        lbg += [0.0] * (2 * nx + 2)
-        ubg += [0.0] * (2 * nx + 2)
-        sig = z[2 * nx]
-        if mode == "maximise":
-            g.append(sig + t)
-            lbg.append(-ca.inf)
-            ubg.append(0.0)
-        else:
-            g.append(sig)
-            lbg.append(-ca.inf)
-            ubg.append(-eps - TIGHTEN)
+    g = [u - ca.DM(space.u_nominal) - pn[:m] + pn[m:]]
+    for z, q in zip(zs, qs):
+        Jk = ca.substitute(lin.J_sym, ca.vertcat(lin.d_sym, lin.v_sym), ca.vertcat(d, q[0]))
+        g.append(eigenpair_residual(Jk, z, q[1 : 1 + nx], q[1 + nx :]))
+        g.append(z[2 * nx] + t if mode == "maximise" else z[2 * nx])
     x = ca.vertcat(u, pn, t, *zs)
     f = -t + reg * dist if mode == "maximise" else dist
-    return {"x": x, "f": f, "g": ca.vertcat(*g)}, np.array(lbg), np.array(ubg)
+    return {"x": x, "f": f, "g": ca.vertcat(*g), "p": ca.vertcat(*qs)}
+
+
+def _params(pairs: list[EigenPair]) -> np.ndarray:
+    """The NLP parameters of the tracked pairs: [speed, Re c, Im c] per pair, c = w/|w|²."""
+    out = []
+    for pr in pairs:
+        c = np.conj(pr.w) / np.vdot(pr.w, pr.w)
+        out.append(np.concatenate([[pr.speed], c.real, c.imag]))
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def _g_bounds(space: DesignSpace, nx: int, n_pairs: int, mode: str, eps: float):
+    """Constraint bounds: the L1 split, the eigen-pair equations, the margin constraints."""
+    lbg, ubg = [0.0] * space.m, [0.0] * space.m
+    for _ in range(n_pairs):
+        lbg += [0.0] * (2 * nx + 2) + [-ca.inf]
+        ubg += [0.0] * (2 * nx + 2) + [0.0 if mode == "maximise" else -eps - TIGHTEN]
+    return np.array(lbg), np.array(ubg)
+
+
+def _solver(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: float, opts):
+    """The IPOPT solver for n_pairs pairs, built once per (linearisation, space, size, mode):
+    building it (the exact Hessian of the Lagrangian) costs about as much as solving."""
+    cache = lin.__dict__.setdefault("_margin_solvers", {})
+    key = (id(space), n_pairs, mode, reg, tuple(sorted(opts.items())))
+    if key not in cache:
+        cache[key] = ca.nlpsol("margin", "ipopt", _build(lin, space, n_pairs, mode, reg), opts)
+    return cache[key]
 
 
 def _bounds(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str):
@@ -165,11 +183,11 @@ def solve_margin(
     iters, status, ok, msg = 0, "not run", False, ""
     outer = 0
     for outer in range(1, max_outer + 1):
-        nlp, lbg, ubg = _build(lin, space, pairs, mode, eps, reg)
+        solver = _solver(lin, space, len(pairs), mode, reg, opts)
+        lbg, ubg = _g_bounds(space, lin.nx, len(pairs), mode, eps)
         lbx, ubx = _bounds(lin, space, len(pairs), mode)
-        solver = ca.nlpsol("margin", "ipopt", nlp, opts)
         x0 = np.clip(_x0(space, u, pairs, mode), lbx, ubx)
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        sol = solver(x0=x0, p=_params(pairs), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         st = solver.stats()
         iters += int(st.get("iter_count", 0))
         status = str(st.get("return_status", "unknown"))
