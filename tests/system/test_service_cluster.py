@@ -29,15 +29,19 @@ BODY = {
 }
 
 
-def _map_job(c: TestClient) -> dict:
-    jid = c.post("/v1/maps", json=BODY).json()["id"]
-    for _ in range(1200):
+def _result(c: TestClient, jid: str, polls: int = 1200) -> dict:
+    """The result of job jid once it is done (polled every 0.1 s)."""
+    for _ in range(polls):
         st = c.get(f"/v1/jobs/{jid}").json()
         if st["state"] in ("done", "failed", "cancelled"):
             break
         time.sleep(0.1)
     assert st["state"] == "done", st
     return c.get(f"/v1/jobs/{jid}/result").json()["result"]
+
+
+def _map_job(c: TestClient) -> dict:
+    return _result(c, c.post("/v1/maps", json=BODY).json()["id"])
 
 
 def _arrays(res: dict) -> dict:
@@ -99,14 +103,7 @@ CALIBRATION = {"model": "dual_axle_9dof", "csv": CSV, "fit": ["M"], "mu": 0.8, "
 def _calibration_job(c: TestClient) -> dict:
     r = c.post("/v1/calibrations", json=CALIBRATION | {"profiles": False})
     assert r.status_code == 202, r.text
-    jid = r.json()["id"]
-    for _ in range(3000):
-        st = c.get(f"/v1/jobs/{jid}").json()
-        if st["state"] in ("done", "failed", "cancelled"):
-            break
-        time.sleep(0.1)
-    assert st["state"] == "done", st
-    return c.get(f"/v1/jobs/{jid}/result").json()["result"]
+    return _result(c, r.json()["id"], polls=3000)
 
 
 def test_calibration_multistart_runs_on_the_cluster_and_finds_the_same_fit(
