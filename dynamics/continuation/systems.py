@@ -20,7 +20,7 @@ from ..params import ParamSet
 from .results import BranchPoint
 from .settings import DEFAULT, ContinuationSettings
 
-__all__ = ["CycleSystem", "FoldSystem", "bordered_test"]
+__all__ = ["CycleSystem", "FoldSystem", "bordered_test", "border_vectors"]
 
 
 def bordered_test(
@@ -40,6 +40,13 @@ def bordered_test(
     sol = np.linalg.solve(B, rhs)
     adj = np.linalg.solve(B.T, rhs)
     return sol[:n], float(sol[n]), adj[:n]
+
+
+def border_vectors(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Borders (b, c) for :func:`bordered_test` at a near-singular A (n, n): its last left
+    and right singular vectors, so that the bordered matrix is well conditioned there."""
+    u, _, vt = np.linalg.svd(A)
+    return u[:, -1].copy(), vt[-1].copy()
 
 
 class CycleSystem:
@@ -178,8 +185,7 @@ class FoldSystem:
         self.nz = cyc.nz
         self.neq = self.nz - 1
         self.eps = settings.fold_jacobian_step
-        u, _, vt = np.linalg.svd(A)
-        self.b, self.c = u[:, -1].copy(), vt[-1].copy()
+        self.b, self.c = border_vectors(A)
         self._cache: tuple | None = None
 
     @classmethod

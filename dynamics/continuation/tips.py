@@ -46,7 +46,7 @@ from ..units import KMH
 from .folds import ParamName, _param_indices
 from .results import FoldCurve
 from .settings import DEFAULT, ContinuationSettings
-from .systems import CycleSystem, FoldSystem, bordered_test
+from .systems import CycleSystem, FoldSystem, border_vectors, bordered_test
 
 __all__ = [
     "TIP",
@@ -83,8 +83,7 @@ class TipSystem:
         self.nz = fold.nz
         self.neq = self.nzz + 1
         self.eps = settings.tip_jacobian_step
-        u, _, vt = np.linalg.svd(Gz)
-        self.b, self.c = u[:, -1].copy(), vt[-1].copy()
+        self.b, self.c = border_vectors(Gz)
         self._cache: tuple | None = None
 
     @classmethod
