@@ -131,6 +131,15 @@ LOCATION = {
         "schema": {"type": "string"},
     }
 }
+#: The documented answers of a route that queues a job (202 + Location, or why not).
+JOB_ACCEPTED: dict[int, Any] = {
+    202: {"headers": LOCATION, "description": "Job queued."},
+    400: E400,
+    413: E413,
+    422: E422,
+    429: E429,
+    503: E503_JOBS,
+}
 
 
 def job_links(job_id: str) -> JobLinks:

@@ -22,7 +22,7 @@ from optimizer import parse_bounds_text
 from ..deps import ManagerDep, SubmitterDep
 from ..handlers import FieldProblem
 from ..jobs import KindRegistry
-from ..responses import E400, E401, E413, E422, E429, E503_JOBS, LOCATION, V1
+from ..responses import E401, JOB_ACCEPTED, V1
 from ..schemas import ErrorResponse, JobStatus
 from .kinds import submit_job
 
@@ -66,14 +66,9 @@ def csv_router(kinds: KindRegistry) -> APIRouter:
         status_code=202,
         response_model=JobStatus,
         responses={
-            202: {"headers": LOCATION, "description": "Job queued."},
-            400: E400,
+            **JOB_ACCEPTED,
             401: E401,
-            413: E413,
             415: {"model": ErrorResponse, "description": "The body is not text/csv."},
-            422: E422,
-            429: E429,
-            503: E503_JOBS,
         },
         openapi_extra=_CSV_BODY,
     )

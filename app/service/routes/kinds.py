@@ -36,8 +36,8 @@ from ..responses import (
     E422,
     E429,
     E503,
-    E503_JOBS,
     E504,
+    JOB_ACCEPTED,
     LOCATION,
     accepted,
 )
@@ -161,14 +161,7 @@ def _always_job_route(router: APIRouter, kind: JobKind) -> None:
         "Always a job: 202 Accepted, `Location: /v1/jobs/{id}`, body: the job status.",
         status_code=202,
         response_model=JobStatus,
-        responses={
-            202: {"headers": LOCATION, "description": "Job queued."},
-            400: E400,
-            413: E413,
-            422: E422,
-            429: E429,
-            503: E503_JOBS,
-        },
+        responses=JOB_ACCEPTED,
     )
 
 
