@@ -126,7 +126,7 @@ def _g_bounds(space: DesignSpace, nx: int, n_pairs: int, mode: str, eps: float):
 def _solver(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: float, opts):
     """The IPOPT solver for n_pairs pairs, built once per (linearisation, space, size, mode):
     building it (the exact Hessian of the Lagrangian) costs about as much as solving."""
-    cache = lin.__dict__.setdefault("_margin_solvers", {})
+    cache = lin.margin_solvers
     key = (id(space), n_pairs, mode, reg, tuple(sorted(opts.items())))
     if key not in cache:
         cache[key] = ca.nlpsol("margin", "ipopt", _build(lin, space, n_pairs, mode, reg), opts)
