@@ -135,6 +135,11 @@ def test_kill_9_with_jobs_running_queued_and_in_flight_loses_no_job(tmp_path):
                 states[job_id] = wait(c, job_id, finished, 120)["state"]
             lost = [j for j, s in states.items() if s not in ("done", "interrupted")]
             assert lost == [], states
+            # a submission in flight at the kill may have been stored without its 202 reaching
+            # the client: it runs now too; let every stored job finish before counting
+            page = c.get("/v1/jobs", params={"limit": 200}).json()["items"]
+            for st in page:
+                wait(c, st["id"], finished, 120)
             assert c.get("/v1/jobs", params={"state": "running"}).json()["total"] == 0
             assert c.get("/v1/jobs", params={"state": "queued"}).json()["total"] == 0
             again = c.post(f"/v1/jobs/{running}/resubmit").json()["id"]
