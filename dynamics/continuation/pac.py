@@ -9,7 +9,12 @@ sharply), step control from the predictor error, and the stop rules: the boundar
 (lost). Cycle branches in speed and fold curves in (speed, parameter) both run through
 :func:`run`; what differs (extra acceptance tests, what a point carries, the problem's own end
 rules and messages) is a :class:`Strategy`. The system is any object with ``nz``, ``shooting``,
-``reanchor(z)``, ``remesh(z)``, ``residual(z)`` and ``jacobian(z)`` (:mod:`.systems`).
+``reanchor(z)``, ``remesh(z)``, ``residual(z)`` and ``jacobian(z)`` (:mod:`.systems`), and
+optionally ``refresh_jacobian(z, J)``: it writes into the chord matrix the block its last
+residual evaluated exactly (the fold system's shooting Jacobian), so that a chord step there
+is nearly a Newton step. The corrector starts from the Euler predictor plus the parabola
+through the previous point (:func:`quadratic_term`); the step control measures the Euler
+predictor's error, as before.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ __all__ = [
     "LoopClosure",
     "CurveClosure",
     "tangent",
+    "quadratic_term",
     "correct",
     "next_step",
     "solve_point",
@@ -160,6 +166,32 @@ def tangent(J: np.ndarray, omega: np.ndarray, prev: np.ndarray | None) -> np.nda
     return t
 
 
+def quadratic_term(
+    cur: PacPoint,
+    prev: PacPoint | None,
+    ds: float,
+    omega: np.ndarray,
+    settings: ContinuationSettings = DEFAULT,
+) -> np.ndarray:
+    """Second-order term ds²·c (nz,) of the predictor from the previous point: the parabola
+    z(σ) = z + σt + σ²c through prev, σ the arclength projection on cur's tangent t (so the
+    corrector starts on its constraint, ωt·c = 0). Zero without a usable previous point or
+    where the term exceeds ``quadratic_predictor_max`` × ds (a sharp turn: Euler is safer)."""
+    zero = np.zeros_like(cur.z)
+    if prev is None or cur.t is None or settings.quadratic_predictor_max <= 0:
+        return zero
+    d = prev.z - cur.z
+    sig = float(np.sum(omega * cur.t * d))
+    if not sig < 0:
+        return zero
+    c = (d - sig * cur.t) / sig**2
+    q = ds * ds * c
+    size = math.sqrt(float(np.sum(omega * q * q)))
+    if not (np.isfinite(size) and size <= settings.quadratic_predictor_max * ds):
+        return zero
+    return q
+
+
 def correct(
     sys_: PacSystem,
     z_pred: np.ndarray,
@@ -178,6 +210,7 @@ def correct(
     rn_prev = math.inf
     r_prev = dz = None
     fresh = 0  # Jacobians evaluated here
+    refresh = getattr(sys_, "refresh_jacobian", None)
     for it in range(1, max_iter + 1):
         if J is None:
             out = sys_.jacobian(z)
@@ -191,6 +224,8 @@ def correct(
                 return None, it
             if dz is not None:  # rank-one (good Broyden) update of the chord matrix
                 J += np.outer(r - r_prev - J @ dz, dz) / float(dz @ dz)
+            if refresh is not None:  # the blocks the residual evaluated exactly at z
+                refresh(z, J)
         rn = float(np.max(np.abs(r)))
         c = float(a @ z - b)
         if rn < s.corrector_tol and abs(c) < s.constraint_tol * max(1.0, float(np.max(np.abs(a)))):
@@ -327,10 +362,12 @@ def run(
         J0 = out[1]
     J = J0
     ds = steps.ds
+    prev: PacPoint | None = None
     while len(pts) < steps.max_points:
-        z_pred = cur.z + ds * cur.t
+        z_pred = cur.z + ds * cur.t  # Euler predictor: the step control measures its error
         a = omega * cur.t
-        z_new, its = correct(sys_, z_pred, a, float(a @ z_pred), J, s)
+        z_start = z_pred + quadratic_term(cur, prev, ds, omega, s)
+        z_new, its = correct(sys_, z_start, a, float(a @ z_pred), J, s)
         long_step = ds > s.guard_step_factor * steps.ds_min
         ok = z_new is not None
         if ok and long_step:
@@ -378,7 +415,7 @@ def run(
         if end is not None:
             return RunEnd(pts, *end)
         ds = next_step(ds, its, z_new - z_pred, omega, steps, s)
-        cur = new
+        prev, cur = cur, new
     return RunEnd(pts, strategy.exhausted(cur.z, steps.max_points), False)
 
 

@@ -69,6 +69,10 @@ class ContinuationSettings:
     slow_step_factor: float = 0.7
     #: Step factor after a rejected step.
     step_cut: float = 0.5
+    #: The corrector starts from the Euler predictor plus the parabola through the previous
+    #: point, unless that term exceeds this × ds (arclength); 0 turns it off. The step control
+    #: still measures the Euler predictor's error, so the step sizes keep their meaning.
+    quadratic_predictor_max: float = 0.25
     #: Acceptance tests (tangent angle, secant, size jump) apply to steps > this × ds_min.
     guard_step_factor: float = 4.0
     #: Smallest cosine (arclength inner product) between consecutive unit tangents.

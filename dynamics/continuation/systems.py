@@ -220,15 +220,22 @@ class FoldSystem:
         return res
 
     def reanchor(self, z) -> bool:
-        """Phase section and borders (b, c) at z."""
+        """Phase section and borders (b, c) at z. The shooting Jacobian evaluated here (with
+        its parameter columns: the engine asks for the Jacobian at z next) stays cached; only
+        the bordered solve is redone with the new borders."""
         ok = self.cyc.reanchor(z)
         self._cache = None
-        ev = self._eval(z, params=False)
+        ev = self._eval(z)
         if ev is not None:
-            _, _, _, w, _, psi = ev
+            r, J, M, w, _, psi = ev
             self.b = psi / np.linalg.norm(psi)
             self.c = w / np.linalg.norm(w)
             self._cache = None
+            try:
+                w, g, psi = self._bordered(J[:, : self.nu])
+            except np.linalg.LinAlgError:
+                return ok
+            self._cache = (z.copy(), (r, J, M, w, g, psi), True)
         return ok
 
     def remesh(self, z) -> bool:
@@ -244,6 +251,14 @@ class FoldSystem:
         if ev is None:
             return None
         return np.concatenate([ev[0], [ev[4]]])
+
+    def refresh_jacobian(self, z, J: np.ndarray) -> None:
+        """Write into a chord matrix J (nz-1, nz) the block that G(z) evaluated exactly: the
+        shooting rows' state and period columns at z (a chord step is then nearly a Newton step
+        at the cost of a residual); nothing if z was not the last evaluation."""
+        if self._cache is not None and np.array_equal(self._cache[0], z):
+            A = self._cache[1][1]
+            J[: A.shape[0], : self.nu] = A[:, : self.nu]
 
     def jacobian(self, z):
         """(G (nz-1,), dG/dz (nz-1, nz), monodromy M) or None."""
