@@ -8,9 +8,12 @@ is a SIMD lane of one Jacobian-vector kernel f_x s, whose state-only part (the p
 derivatives at the stage point) is evaluated once per stage; f_p D of the parameter columns
 comes from a second kernel, only when asked for (``ndir``). The column blocks can be split over
 two OpenMP threads (each advances the state by the same code, so both see the same
-trajectory) with ``SHIMMY_FLOW_THREADS=2``; the default is one thread, because on the shared
-2-core machine the second thread cost more than it saved. Compiled once per model (disk cache,
-:func:`dynamics.csim.compile_source`).
+trajectory). The threads follow the sweep's rule (:func:`dynamics.csim.omp_threads`:
+``SHIMMY_THREADS``, else the CPUs; pool workers run single-threaded); ``SHIMMY_FLOW_THREADS``
+overrides it for the flows alone. On the quiet 2-core machine the second thread takes a
+sensitivity flow from 1.9 to 1.3 ms (22 states, 640 steps); on a loaded machine each call waits
+for the slower thread, so there ``SHIMMY_FLOW_THREADS=1`` is the better choice. Compiled once
+per model (disk cache, :func:`dynamics.csim.compile_source`).
 """
 
 from __future__ import annotations
@@ -264,7 +267,7 @@ class CompiledFlow:
         xT = np.empty(self.nx)
         S = np.zeros((self.nc, self.nx))  # column-major (nx, nc) = row-major (nc, nx)
         Dc = np.ascontiguousarray(np.asarray(D, dtype=np.float64).T)  # (2, np) = col-major D
-        nt = omp_threads(int(os.environ.get("SHIMMY_FLOW_THREADS", "1")))
+        nt = omp_threads(int(os.environ.get("SHIMMY_FLOW_THREADS", "0")) or None)
         vmode = int(np.array_equal(Dc[0], self._ev))
         self._sens(self._vec(x0), float(h), int(N), self._vec(p), Dc, int(ndir), vmode, nt, xT, S)
         return xT, S.T
