@@ -40,6 +40,7 @@ __all__ = [
     "parameter_vector",
     "exclude_friction",
     "rest_jacobian",
+    "rest_jacobians",
     "rest_jacobian_expr",
     "eigenpair_residual",
     "eigenvalues",
@@ -120,7 +121,7 @@ def rest_jacobian_dv(model: Model, pvec: np.ndarray) -> np.ndarray:
     return np.asarray(_sym(model).jac0_v(np.asarray(pvec, dtype=float)))
 
 
-def _rest_jacobians(model: Model, P: np.ndarray) -> np.ndarray:
+def rest_jacobians(model: Model, P: np.ndarray) -> np.ndarray:
     """Jacobians at x = 0 for parameter vectors P (n, np_full), shape (n, nx, nx)."""
     n, nx = P.shape[0], model.nx
     out = np.asarray(_sym(model).jac0.map(n)(P.T))  # (nx, nx·n) column blocks
@@ -160,7 +161,7 @@ def eigenvalues(
     if speeds.size == 0:
         return np.zeros((0, model.nx), dtype=complex)
     P = np.array([parameter_vector(model, ps, v, friction) for v in speeds])
-    lam = np.linalg.eigvals(_rest_jacobians(model, P))
+    lam = np.linalg.eigvals(rest_jacobians(model, P))
     order = np.lexsort((-lam.imag, -lam.real), axis=-1)
     return np.take_along_axis(lam, order, axis=-1)
 

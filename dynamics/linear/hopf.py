@@ -26,6 +26,7 @@ from .core import (
     rest_jacobian,
     rest_jacobian_dv,
     rest_jacobian_expr,
+    rest_jacobians,
 )
 from .lyapunov import eigvecs, forms_of, lyapunov, normalise
 
@@ -95,10 +96,8 @@ def _forms(model: Model):
 
 def _scan(model, ps, speeds, friction):
     """Sign changes of Re λ along tracked complex pairs: [(k, λ_k, λ_k+1)]."""
-    lams = [
-        np.linalg.eigvals(rest_jacobian(model, parameter_vector(model, ps, v, friction)))
-        for v in speeds
-    ]
+    P = np.array([parameter_vector(model, ps, v, friction) for v in speeds])
+    lams = np.linalg.eigvals(rest_jacobians(model, P))  # one mapped call, one stacked LAPACK
     found = []
     for k in range(len(speeds) - 1):
         a, b = lams[k], lams[k + 1]
