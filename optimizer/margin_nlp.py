@@ -38,6 +38,10 @@ __all__ = ["MarginSolution", "solve_margin", "margin_required_speeds"]
 TRACK_BAND = 1.0
 #: Tolerance (1/s) of the numpy check against the tracked maximum.
 CHECK_TOL = 1e-6
+#: Solvers are built for a multiple of this many pairs; the unused slots repeat the last pair
+#: with their margin row unbounded, so the outer loop's growing pair sets (38, 39, 40, ...)
+#: reuse one solver instead of building one per size (each build costs about 0.3 s).
+PAIR_BLOCK = 8
 #: The "closest" problem asks for σ <= −(ε + TIGHTEN) so that the returned design meets ε
 #: despite IPOPT's constraint tolerance.
 TIGHTEN = 1e-8
@@ -114,13 +118,21 @@ def _params(pairs: list[EigenPair]) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros(0)
 
 
-def _g_bounds(space: DesignSpace, nx: int, n_pairs: int, mode: str, eps: float):
-    """Constraint bounds: the L1 split, the eigen-pair equations, the margin constraints."""
+def _g_bounds(space: DesignSpace, nx: int, n_pairs: int, mode: str, eps: float, n_used: int):
+    """Constraint bounds: the L1 split, the eigen-pair equations, the margin constraints
+    (unbounded for the padding slots k >= n_used)."""
     lbg, ubg = [0.0] * space.m, [0.0] * space.m
-    for _ in range(n_pairs):
+    for k in range(n_pairs):
+        top = 0.0 if mode == "maximise" else -eps - TIGHTEN
         lbg += [0.0] * (2 * nx + 2) + [-ca.inf]
-        ubg += [0.0] * (2 * nx + 2) + [0.0 if mode == "maximise" else -eps - TIGHTEN]
+        ubg += [0.0] * (2 * nx + 2) + [top if k < n_used else ca.inf]
     return np.array(lbg), np.array(ubg)
+
+
+def _padded(pairs: list[EigenPair]) -> list[EigenPair]:
+    """pairs padded with copies of the last one to a multiple of :data:`PAIR_BLOCK`."""
+    n = -(-len(pairs) // PAIR_BLOCK) * PAIR_BLOCK
+    return pairs + [pairs[-1]] * (n - len(pairs)) if pairs else pairs
 
 
 def _solver(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: float, opts):
@@ -183,11 +195,12 @@ def solve_margin(
     iters, status, ok, msg = 0, "not run", False, ""
     outer = 0
     for outer in range(1, max_outer + 1):
-        solver = _solver(lin, space, len(pairs), mode, reg, opts)
-        lbg, ubg = _g_bounds(space, lin.nx, len(pairs), mode, eps)
-        lbx, ubx = _bounds(lin, space, len(pairs), mode)
-        x0 = np.clip(_x0(space, u, pairs, mode), lbx, ubx)
-        sol = solver(x0=x0, p=_params(pairs), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        slots = _padded(pairs)
+        solver = _solver(lin, space, len(slots), mode, reg, opts)
+        lbg, ubg = _g_bounds(space, lin.nx, len(slots), mode, eps, len(pairs))
+        lbx, ubx = _bounds(lin, space, len(slots), mode)
+        x0 = np.clip(_x0(space, u, slots, mode), lbx, ubx)
+        sol = solver(x0=x0, p=_params(slots), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         st = solver.stats()
         iters += int(st.get("iter_count", 0))
         status = str(st.get("return_status", "unknown"))

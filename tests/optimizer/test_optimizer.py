@@ -14,7 +14,15 @@ import pytest
 
 from dynamics import KMH, ParameterError
 from dynamics.sweep import run_sweep
-from optimizer import BoundsError, OptionError, RecommendOptions, build_space, mu_case, recommend
+from optimizer import (
+    BoundsError,
+    OptionError,
+    RecommendOptions,
+    build_space,
+    margin_nlp,
+    mu_case,
+    recommend,
+)
 from optimizer.evaluate import VERIFY, Evaluator, speed_grid
 from optimizer.linear import LinearDesign
 from optimizer.margin_nlp import margin_required_speeds, solve_margin
@@ -164,6 +172,28 @@ def test_ipopt_margin_problems_against_brute_force(dual):
     ok = gm >= eps
     assert ok.any()
     assert sp.distance(mc.design)[0] <= sp.distance(sp.from_u(grid[ok])).min() + 1e-9
+
+
+def test_padded_margin_solver_gives_the_unpadded_solution(dual, monkeypatch):
+    """The solver built for a multiple of PAIR_BLOCK pairs (padding slots repeat the last pair
+    with their margin row unbounded) returns the design and margin of the exact-size solver."""
+    ps = dual.with_adhesion(dual.param_set(), 0.8)
+    sp = build_space(dual, ps)
+    nlp_v = margin_required_speeds(5, 100, 5, 5)
+    chk = margin_required_speeds(5, 100, 5, 1)
+    start = sp.clip(sp.nominal)
+    lin_p = LinearDesign(dual, ps, sp)
+    padded = solve_margin(lin_p, sp, "maximise", nlp_v, chk, start)
+    sizes = {key[1] for key in lin_p.margin_solvers}
+    assert all(n % margin_nlp.PAIR_BLOCK == 0 for n in sizes)
+    monkeypatch.setattr(margin_nlp, "PAIR_BLOCK", 1)
+    lin_e = LinearDesign(dual, ps, sp)
+    exact = solve_margin(lin_e, sp, "maximise", nlp_v, chk, start)
+    assert padded.tracked_modes == exact.tracked_modes
+    assert {key[1] for key in lin_e.margin_solvers} != sizes  # it did pad
+    assert padded.success and exact.success
+    assert padded.margin == pytest.approx(exact.margin, abs=1e-8)
+    np.testing.assert_allclose(sp.to_u(padded.design), sp.to_u(exact.design), atol=1e-7)
 
 
 # ------------------------------------------------------------------ evaluator and surrogate
