@@ -145,9 +145,6 @@ class LinearDesign:
             "eig_ift", [z, d, v, c_r, c_i], [ca.jacobian(res, z), ca.jacobian(res, q)]
         )
         self.evaluations = 0
-        #: IPOPT solvers of the margin NLPs on this linearisation, built once per size and mode
-        #: (:func:`optimizer.margin_nlp.solve_margin`)
-        self.margin_solvers: dict[tuple, ca.Function] = {}
 
     @property
     def nx(self) -> int:

@@ -20,13 +20,15 @@ speed grid and adds the violating (speed, mode) pairs, warm-started, until none 
 from __future__ import annotations
 
 import math
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from dynamics.linear import eigenpair_residual
+from dynamics.linear import eigenpair_residual, rest_jacobian_expr
 from dynamics.units import KMH
 
 from .linear import EigenPair, LinearDesign
@@ -42,6 +44,13 @@ CHECK_TOL = 1e-6
 #: with their margin row unbounded, so the outer loop's growing pair sets (38, 39, 40, ...)
 #: reuse one solver instead of building one per size (each build costs about 0.3 s).
 PAIR_BLOCK = 8
+#: Solvers kept per process (least recently used dropped). The linearisation's base parameter
+#: vector (adhesion, friction treatment, vehicle) is an NLP parameter, so one solver serves
+#: every μ and request with the same model, design space, size and mode.
+SOLVER_CACHE_SIZE = 16
+
+_SOLVERS: OrderedDict[tuple, tuple[ca.Function, threading.Lock]] = OrderedDict()
+_SOLVERS_LOCK = threading.Lock()
 #: The "closest" problem asks for σ <= −(ε + TIGHTEN) so that the returned design meets ε
 #: despite IPOPT's constraint tolerance.
 TIGHTEN = 1e-8
@@ -87,10 +96,19 @@ def _initial_pairs(lin: LinearDesign, d: np.ndarray, speeds: np.ndarray) -> list
 
 
 def _build(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: float) -> dict:
-    """NLP dict for n_pairs tracked pairs. The pairs enter as parameters p: per pair its speed
-    and the real and imaginary part of its normalisation c ((2 nx + 1) values, :func:`_params`),
-    so one solver serves every set of pairs of that size (:func:`_solver`)."""
+    """NLP dict for n_pairs tracked pairs. The parameters p are, per pair, its speed and the
+    real and imaginary part of its normalisation c ((2 nx + 1) values, :func:`_params`), then
+    the linearisation's base parameter vector (np_full,), so one solver serves every set of
+    pairs of that size and every base (:func:`_solver`)."""
     m, nx = space.m, lin.nx
+    model = lin.model
+    base = ca.SX.sym("base", model.np_full)
+    dsym, vsym = ca.SX.sym("d", m), ca.SX.sym("v")
+    parts = [base[i] for i in range(model.np_full)]
+    for i, name in enumerate(space.names):
+        parts[model.index(name)] = dsym[i]
+    parts[-1] = vsym
+    J_sym = rest_jacobian_expr(model, ca.vertcat(*parts))
     u = ca.SX.sym("u", m)
     pn = ca.SX.sym("pn", 2 * m)
     t = ca.SX.sym("t")
@@ -101,21 +119,23 @@ def _build(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: 
     dist = ca.dot(cost, pn[:m] + pn[m:])
     g = [u - ca.DM(space.u_nominal) - pn[:m] + pn[m:]]
     for z, q in zip(zs, qs):
-        Jk = ca.substitute(lin.J_sym, ca.vertcat(lin.d_sym, lin.v_sym), ca.vertcat(d, q[0]))
+        Jk = ca.substitute(J_sym, ca.vertcat(dsym, vsym), ca.vertcat(d, q[0]))
         g.append(eigenpair_residual(Jk, z, q[1 : 1 + nx], q[1 + nx :]))
         g.append(z[2 * nx] + t if mode == "maximise" else z[2 * nx])
     x = ca.vertcat(u, pn, t, *zs)
     f = -t + reg * dist if mode == "maximise" else dist
-    return {"x": x, "f": f, "g": ca.vertcat(*g), "p": ca.vertcat(*qs)}
+    return {"x": x, "f": f, "g": ca.vertcat(*g), "p": ca.vertcat(*qs, base)}
 
 
-def _params(pairs: list[EigenPair]) -> np.ndarray:
-    """The NLP parameters of the tracked pairs: [speed, Re c, Im c] per pair, c = w/|w|²."""
+def _params(pairs: list[EigenPair], base: np.ndarray) -> np.ndarray:
+    """The NLP parameters: [speed, Re c, Im c] per tracked pair (c = w/|w|²), then the base
+    parameter vector (np_full,) of the linearisation."""
     out = []
     for pr in pairs:
         c = np.conj(pr.w) / np.vdot(pr.w, pr.w)
         out.append(np.concatenate([[pr.speed], c.real, c.imag]))
-    return np.concatenate(out) if out else np.zeros(0)
+    out.append(np.asarray(base, dtype=float))
+    return np.concatenate(out)
 
 
 def _g_bounds(space: DesignSpace, nx: int, n_pairs: int, mode: str, eps: float, n_used: int):
@@ -135,14 +155,39 @@ def _padded(pairs: list[EigenPair]) -> list[EigenPair]:
     return pairs + [pairs[-1]] * (n - len(pairs)) if pairs else pairs
 
 
-def _solver(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: float, opts):
-    """The IPOPT solver for n_pairs pairs, built once per (linearisation, space, size, mode):
-    building it (the exact Hessian of the Lagrangian) costs about as much as solving."""
-    cache = lin.margin_solvers
-    key = (id(space), n_pairs, mode, reg, tuple(sorted(opts.items())))
-    if key not in cache:
-        cache[key] = ca.nlpsol("margin", "ipopt", _build(lin, space, n_pairs, mode, reg), opts)
-    return cache[key]
+def _space_key(space: DesignSpace) -> tuple:
+    """What of a design space the NLP bakes in: names, box, costs and nominal."""
+    arrays = (space.lo, space.width, space.cost_u, space.u_nominal)
+    return (tuple(space.names), *(np.asarray(a, dtype=float).tobytes() for a in arrays))
+
+
+def _solver(
+    lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: float, opts
+) -> tuple[ca.Function, threading.Lock]:
+    """The IPOPT solver for n_pairs pairs and its lock, built once per process for a model,
+    design space, size and mode (:data:`SOLVER_CACHE_SIZE`): building it (CasADi's exact
+    Hessian of the Lagrangian, about 0.35 s for 40 pairs) costs more than a solve. Calls hold
+    the lock, so that ``stats()`` belongs to the caller's solve."""
+    key = (
+        lin.model.name,
+        id(lin.model),
+        _space_key(space),
+        n_pairs,
+        mode,
+        reg,
+        tuple(sorted(opts.items())),
+    )
+    with _SOLVERS_LOCK:
+        hit = _SOLVERS.get(key)
+        if hit is not None:
+            _SOLVERS.move_to_end(key)
+            return hit
+    solver = ca.nlpsol("margin", "ipopt", _build(lin, space, n_pairs, mode, reg), opts)
+    with _SOLVERS_LOCK:
+        hit = _SOLVERS.setdefault(key, (solver, threading.Lock()))
+        while len(_SOLVERS) > SOLVER_CACHE_SIZE:
+            _SOLVERS.popitem(last=False)
+    return hit
 
 
 def _bounds(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str):
@@ -196,12 +241,13 @@ def solve_margin(
     outer = 0
     for outer in range(1, max_outer + 1):
         slots = _padded(pairs)
-        solver = _solver(lin, space, len(slots), mode, reg, opts)
+        solver, lock = _solver(lin, space, len(slots), mode, reg, opts)
         lbg, ubg = _g_bounds(space, lin.nx, len(slots), mode, eps, len(pairs))
         lbx, ubx = _bounds(lin, space, len(slots), mode)
         x0 = np.clip(_x0(space, u, slots, mode), lbx, ubx)
-        sol = solver(x0=x0, p=_params(slots), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        st = solver.stats()
+        with lock:
+            sol = solver(x0=x0, p=_params(slots, lin.base), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            st = solver.stats()
         iters += int(st.get("iter_count", 0))
         status = str(st.get("return_status", "unknown"))
         xs = np.asarray(sol["x"]).ravel()

@@ -182,18 +182,43 @@ def test_padded_margin_solver_gives_the_unpadded_solution(dual, monkeypatch):
     nlp_v = margin_required_speeds(5, 100, 5, 5)
     chk = margin_required_speeds(5, 100, 5, 1)
     start = sp.clip(sp.nominal)
-    lin_p = LinearDesign(dual, ps, sp)
-    padded = solve_margin(lin_p, sp, "maximise", nlp_v, chk, start)
-    sizes = {key[1] for key in lin_p.margin_solvers}
+    monkeypatch.setattr(margin_nlp, "_SOLVERS", type(margin_nlp._SOLVERS)())
+    padded = solve_margin(LinearDesign(dual, ps, sp), sp, "maximise", nlp_v, chk, start)
+    sizes = {key[3] for key in margin_nlp._SOLVERS}
     assert all(n % margin_nlp.PAIR_BLOCK == 0 for n in sizes)
     monkeypatch.setattr(margin_nlp, "PAIR_BLOCK", 1)
-    lin_e = LinearDesign(dual, ps, sp)
-    exact = solve_margin(lin_e, sp, "maximise", nlp_v, chk, start)
+    exact = solve_margin(LinearDesign(dual, ps, sp), sp, "maximise", nlp_v, chk, start)
     assert padded.tracked_modes == exact.tracked_modes
-    assert {key[1] for key in lin_e.margin_solvers} != sizes  # it did pad
+    assert {key[3] for key in margin_nlp._SOLVERS} - sizes  # it did pad
     assert padded.success and exact.success
     assert padded.margin == pytest.approx(exact.margin, abs=1e-8)
     np.testing.assert_allclose(sp.to_u(padded.design), sp.to_u(exact.design), atol=1e-7)
+
+
+def test_one_margin_solver_serves_every_adhesion(dual, monkeypatch):
+    """The linearisation's base parameters are NLP parameters: after μ = 0.8, the μ = 0.6
+    problem reuses the cached solver and gets the answer of a freshly built one (a base baked
+    into the solver would return μ = 0.8's design)."""
+    nlp_v = margin_required_speeds(5, 100, 5, 5)
+    chk = margin_required_speeds(5, 100, 5, 1)
+    monkeypatch.setattr(margin_nlp, "_SOLVERS", type(margin_nlp._SOLVERS)())
+
+    def solve(mu):
+        ps = dual.with_adhesion(dual.param_set(), mu)
+        sp = build_space(dual, ps)
+        return sp, solve_margin(LinearDesign(dual, ps, sp), sp, "maximise", nlp_v, chk, sp.nominal)
+
+    _, m08 = solve(0.8)
+    built = set(margin_nlp._SOLVERS)
+    sp, m06 = solve(0.6)
+    reused = set(margin_nlp._SOLVERS) == built
+    margin_nlp._SOLVERS.clear()
+    _, fresh = solve(0.6)
+    assert m06.success and fresh.success
+    assert m06.margin == pytest.approx(fresh.margin, abs=1e-8)
+    np.testing.assert_allclose(sp.to_u(m06.design), sp.to_u(fresh.design), atol=1e-7)
+    assert abs(m06.margin - m08.margin) > 1e-3  # the two adhesions really differ
+    assert reused, "the μ = 0.6 problem built a new solver"
 
 
 # ------------------------------------------------------------------ evaluator and surrogate
