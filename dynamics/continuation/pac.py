@@ -12,7 +12,10 @@ rules and messages) is a :class:`Strategy`. The system is any object with ``nz``
 ``reanchor(z)``, ``remesh(z)``, ``residual(z)`` and ``jacobian(z)`` (:mod:`.systems`), and
 optionally ``refresh_jacobian(z, J)``: it writes into the chord matrix the block its last
 residual evaluated exactly (the fold system's shooting Jacobian), so that a chord step there
-is nearly a Newton step. The corrector starts from the Euler predictor plus the parabola
+is nearly a Newton step; and ``residual_final(z)``: the residual at an iterate that the
+contraction so far predicts to be the last, where a system may also evaluate what the point
+after convergence needs (the fold system: the Jacobian's parameter columns, which
+``reanchor`` then reuses). The corrector starts from the Euler predictor plus the parabola
 through the previous point (:func:`quadratic_term`); the step control measures the Euler
 predictor's error, as before.
 """
@@ -207,10 +210,11 @@ def correct(
     max_iter = s.corrector_max_iter if max_iter is None else max_iter
     z = z_pred.copy()
     J = None if J0 is None else J0.copy()
-    rn_prev = math.inf
+    rn_prev = rn_prev2 = math.inf
     r_prev = dz = None
     fresh = 0  # Jacobians evaluated here
     refresh = getattr(sys_, "refresh_jacobian", None)
+    final = getattr(sys_, "residual_final", None)
     for it in range(1, max_iter + 1):
         if J is None:
             out = sys_.jacobian(z)
@@ -219,7 +223,10 @@ def correct(
             r, J, _ = out
             fresh += 1
         else:
-            r = sys_.residual(z)
+            # the residual here is likely the last (the contraction so far predicts it below
+            # the tolerance): a system may evaluate more there for the point that follows
+            last = final is not None and rn_prev * (rn_prev / rn_prev2) < s.corrector_tol
+            r = final(z) if last else sys_.residual(z)
             if r is None:
                 return None, it
             if dz is not None:  # rank-one (good Broyden) update of the chord matrix
@@ -240,7 +247,7 @@ def correct(
         except np.linalg.LinAlgError:
             return None, it
         z = z + dz
-        rn_prev, r_prev = rn, r
+        rn_prev2, rn_prev, r_prev = rn_prev, rn, r
     return None, max_iter
 
 

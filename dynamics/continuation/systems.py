@@ -222,10 +222,27 @@ class FoldSystem:
     def reanchor(self, z) -> bool:
         """Phase section and borders (b, c) at z. The shooting Jacobian evaluated here (with
         its parameter columns: the engine asks for the Jacobian at z next) stays cached; only
-        the bordered solve is redone with the new borders."""
+        the bordered solve is redone with the new borders. If the last evaluation was at z with
+        its parameter columns (:meth:`residual_final`), it is reused: the new section through z
+        changes only the phase row (its residual is 0, its row the new normal)."""
+        last = self._cache
+        reuse = last is not None and last[2] and np.array_equal(last[0], z)
         ok = self.cyc.reanchor(z)
         self._cache = None
-        ev = self._eval(z)
+        ev = None
+        if reuse and ok:
+            r, J = last[1][0].copy(), last[1][1].copy()
+            nx = self.cyc.nx
+            r[nx] = 0.0
+            J[nx, :] = 0.0
+            J[nx, :nx] = self.shooting.n
+            try:
+                w, g, psi = self._bordered(J[:, : self.nu])
+                ev = (r, J, last[1][2], w, g, psi)
+            except np.linalg.LinAlgError:
+                ev = None
+        if ev is None:
+            ev = self._eval(z)
         if ev is not None:
             r, J, M, w, _, psi = ev
             self.b = psi / np.linalg.norm(psi)
@@ -248,6 +265,14 @@ class FoldSystem:
     def residual(self, z):
         """G(z) (nz-1,) or None."""
         ev = self._eval(z, params=False)
+        if ev is None:
+            return None
+        return np.concatenate([ev[0], [ev[4]]])
+
+    def residual_final(self, z):
+        """G(z) like :meth:`residual`, with the parameter columns of the Jacobian evaluated
+        too (kept for :meth:`reanchor` at z, should z be the converged point)."""
+        ev = self._eval(z, params=True)
         if ev is None:
             return None
         return np.concatenate([ev[0], [ev[4]]])

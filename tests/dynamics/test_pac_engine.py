@@ -121,3 +121,30 @@ def test_refresh_makes_the_chord_corrector_converge_faster(dual_fold_system):
     assert z_ref is not None and z_plain is not None
     np.testing.assert_allclose(z_ref, z_plain, atol=1e-6)
     assert its_ref < its_plain
+
+
+def test_reanchor_reuses_a_final_residual_exactly(fold_system):
+    """After ``residual_final(z)`` the reanchoring at z evaluates nothing and leaves the same
+    Jacobian as a fresh evaluation after the plain residual (only the phase row changes)."""
+    fs, z = fold_system
+    z2 = z.copy()
+    z2[: fs.cyc.nx] *= 1.005
+    b0, c0 = fs.b.copy(), fs.c.copy()
+
+    def path(first):
+        fs.b, fs.c = b0.copy(), c0.copy()
+        fs.reanchor(z)  # the same section and borders before either path
+        fs.b, fs.c = b0.copy(), c0.copy()
+        first(z2)
+        n0 = fs.cyc.n_evals
+        fs.reanchor(z2)
+        evals = fs.cyc.n_evals - n0
+        return fs.jacobian(z2), evals, fs.b.copy(), fs.c.copy()
+
+    (ga, ja, _), evals_a, ba, ca_ = path(fs.residual)
+    (gb, jb, _), evals_b, bb, cb = path(fs.residual_final)
+    assert evals_a == 1 and evals_b == 0
+    np.testing.assert_allclose(bb, ba, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(cb, ca_, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(gb, ga, rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(jb, ja, rtol=1e-9, atol=1e-10)
