@@ -12,7 +12,8 @@ from dynamics import KMH, get_model
 from dynamics.continuation import stability_report
 from dynamics.continuation.pac import PacPoint, correct, quadratic_term
 from dynamics.continuation.settings import DEFAULT
-from dynamics.continuation.systems import CycleSystem, FoldSystem
+from dynamics.continuation.systems import FoldSystem
+from dynamics.continuation.tips import fold_system as fold_system_at
 from dynamics.orbits import get_shooter, orbit_scale
 from tests.dynamics.test_continuation import _fold_model
 
@@ -44,14 +45,14 @@ def test_quadratic_term_reproduces_a_parabola():
 
 def _fold_system(m, ps, fold, param: str):
     """The minimally augmented fold system at a fold (SpecialPoint) of model m, with ``param``
-    as the second free parameter; (system, z at the fold)."""
+    as the second free parameter (:func:`dynamics.continuation.tips.fold_system`); (system,
+    z at the fold)."""
     sh = get_shooter(m)
     p = m.pvec(ps, fold.speed)
     _, X, _ = sh.trajectory(fold.x0, fold.period_s, p, sh.segments_for(fold.period_s))
-    cyc = CycleSystem(m, ps, orbit_scale(X), fold.period_s, [m.index(param)])
-    z = cyc.z_of(fold.x0, fold.period_s, fold.speed, ps.values[param])
-    cyc.reanchor(z)
-    fs = FoldSystem.at(cyc, z)
+    fs, z = fold_system_at(
+        m, ps, [param], fold.x0, fold.period_s, fold.speed, [ps.values[param]], orbit_scale(X)
+    )
     assert fs is not None
     return fs, z
 
