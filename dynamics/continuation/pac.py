@@ -223,9 +223,14 @@ def correct(
             r, J, _ = out
             fresh += 1
         else:
-            # the residual here is likely the last (the contraction so far predicts it below
-            # the tolerance): a system may evaluate more there for the point that follows
-            last = final is not None and rn_prev * (rn_prev / rn_prev2) < s.corrector_tol
+            # the residual here is likely the last (the contraction of the last two residuals
+            # predicts it below the tolerance): a system may evaluate more there for the point
+            # that follows
+            last = (
+                final is not None
+                and math.isfinite(rn_prev2)
+                and rn_prev * (rn_prev / rn_prev2) < s.corrector_tol
+            )
             r = final(z) if last else sys_.residual(z)
             if r is None:
                 return None, it
