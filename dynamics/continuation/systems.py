@@ -201,12 +201,20 @@ class FoldSystem:
     def _bordered(self, A):
         return bordered_test(A, self.b, self.c)
 
+    def _cached(self, z, params: bool = False):
+        """The cached (r, J, M, w, g, psi) if the last evaluation was at z (and had the
+        parameter columns, if params), else None."""
+        c = self._cache
+        if c is not None and np.array_equal(c[0], z) and (c[2] or not params):
+            return c[1]
+        return None
+
     def _eval(self, z, params: bool = True):
         """(r, J, M, w, g, psi) at z, cached; params=False: J without its parameter columns
         (enough for G(z); the state and period columns are the same either way)."""
-        if self._cache is not None and np.array_equal(self._cache[0], z):
-            if self._cache[2] or not params:
-                return self._cache[1]
+        hit = self._cached(z, params)
+        if hit is not None:
+            return hit
         out = self.cyc.jacobian(z, params)
         if out is None:
             return None
@@ -225,20 +233,16 @@ class FoldSystem:
         the bordered solve is redone with the new borders. If the last evaluation was at z with
         its parameter columns (:meth:`residual_final`), it is reused: the new section through z
         changes only the phase row (its residual is 0, its row the new normal)."""
-        last = self._cache
-        reuse = last is not None and last[2] and np.array_equal(last[0], z)
+        last = self._cached(z, params=True)
         ok = self.cyc.reanchor(z)
         self._cache = None
         ev = None
-        if reuse and ok:
-            r, J = last[1][0].copy(), last[1][1].copy()
-            nx = self.cyc.nx
-            r[nx] = 0.0
-            J[nx, :] = 0.0
-            J[nx, :nx] = self.shooting.n
+        if last is not None and ok:
+            r, J = last[0].copy(), last[1].copy()
+            self.shooting.rephase(z[: self.cyc.nx], r, J)
             try:
                 w, g, psi = self._bordered(J[:, : self.nu])
-                ev = (r, J, last[1][2], w, g, psi)
+                ev = (r, J, last[2], w, g, psi)
             except np.linalg.LinAlgError:
                 ev = None
         if ev is None:
@@ -262,27 +266,23 @@ class FoldSystem:
             self._cache = None
         return changed
 
-    def residual(self, z):
-        """G(z) (nz-1,) or None."""
-        ev = self._eval(z, params=False)
-        if ev is None:
-            return None
-        return np.concatenate([ev[0], [ev[4]]])
+    def residual(self, z, params: bool = False):
+        """G(z) (nz-1,) or None; params: evaluate the Jacobian's parameter columns too."""
+        ev = self._eval(z, params)
+        return None if ev is None else np.concatenate([ev[0], [ev[4]]])
 
     def residual_final(self, z):
         """G(z) like :meth:`residual`, with the parameter columns of the Jacobian evaluated
         too (kept for :meth:`reanchor` at z, should z be the converged point)."""
-        ev = self._eval(z, params=True)
-        if ev is None:
-            return None
-        return np.concatenate([ev[0], [ev[4]]])
+        return self.residual(z, params=True)
 
     def refresh_jacobian(self, z, J: np.ndarray) -> None:
         """Write into a chord matrix J (nz-1, nz) the block that G(z) evaluated exactly: the
         shooting rows' state and period columns at z (a chord step is then nearly a Newton step
         at the cost of a residual); nothing if z was not the last evaluation."""
-        if self._cache is not None and np.array_equal(self._cache[0], z):
-            A = self._cache[1][1]
+        ev = self._cached(z)
+        if ev is not None:
+            A = ev[1]
             J[: A.shape[0], : self.nu] = A[:, : self.nu]
 
     def jacobian(self, z):

@@ -76,6 +76,14 @@ class ShootingSystem:
         xT = self.sh.flow(xi / self.W, T, p, self.m)
         return np.concatenate([self.W * xT - xi, [self.n @ (xi - self.xi_ref)]])
 
+    def rephase(self, xi: np.ndarray, r: np.ndarray, J: np.ndarray) -> None:
+        """Rewrite in place the phase condition's entries of a residual r (nx+1,) and its
+        Jacobian J (nx+1, ·) at ξ for the current section (the flow rows do not depend on it)."""
+        nx = self.nx
+        r[nx] = self.n @ (xi - self.xi_ref)
+        J[nx, :] = 0.0
+        J[nx, :nx] = self.n
+
     def jacobian(self, xi: np.ndarray, T: float, p: np.ndarray, n_params: int = 0):
         """(F (nx+1,), dF/d(ξ, T, parameters) (nx+1, nx+1+n_params), monodromy M (nx, nx)).
 
@@ -94,6 +102,6 @@ class ShootingSystem:
         J[:nx, :nx] = (W[:, None] * M) / W[None, :] - np.eye(nx)
         J[:nx, nx] = W * dT
         J[:nx, nx + 1 :] = W[:, None] * dD[:, :n_params]
-        J[nx, :nx] = self.n
-        r = np.concatenate([W * xT - xi, [self.n @ (xi - self.xi_ref)]])
+        r = np.concatenate([W * xT - xi, [0.0]])
+        self.rephase(xi, r, J)
         return r, J, M
