@@ -41,6 +41,7 @@ __all__ = [
     "exclude_friction",
     "rest_jacobian",
     "rest_jacobians",
+    "rest_eigenvalues",
     "rest_jacobian_expr",
     "eigenpair_residual",
     "eigenvalues",
@@ -147,6 +148,21 @@ def eigenpair_residual(J, z, cr, ci):
 
 
 # --------------------------------------------------------------------------- spectra and margin
+def rest_eigenvalues(
+    model: Model,
+    ps: ParamSet | None,
+    speeds_ms: Sequence[float] | np.ndarray,
+    friction: str = "excluded",
+) -> np.ndarray:
+    """Eigenvalues (1/s) of the Jacobian at x = 0, shape (n_speeds, nx) complex, in LAPACK's
+    order (one mapped Jacobian call, one stacked eigvals)."""
+    speeds = np.atleast_1d(np.asarray(speeds_ms, dtype=float))
+    if speeds.size == 0:
+        return np.zeros((0, model.nx), dtype=complex)
+    P = np.array([parameter_vector(model, ps, v, friction) for v in speeds])
+    return np.linalg.eigvals(rest_jacobians(model, P))
+
+
 def eigenvalues(
     model: Model,
     ps: ParamSet | None,
@@ -157,11 +173,7 @@ def eigenvalues(
 
     speeds_ms: speeds (m/s). Each row is sorted by decreasing real part (then imaginary part).
     """
-    speeds = np.atleast_1d(np.asarray(speeds_ms, dtype=float))
-    if speeds.size == 0:
-        return np.zeros((0, model.nx), dtype=complex)
-    P = np.array([parameter_vector(model, ps, v, friction) for v in speeds])
-    lam = np.linalg.eigvals(rest_jacobians(model, P))
+    lam = rest_eigenvalues(model, ps, speeds_ms, friction)
     order = np.lexsort((-lam.imag, -lam.real), axis=-1)
     return np.take_along_axis(lam, order, axis=-1)
 

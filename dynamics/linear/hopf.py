@@ -23,10 +23,10 @@ from .core import (
     eigenpair_residual,
     match_eigenvalues,
     parameter_vector,
+    rest_eigenvalues,
     rest_jacobian,
     rest_jacobian_dv,
     rest_jacobian_expr,
-    rest_jacobians,
 )
 from .lyapunov import eigvecs, forms_of, lyapunov, normalise
 
@@ -96,8 +96,7 @@ def _forms(model: Model):
 
 def _scan(model, ps, speeds, friction):
     """Sign changes of Re λ along tracked complex pairs: [(k, λ_k, λ_k+1)]."""
-    P = np.array([parameter_vector(model, ps, v, friction) for v in speeds])
-    lams = np.linalg.eigvals(rest_jacobians(model, P))  # one mapped call, one stacked LAPACK
+    lams = rest_eigenvalues(model, ps, speeds, friction)
     found = []
     for k in range(len(speeds) - 1):
         a, b = lams[k], lams[k + 1]
