@@ -39,7 +39,7 @@ from dynamics.units import KMH
 
 from .space import DesignSpace
 
-__all__ = ["LinearDesign", "MarginEval", "EigenPair"]
+__all__ = ["LinearDesign", "MarginEval", "EigenPair", "design_jacobian"]
 
 _BATCH_C = r"""
 void linjac(long n, const double* P, double* J) {
@@ -111,6 +111,18 @@ class EigenPair:
     w: np.ndarray
 
 
+def design_jacobian(model: Model, names, base) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """(d (m,), v, J (nx, nx)): the Jacobian at x = 0 as SX of the design variables ``names``
+    (SI) and the speed v (m/s), every other parameter taken from ``base`` (np_full entries:
+    numbers or SX, e.g. symbols that an NLP passes as parameters)."""
+    d, v = ca.SX.sym("d", len(names)), ca.SX.sym("v")
+    parts = [b if isinstance(b, ca.SX) else ca.SX(float(b)) for b in base]
+    for i, name in enumerate(names):
+        parts[model.index(name)] = d[i]
+    parts[-1] = v
+    return d, v, rest_jacobian_expr(model, ca.vertcat(*parts))
+
+
 class LinearDesign:
     """J(d, v) at x = 0 for one model, base parameter set (with its adhesion) and design space.
 
@@ -121,18 +133,12 @@ class LinearDesign:
         self, model: Model, ps: ParamSet, space: DesignSpace, friction: str = "excluded"
     ) -> None:
         self.model, self.space, self.friction = model, space, friction
-        nx, m = model.nx, space.m
+        nx = model.nx
         base = model.pvec(ps, 0.0)
         if friction == "excluded":
             base = exclude_friction(model, base)
         self.base = base
-        d = ca.SX.sym("d", m)
-        v = ca.SX.sym("v")
-        parts = [ca.SX(float(b)) for b in base]
-        for i, name in enumerate(space.names):
-            parts[model.index(name)] = d[i]
-        parts[-1] = v
-        jd = rest_jacobian_expr(model, ca.vertcat(*parts))
+        d, v, jd = design_jacobian(model, space.names, base)
         self.d_sym, self.v_sym, self.J_sym = d, v, jd
         self._d_idx = [model.index(name) for name in space.names]
         self._jc = _compiled_jacobian(model)

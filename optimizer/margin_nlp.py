@@ -28,10 +28,10 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from dynamics.linear import eigenpair_residual, rest_jacobian_expr
+from dynamics.linear import eigenpair_residual
 from dynamics.units import KMH
 
-from .linear import EigenPair, LinearDesign
+from .linear import EigenPair, LinearDesign, design_jacobian
 from .space import DesignSpace
 
 __all__ = ["MarginSolution", "solve_margin", "margin_required_speeds"]
@@ -103,12 +103,7 @@ def _build(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: 
     m, nx = space.m, lin.nx
     model = lin.model
     base = ca.SX.sym("base", model.np_full)
-    dsym, vsym = ca.SX.sym("d", m), ca.SX.sym("v")
-    parts = [base[i] for i in range(model.np_full)]
-    for i, name in enumerate(space.names):
-        parts[model.index(name)] = dsym[i]
-    parts[-1] = vsym
-    J_sym = rest_jacobian_expr(model, ca.vertcat(*parts))
+    dsym, vsym, J_sym = design_jacobian(model, space.names, [base[i] for i in range(base.numel())])
     u = ca.SX.sym("u", m)
     pn = ca.SX.sym("pn", 2 * m)
     t = ca.SX.sym("t")
