@@ -453,12 +453,16 @@ def compile_source(source: str, tag: str, openmp: bool = True) -> Path:
     return _compile(source, tag, tuple(flags))
 
 
+#: CPUs of this machine (asked once: the compiled flows ask for their threads on every call).
+_CPUS = os.cpu_count() or 1
+
+
 def omp_threads(nthreads: int | None = None) -> int:
     """Threads of a compiled call: nthreads if given, else ``SHIMMY_THREADS``, else the CPUs."""
     if nthreads:
         return int(nthreads)
     env = os.environ.get("SHIMMY_THREADS")
-    return int(env) if env else (os.cpu_count() or 1)
+    return int(env) if env else _CPUS
 
 
 def compile_external(functions: list[ca.Function], tag: str) -> dict[str, ca.Function]:
