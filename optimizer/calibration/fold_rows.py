@@ -12,8 +12,6 @@ dv_fold/dp = −(ψᵀ ∂F/∂p)/(ψᵀ ∂F/∂v) (:func:`~dynamics.continuati
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from dynamics.continuation import stability_report
@@ -21,23 +19,12 @@ from dynamics.continuation.track import TrackedFold, fold_speed_sensitivity, tra
 from dynamics.units import KMH
 
 from .data import Row
-from .residuals import Condition, Context, RowValue, WarmCache
+from .residuals import Condition, Context, RangeCase, RowValue
 
 __all__ = ["FoldRows", "find_folds", "folds_at"]
 
 #: Two tracked folds closer than this (m/s) have merged (an isola about to vanish).
 _MERGED = 0.01
-
-
-@dataclass
-class _FoldCase:
-    """One condition, its fold rows, the search range (m/s) and the folds at earlier θ."""
-
-    cond: Condition
-    v_lo: float
-    v_hi: float
-    rows: list[tuple[int, Row]] = field(default_factory=list)
-    warm: WarmCache = field(default_factory=lambda: WarmCache(48))
 
 
 def find_folds(model, ps, v_lo: float, v_hi: float, report=None) -> list[TrackedFold]:
@@ -90,7 +77,7 @@ class FoldRows:
             vals = [r.value for _, r in rows]
             lo = max(1.0, s.fold_search_lo_factor * min(vals)) * KMH
             hi = min(400.0, s.fold_search_hi_factor * max(vals)) * KMH
-            case = _FoldCase(conds[key], lo, hi, rows, problem.warm_cache("fold", (key, lo, hi)))
+            case = RangeCase(conds[key], lo, hi, rows, problem.warm_cache("fold", (key, lo, hi)))
             self.cases.append(case)
         self.order = {pos: (c, r) for c in self.cases for pos, r in c.rows}
         self._last: tuple[np.ndarray, dict] | None = None

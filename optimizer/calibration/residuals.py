@@ -32,6 +32,7 @@ __all__ = [
     "Evaluation",
     "Evaluator",
     "Problem",
+    "RangeCase",
     "RowValue",
     "WarmCache",
     "condition_of",
@@ -139,6 +140,18 @@ class WarmCache:
             if np.array_equal(t, theta):
                 return item
         return None
+
+
+@dataclass
+class RangeCase:
+    """One condition and speed range v_lo..v_hi (m/s) with the rows that read it
+    (position, row) and its warm-start cache (the fold and the max-swing rows)."""
+
+    cond: Condition
+    v_lo: float
+    v_hi: float
+    rows: list[tuple[int, Row]] = field(default_factory=list)
+    warm: WarmCache = field(default_factory=lambda: WarmCache(48))
 
 
 @dataclass

@@ -27,7 +27,7 @@ edges; m/s, rad inside.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -36,7 +36,7 @@ from dynamics.orbits.sensitivity import orbit_sensitivity
 from dynamics.units import KMH
 
 from .data import Row
-from .residuals import Condition, Context, RowValue, WarmCache
+from .residuals import Context, RangeCase, RowValue
 
 __all__ = ["SwingRows", "Peak", "find_peak"]
 
@@ -58,17 +58,6 @@ class Peak:
     @property
     def value_deg(self) -> float:
         return math.degrees(float(self.orbit.amplitude[self.wheel]))
-
-
-@dataclass
-class _SwingCase:
-    """One condition and speed range (m/s) with its max-swing rows (position, row)."""
-
-    cond: Condition
-    v_lo: float
-    v_hi: float
-    rows: list[tuple[int, Row]] = field(default_factory=list)
-    warm: WarmCache = field(default_factory=lambda: WarmCache(48))
 
 
 def _axle_amp(orbit: PeriodicOrbit, idx: list[int]) -> tuple[float, int]:
@@ -137,27 +126,27 @@ class SwingRows:
 
     def __init__(self, problem, positions: list[int]) -> None:
         self.model, self.problem, self.positions = problem.model, problem, positions
-        by: dict[tuple, _SwingCase] = {}
-        self.where: list[tuple[_SwingCase, Row]] = []
+        by: dict[tuple, RangeCase] = {}
+        self.where: list[tuple[RangeCase, Row]] = []
         for pos in positions:
             row = problem.data.rows[pos]
             cond = problem.condition(row)
             key = (cond.key, row.speed_lo_kmh, row.speed_hi_kmh)
             if key not in by:
                 lo, hi = row.speed_lo_kmh * KMH, row.speed_hi_kmh * KMH
-                by[key] = _SwingCase(cond, lo, hi, warm=problem.warm_cache("swing", key))
+                by[key] = RangeCase(cond, lo, hi, warm=problem.warm_cache("swing", key))
             by[key].rows.append((pos, row))
             self.where.append((by[key], row))
         self.cases = list(by.values())
         self._last: tuple[np.ndarray, dict] | None = None
 
-    def _axles(self, case: _SwingCase) -> list[str]:
+    def _axles(self, case: RangeCase) -> list[str]:
         return sorted({r.axle for _, r in case.rows})
 
     def _idx(self, axle: str) -> list[int]:
         return [self.model.wheels.index(w) for w in self.model.axles[axle]]
 
-    def _from_report(self, case: _SwingCase, ctx: Context, ps, axle: str):
+    def _from_report(self, case: RangeCase, ctx: Context, ps, axle: str):
         rep = self.problem.branch_report(case.cond, ps, case.v_lo, case.v_hi, ctx.theta)
         idx = self._idx(axle)
         best = None
