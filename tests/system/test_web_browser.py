@@ -158,23 +158,53 @@ def traces(page, div: str) -> list[dict]:
     )
 
 
+#: The page's own placement of an element for a screenshot: the lowest bottom edge of the
+#: sticky or fixed boxes above it that overlap it sideways (the Run card sticks to the top of
+#: the results column) and the element's height, in CSS px.
+_PLACE = """e => {
+  const r = e.getBoundingClientRect();
+  let cover = 0;
+  for (const o of document.querySelectorAll("body *")) {
+    const pos = getComputedStyle(o).position;
+    if ((pos !== "sticky" && pos !== "fixed") || e.contains(o) || o.contains(e)) continue;
+    const q = o.getBoundingClientRect();
+    if (q.height && q.top < innerHeight / 2 && q.right > r.left && q.left < r.right)
+      cover = Math.max(cover, q.bottom);
+  }
+  return {cover, height: r.height};
+}"""
+
+
 def shot(page, name: str, selector: str | None = None, full: bool = False) -> None:
+    """Save a screenshot (evidence for the review, not an assertion): the page, or one element
+    placed just below the sticky boxes that would cover it, the window grown first if the
+    element does not fit. The page scrolls itself and the shot is a clip of the window:
+    Playwright's element screenshot and scroll_into_view_if_needed wait for two equal
+    animation frames, which a loaded CI machine once did not deliver within 30 s."""
     path = SHOTS / name
     if selector is None:
         page.screenshot(path=str(path), full_page=full)
         return
-    loc = page.locator(selector)
-    loc.scroll_into_view_if_needed()
-    box = loc.bounding_box()
+    loc = page.locator(selector).first
+    loc.wait_for(state="visible")
     vp = page.viewport_size
-    if box and box["height"] + 40 > vp["height"]:  # grow the window so the element fits
-        page.set_viewport_size({"width": vp["width"], "height": int(box["height"]) + 200})
+    loc.evaluate("e => e.scrollIntoView({block: 'start'})")
+    place = loc.evaluate(_PLACE)
+    top = place["cover"] + 12
+    need = int(top + place["height"] + 12)
+    grown = need > vp["height"]
+    if grown:
+        page.set_viewport_size({"width": vp["width"], "height": need})
         page.wait_for_timeout(300)
-        loc.scroll_into_view_if_needed()
-        loc.screenshot(path=str(path))
+    loc.evaluate(f"e => window.scrollBy(0, e.getBoundingClientRect().top - {top})")
+    page.wait_for_timeout(100)
+    box = loc.evaluate(
+        "e => { const r = e.getBoundingClientRect(); return {x: Math.max(0, r.left), "
+        "y: Math.max(0, r.top), width: Math.max(1, r.width), height: Math.max(1, r.height)}; }"
+    )
+    page.screenshot(path=str(path), clip=box)
+    if grown:
         page.set_viewport_size(vp)
-    else:
-        loc.screenshot(path=str(path))
 
 
 def test_form_is_generated_from_the_model_schema(page, server, catalogue):
