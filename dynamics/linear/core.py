@@ -125,7 +125,7 @@ def rest_jacobian_dv(model: Model, pvec: np.ndarray) -> np.ndarray:
 def rest_jacobians(model: Model, P: np.ndarray) -> np.ndarray:
     """Jacobians at x = 0 for parameter vectors P (n, np_full), shape (n, nx, nx)."""
     n, nx = P.shape[0], model.nx
-    out = np.asarray(_sym(model).jac0.map(n)(P.T))  # (nx, nx·n) column blocks
+    out = np.asarray(_sym(model).jac0(P.T))  # n-fold input: (nx, nx·n) column blocks
     return out.reshape(nx, n, nx).transpose(1, 0, 2)
 
 

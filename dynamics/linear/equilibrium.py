@@ -92,7 +92,7 @@ def equilibrium_stability(
         raise ParameterError("speed", f"need 0 <= v_min < v_max, got {v_min}, {v_max}")
     vs = np.linspace(v_min, v_max, max(n, 2)) if speeds_ms is None else np.asarray(speeds_ms)
     P = np.array([parameter_vector(model, ps, v, friction) for v in vs])
-    f0 = np.asarray(model.f.map(len(vs))(np.zeros((model.nx, len(vs))), P.T))
+    f0 = np.asarray(model.f(np.zeros((model.nx, len(vs))), P.T))  # one column per speed
     is_eq = bool(np.max(np.abs(f0)) < EQUILIBRIUM_TOL)
     if not is_eq:
         return EquilibriumStability(

@@ -40,7 +40,9 @@ def seed_from_trajectory(
     """
     if X.shape[0] < 8 or not np.all(np.isfinite(X)):
         return OrbitSeed(np.zeros(model.nx), 0.0, False, "trajectory too short or non-finite")
-    Y = np.asarray(model.h.map(X.shape[0])(X.T, p)).T
+    # columns repeat the call (CasADi evaluates a function on n-fold inputs n times): the
+    # same values as h.map(n), without building a map of the record's length each time
+    Y = np.asarray(model.h(X.T, p)).T
     nw = max(1, len(model.wheels))
     rng = np.ptp(Y[:, :nw], axis=0)
     j = int(np.argmax(rng))
