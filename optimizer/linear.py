@@ -32,6 +32,7 @@ from dynamics.linear import (
     exclude_friction,
     rest_jacobian_expr,
     shimmy_abscissa,
+    stacked_eigvals,
 )
 from dynamics.model import Model
 from dynamics.params import ParamSet
@@ -170,7 +171,7 @@ class LinearDesign:
 
     def eigenvalues(self, designs: np.ndarray, speeds_ms: np.ndarray) -> np.ndarray:
         """Eigenvalues (1/s), shape (n, k, nx) complex."""
-        return np.linalg.eigvals(self.jacobians(designs, speeds_ms))
+        return stacked_eigvals(self.jacobians(designs, speeds_ms))
 
     def margins(self, designs: np.ndarray, speeds_ms: np.ndarray) -> MarginEval:
         """Margins of designs (n, m) over speeds (k,) m/s; see :class:`MarginEval`."""

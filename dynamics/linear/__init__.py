@@ -24,6 +24,7 @@ from .core import (
     rest_jacobian_expr,
     shimmy_abscissa,
     spectral_abscissa,
+    stacked_eigvals,
 )
 from .equilibrium import HOPF_V_MIN, EquilibriumStability, equilibrium_stability
 from .hopf import HopfPoint, find_hopf_points, small_cycle_amplitude
@@ -52,4 +53,5 @@ __all__ = [
     "shimmy_abscissa",
     "small_cycle_amplitude",
     "spectral_abscissa",
+    "stacked_eigvals",
 ]

@@ -29,6 +29,7 @@ from dynamics.linear import (
     hopf_margin,
     small_cycle_amplitude,
     spectral_abscissa,
+    stacked_eigvals,
 )
 from dynamics.model import Model
 from dynamics.params import ParamSpec
@@ -391,3 +392,48 @@ def test_dual_axle_small_cycle_vs_simulation(dual):
     assert errs[0] < 0.6 * errs[1]
     # below the Hopf point x = 0 is stable: no small cycle predicted
     assert small_cycle_amplitude(h, h.speed - 0.1 * KMH) is None
+
+
+def _blocks(sig: np.ndarray, om: np.ndarray) -> np.ndarray:
+    """Block-diagonal real matrices (k, 2m, 2m) with blocks [[σ, ω], [−ω, σ]] rotated by a random
+    orthogonal similarity: eigenvalues σ ± iω exactly."""
+    k, m = sig.shape
+    rng = np.random.default_rng(3)
+    A = np.zeros((k, 2 * m, 2 * m))
+    for j in range(m):
+        A[:, 2 * j, 2 * j] = A[:, 2 * j + 1, 2 * j + 1] = sig[:, j]
+        A[:, 2 * j, 2 * j + 1], A[:, 2 * j + 1, 2 * j] = om[:, j], -om[:, j]
+    Q, _ = np.linalg.qr(rng.standard_normal((2 * m, 2 * m)))
+    return Q @ A @ Q.T
+
+
+def test_stacked_eigvals_split_over_threads_gives_the_analytic_spectra():
+    rng = np.random.default_rng(0)
+    sig, om = rng.uniform(-5, 1, (600, 5)), rng.uniform(1, 80, (600, 5))
+    A = _blocks(sig, om)
+    lam = stacked_eigvals(A.reshape(3, 200, 10, 10), nthreads=2).reshape(600, 10)
+    want = np.sort_complex(np.concatenate([sig + 1j * om, sig - 1j * om], axis=1))
+    assert np.allclose(np.sort_complex(lam), want, atol=1e-9)
+    # the same values as one LAPACK call per matrix, in its order
+    assert np.array_equal(lam, np.linalg.eigvals(A))
+
+
+def _child(conn) -> None:
+    A = _blocks(np.full((400, 2), -1.0), np.full((400, 2), 10.0))
+    conn.send(float(np.max(stacked_eigvals(A, nthreads=2).real)))
+
+
+def test_stacked_eigvals_works_in_a_forked_child_of_a_process_that_used_its_threads():
+    import multiprocessing as mp
+
+    stacked_eigvals(np.tile(np.eye(4), (512, 1, 1)), nthreads=2)  # the pool exists
+    ctx = mp.get_context("fork")
+    parent, child = ctx.Pipe()
+    proc = ctx.Process(target=_child, args=(child,))
+    proc.start()
+    proc.join(60)
+    alive = proc.is_alive()
+    if alive:
+        proc.kill()
+    assert not alive, "the forked child hung on the parent's thread pool"
+    assert parent.poll(1) and parent.recv() == pytest.approx(-1.0)
