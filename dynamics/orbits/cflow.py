@@ -10,8 +10,9 @@ comes from a second kernel, only when asked for (``ndir``). The column blocks ca
 two OpenMP threads (each advances the state by the same code, so both see the same
 trajectory). The threads follow the sweep's rule (:func:`dynamics.csim.omp_threads`:
 ``SHIMMY_THREADS``, else the CPUs; pool workers run single-threaded); ``SHIMMY_FLOW_THREADS``
-overrides it for the flows alone. On the quiet 2-core machine the second thread takes a
-sensitivity flow from 1.9 to 1.3 ms (22 states, 640 steps); on a loaded machine each call waits
+overrides it for the flows alone. The columns are two equal blocks (:func:`lanes_for`), one per
+thread. On the quiet 2-core machine the second thread takes a one-direction sensitivity flow
+from 1.8 to 0.9-1.1 ms (22 states, 640 steps); on a loaded machine each call waits
 for the slower thread, so there ``SHIMMY_FLOW_THREADS=1`` is the better choice. Compiled once
 per model (disk cache, :func:`dynamics.csim.compile_source`).
 """
