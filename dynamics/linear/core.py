@@ -35,7 +35,6 @@ from ..params import ParamSet
 from ..units import KMH
 
 __all__ = [
-    "stacked_eigvals",
     "FRICTION_MODES",
     "OMEGA_MIN",
     "MARGIN_TOL",
@@ -50,6 +49,7 @@ __all__ = [
     "eigenpair_residual",
     "eigenvalues",
     "spectral_abscissa",
+    "stacked_eigvals",
     "shimmy_abscissa",
     "hopf_margin",
     "match_eigenvalues",
@@ -152,8 +152,8 @@ def eigenpair_residual(J, z, cr, ci):
 
 
 # --------------------------------------------------------------------------- spectra and margin
-#: Stacks of at least this many matrices are split over threads by :func:`stacked_eigvals`.
-PARALLEL_EIGVALS_MIN = 64
+#: Matrices per thread below which :func:`stacked_eigvals` stays on one thread.
+EIGVALS_PER_THREAD_MIN = 32
 _EIG_POOL: dict[int, ThreadPoolExecutor] = {}
 os.register_at_fork(after_in_child=_EIG_POOL.clear)  # a forked child has none of the threads
 
@@ -161,20 +161,17 @@ os.register_at_fork(after_in_child=_EIG_POOL.clear)  # a forked child has none o
 def stacked_eigvals(A: np.ndarray, nthreads: int | None = None) -> np.ndarray:
     """Eigenvalues of a stack of square matrices A (..., n, n), shape (..., n) complex: the
     same values as ``np.linalg.eigvals(A)`` (LAPACK per matrix, in its order), with a large
-    stack split into equal parts over ``omp_threads(nthreads)`` threads (NumPy releases the
-    GIL in LAPACK; 4000 matrices of 22 x 22 take 0.13 s on two threads instead of 0.23 s)."""
+    stack split into equal parts over up to ``omp_threads(nthreads)`` threads (NumPy releases
+    the GIL in LAPACK; 4000 matrices of 22 x 22 take 0.13 s on two threads instead of 0.23 s)."""
     A = np.asarray(A)
-    lead = A.shape[:-2]
-    n_mat = int(np.prod(lead)) if lead else 1
-    nt = min(omp_threads(nthreads), max(1, n_mat // (PARALLEL_EIGVALS_MIN // 2)))
-    if nt <= 1 or not lead:
+    n_mat = int(np.prod(A.shape[:-2]))
+    nt = min(omp_threads(nthreads), n_mat // EIGVALS_PER_THREAD_MIN)
+    if nt <= 1:
         return np.linalg.eigvals(A)
-    flat = A.reshape((n_mat,) + A.shape[-2:])
-    pool = _EIG_POOL.get(nt)
-    if pool is None:
-        pool = _EIG_POOL.setdefault(nt, ThreadPoolExecutor(nt, thread_name_prefix="eigvals"))
-    parts = pool.map(np.linalg.eigvals, np.array_split(flat, nt))
-    return np.concatenate(list(parts)).reshape(lead + A.shape[-1:])
+    if nt not in _EIG_POOL:
+        _EIG_POOL[nt] = ThreadPoolExecutor(nt, thread_name_prefix="eigvals")
+    parts = _EIG_POOL[nt].map(np.linalg.eigvals, np.array_split(A.reshape(-1, *A.shape[-2:]), nt))
+    return np.concatenate(list(parts)).reshape(A.shape[:-1])
 
 
 def rest_eigenvalues(

@@ -177,11 +177,8 @@ int orb_flow_sens(const double* x0, double h, long N, const double* p, const dou
 def lanes_for(nx: int) -> int:
     """Sensitivity columns per SIMD block (lanes of the Jacobian-vector kernel) for nx states:
     half of the nx + 3 columns, rounded up, so that a flow with one parameter direction
-    (nx + 2 columns) and one with two (nx + 3) are both two blocks, one per thread. Fixed
-    8-lane blocks left the threads unequal (22 states: 2 blocks against 1, or 16 lanes
-    against 8 of 25 used); 13 lanes took the 22-state sensitivity flow from 1.3 to 0.92-1.08
-    ms with one direction and from 1.7 to 1.4 ms with two (two threads), and from 2.8 to
-    2.2 ms with two directions on one thread; every result bit for bit the same."""
+    (nx + 2 columns) and one with two (nx + 3) are both two equal blocks, one per thread
+    (fixed 8-lane blocks gave 22 states 16 lanes on one thread and 8 on the other)."""
     return -(-(int(nx) + 3) // 2)
 
 
@@ -190,12 +187,12 @@ def _source(model: Model, tag: str) -> tuple[str, int]:
     x, pf, xdot, y = model.symbols
     nx, npf = model.nx, model.np_full
     nc = nx + 3  # columns: x0 (nx), step size h, two parameter directions
-    LANES = lanes_for(nx)
-    nb = -(-nc // LANES)
+    lanes = lanes_for(nx)
+    nb = -(-nc // lanes)
     nhc = nhd = 0
     s = ca.SX.sym("s", nx)
     jv = ca.Function("jv", [s, x, pf], [ca.densify(ca.jtimes(xdot, x, s)), ca.densify(xdot)])
-    kj = emit_lane_kernel(jv, "jv", LANES, ld="NCP", shared_p=True)
+    kj = emit_lane_kernel(jv, "jv", lanes, ld="NCP", shared_p=True)
     code = kj.code
     one = ca.SX.sym("u")
     kv = emit_lane_kernel(
@@ -221,8 +218,8 @@ def _source(model: Model, tag: str) -> tuple[str, int]:
     ky = emit_lane_kernel(ca.Function("hy", [x, pf], [ca.densify(y)]), "hy", 1, "1", True)
     head = (
         f"#include <math.h>\n/* {tag} */\n#define NX {nx}\n#define NP {npf}\n"
-        f"#define NY {model.ny}\n#define NC {nc}\n#define LW {LANES}\n#define NB {nb}\n"
-        f"#define NCP {nb * LANES}\n#define NHJ {kj.n_hoisted}\n#define NHF {kf.n_hoisted}\n"
+        f"#define NY {model.ny}\n#define NC {nc}\n#define LW {lanes}\n#define NB {nb}\n"
+        f"#define NCP {nb * lanes}\n#define NHJ {kj.n_hoisted}\n#define NHF {kf.n_hoisted}\n"
         f"#define NHY {ky.n_hoisted}\n#define NHC {nhc}\n#define NHD {nhd}\n"
         f"#define NHCJ {kj.n_const}\n#define NHCV {kv.n_const}\n"
     )
