@@ -80,13 +80,13 @@ def brute_force(model, ps_design, box) -> dict:
         rows.append({"M": float(M), "mu_star": best and best[0], "speed_kmh": best and best[1]})
         print(f"  brute force: M = {M:5.1f} N·m -> mu* = {best}", file=sys.stderr, flush=True)
     pts = np.array([[r["mu_star"], r["M"]] for r in rows if r["mu_star"] is not None])
-    s = box.to_s(pts) if len(pts) else np.zeros((0, 2))
+    s = box.to_scaled(pts) if len(pts) else np.zeros((0, 2))
     dist, where = _polyline_distance(s) if len(s) > 1 else (math.nan, np.zeros(2))
     return {
         "rows": rows,
         "distance": dist,
         "closest_scaled": where.tolist(),
-        "closest": box.from_s(where).tolist(),
+        "closest": box.from_scaled(where).tolist(),
         "seconds": time.perf_counter() - t0,
     }
 

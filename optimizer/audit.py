@@ -79,9 +79,9 @@ def audit_points(
     """(alpha (N, n) SI, speeds (N,) km/h, number of Sobol samples): the Sobol samples over
     box × speeds first, then every box corner at each speed of the corner grid."""
     lo_v, hi_v = speeds_kmh
-    u = qmc.Sobol(d=box.n + 1, scramble=True, seed=seed).random(n_samples)
-    alpha = box.lo + u[:, : box.n] * (box.hi - box.lo)
-    v = lo_v + u[:, box.n] * (hi_v - lo_v)
+    u = qmc.Sobol(d=box.dim + 1, scramble=True, seed=seed).random(n_samples)
+    alpha = box.lo + u[:, : box.dim] * (box.hi - box.lo)
+    v = lo_v + u[:, box.dim] * (hi_v - lo_v)
     k = max(2, int(math.ceil((hi_v - lo_v) / corner_step_kmh - 1e-9)) + 1)
     grid = np.linspace(lo_v, hi_v, k)
     corners = box.corners()
@@ -138,7 +138,7 @@ def run_audit(
     worst = np.max(amp, axis=(1, 2))
     k = int(np.argmax(worst))
     flagged = np.nonzero(shimmy | coex)[0][:MAX_FLAGGED]
-    s = box.to_s(alpha)
+    s = box.to_scaled(alpha)
     return AuditResult(
         design=dict(design),
         samples=ns,

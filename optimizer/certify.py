@@ -41,11 +41,11 @@ class Certificate:
 
 
 def _backoff(S: CaseSearch, d: np.ndarray, r: int) -> np.ndarray | None:
-    ua, uc = S.u_start, S.space.to_u(d)
-    nu = np.clip(ua + (1.0 + BACKOFF * (r + 1)) * (uc - ua), S.space.u_floor, 1.0)
+    ua, uc = S.u_start, S.space.to_scaled(d)
+    nu = np.clip(ua + (1.0 + BACKOFF * (r + 1)) * (uc - ua), S.space.scaled_floor, 1.0)
     if np.max(np.abs(nu - uc)) < 1e-9:
         return None
-    return S.space.from_u(nu)
+    return S.space.from_scaled(nu)
 
 
 def certify(S: CaseSearch, cand: Candidate) -> Certificate:
@@ -129,7 +129,7 @@ def local_checks(
     sp, o = S.space, S.opts
     checks: list[LocalCheck] = []
     pending: list[tuple[int, np.ndarray, dict]] = []
-    for i in range(sp.m):
+    for i in range(sp.dim):
         if abs(d[i] - sp.nominal[i]) <= 1e-9 * sp.scale[i]:
             continue
         spec = sp.specs[i]

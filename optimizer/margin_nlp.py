@@ -31,7 +31,7 @@ import numpy as np
 from dynamics.linear import eigenpair_residual
 from dynamics.units import KMH
 
-from .linear import EigenPair, LinearDesign, design_jacobian
+from .linear_design import EigenPair, LinearDesign, design_jacobian
 from .space import DesignSpace
 
 __all__ = ["MarginSolution", "solve_margin", "margin_required_speeds"]
@@ -100,7 +100,7 @@ def _build(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: 
     real and imaginary part of its normalisation c ((2 nx + 1) values, :func:`_params`), then
     the linearisation's base parameter vector (np_full,), so one solver serves every set of
     pairs of that size and every base (:func:`_solver`)."""
-    m, nx = space.m, lin.nx
+    m, nx = space.dim, lin.nx
     model = lin.model
     base = ca.SX.sym("base", model.np_full)
     dsym, vsym, J_sym = design_jacobian(model, space.names, [base[i] for i in range(base.numel())])
@@ -110,9 +110,9 @@ def _build(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str, reg: 
     zs = [ca.SX.sym(f"z{k}", 2 * nx + 2) for k in range(n_pairs)]
     qs = [ca.SX.sym(f"q{k}", 2 * nx + 1) for k in range(n_pairs)]
     d = ca.DM(space.lo) + u * ca.DM(space.width)
-    cost = ca.DM(space.cost_u)
+    cost = ca.DM(space.scaled_cost)
     dist = ca.dot(cost, pn[:m] + pn[m:])
-    g = [u - ca.DM(space.u_nominal) - pn[:m] + pn[m:]]
+    g = [u - ca.DM(space.scaled_nominal) - pn[:m] + pn[m:]]
     for z, q in zip(zs, qs):
         Jk = ca.substitute(J_sym, ca.vertcat(dsym, vsym), ca.vertcat(d, q[0]))
         g.append(eigenpair_residual(Jk, z, q[1 : 1 + nx], q[1 + nx :]))
@@ -136,7 +136,7 @@ def _params(pairs: list[EigenPair], base: np.ndarray) -> np.ndarray:
 def _g_bounds(space: DesignSpace, nx: int, n_pairs: int, mode: str, eps: float, n_used: int):
     """Constraint bounds: the L1 split, the eigen-pair equations, the margin constraints
     (unbounded for the padding slots k >= n_used)."""
-    lbg, ubg = [0.0] * space.m, [0.0] * space.m
+    lbg, ubg = [0.0] * space.dim, [0.0] * space.dim
     for k in range(n_pairs):
         top = 0.0 if mode == "maximise" else -eps - TIGHTEN
         lbg += [0.0] * (2 * nx + 2) + [-ca.inf]
@@ -152,7 +152,7 @@ def _padded(pairs: list[EigenPair]) -> list[EigenPair]:
 
 def _space_key(space: DesignSpace) -> tuple:
     """What of a design space the NLP bakes in: names, box, costs and nominal."""
-    arrays = (space.lo, space.width, space.cost_u, space.u_nominal)
+    arrays = (space.lo, space.width, space.scaled_cost, space.scaled_nominal)
     return (tuple(space.names), *(np.asarray(a, dtype=float).tobytes() for a in arrays))
 
 
@@ -186,8 +186,8 @@ def _solver(
 
 
 def _bounds(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str):
-    m, nx = space.m, lin.nx
-    lbx = [*space.u_floor, *([0.0] * 2 * m), -50.0 if mode == "maximise" else 0.0]
+    m, nx = space.dim, lin.nx
+    lbx = [*space.scaled_floor, *([0.0] * 2 * m), -50.0 if mode == "maximise" else 0.0]
     ubx = [*([1.0] * m), *([ca.inf] * 2 * m), 50.0 if mode == "maximise" else 0.0]
     per_lb = [-ca.inf] * (2 * nx) + [-ca.inf, 0.05]
     per_ub = [ca.inf] * (2 * nx + 2)
@@ -195,7 +195,7 @@ def _bounds(lin: LinearDesign, space: DesignSpace, n_pairs: int, mode: str):
 
 
 def _x0(space: DesignSpace, u: np.ndarray, pairs: list[EigenPair], mode: str) -> np.ndarray:
-    du = u - space.u_nominal
+    du = u - space.scaled_nominal
     t = -max((p.sigma for p in pairs), default=0.0) if mode == "maximise" else 0.0
     zs = [np.concatenate([p.w.real, p.w.imag, [p.sigma, p.omega]]) for p in pairs]
     return np.concatenate([u, np.maximum(du, 0), np.maximum(-du, 0), [t], *zs])
@@ -221,8 +221,8 @@ def solve_margin(
     result (``success``/``message``), never raised.
     """
     t0 = time.perf_counter()
-    u = np.clip(space.to_u(start), space.u_floor, 1.0)
-    pairs = _initial_pairs(lin, space.from_u(u), np.asarray(nlp_speeds_ms, float))
+    u = np.clip(space.to_scaled(start), space.scaled_floor, 1.0)
+    pairs = _initial_pairs(lin, space.from_scaled(u), np.asarray(nlp_speeds_ms, float))
     opts = {
         "ipopt.print_level": 0,
         "print_time": 0,
@@ -246,9 +246,9 @@ def solve_margin(
         iters += int(st.get("iter_count", 0))
         status = str(st.get("return_status", "unknown"))
         xs = np.asarray(sol["x"]).ravel()
-        u = _snap(xs[: space.m], space.u_floor)
+        u = _snap(xs[: space.dim], space.scaled_floor)
         nx = lin.nx
-        base = 3 * space.m + 1
+        base = 3 * space.dim + 1
         new_pairs = []
         for k, pr in enumerate(pairs):
             z = xs[base + k * (2 * nx + 2) : base + (k + 1) * (2 * nx + 2)]
@@ -258,7 +258,7 @@ def solve_margin(
                 )
             )
         pairs = new_pairs
-        d = space.from_u(u)
+        d = space.from_scaled(u)
         # numpy check: any shimmy mode above the tracked maximum (maximise) or above −eps?
         me = lin.margins(d, check_speeds_ms)
         limit = (max(p.sigma for p in pairs) if mode == "maximise" else -eps) + CHECK_TOL
@@ -276,7 +276,7 @@ def solve_margin(
             f"IPOPT {status}; {bad.size} check speeds above the tracked modes after "
             f"{outer} outer iterations"
         )
-    d = space.from_u(u)
+    d = space.from_scaled(u)
     me = lin.margins(d, check_speeds_ms)
     return MarginSolution(
         mode=mode,

@@ -203,9 +203,9 @@ def critical_system(
         return None, None, None
     if kind == TIP:
         sys_ = TipSystem.at(fs, z, settings)
-        return sys_, z, slice(nx + 2, nx + 2 + box.n)
+        return sys_, z, slice(nx + 2, nx + 2 + box.dim)
     sys_ = EdgeSystem(fs, start.speed)
-    return sys_, sys_.reduce(z), slice(nx + 1, nx + 1 + box.n)
+    return sys_, sys_.reduce(z), slice(nx + 1, nx + 1 + box.dim)
 
 
 def _col_scale(sys_, ia: slice, box: UncertainBox) -> np.ndarray:
@@ -267,7 +267,7 @@ def solve_closest(
         iters += it
         if not np.all(np.isfinite(y_new)):
             return None
-        moved = float(np.max(np.abs(box.to_s(y_new[ia]) - box.to_s(y[ia]))))
+        moved = float(np.max(np.abs(box.to_scaled(y_new[ia]) - box.to_scaled(y[ia]))))
         y = y_new
         if moved < NLP_MOVE_TOL:
             break
@@ -292,7 +292,7 @@ def _closest(
     scale: np.ndarray,
     v_edge: float | None,
 ) -> ClosestPoint:
-    s = box.to_s(cp.alpha)
+    s = box.to_scaled(cp.alpha)
     ns = box.half * cp.normal
     nrm = float(np.linalg.norm(ns))
     ns = ns / nrm if nrm > 0 else ns
@@ -337,7 +337,7 @@ def design_gradient(
     """dl/dd (m,) per SI unit of each design variable at the closest point cp: the manifold's
     first-order shift along its normal, −σ G_dᵀ u / ||n_s|| (u: left null vector of the z-part
     of G's Jacobian; σ aligns n_s = h · G_αᵀ u with the coexistence side). None on failure."""
-    nx, k = model.nx, box.n
+    nx, k = model.nx, box.dim
     groups = [p.group for p in box.params] + list(design_names)
     vals = list(cp.alpha) + [float(v) for v in design]
     fs, z = fold_system(model, ps, groups, cp.x0, cp.period_s, cp.speed, vals, cp.scale, settings)

@@ -3,13 +3,21 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
+
+from dynamics.errors import ParameterError
 
 from .errors import OptionError
 from .evaluate import REFINE, SAMPLING, VERIFY, Fidelity
 
-__all__ = ["RecommendOptions", "PRIORITY_NAMES", "OPERATING_RANGE_KMH", "make_options"]
+__all__ = [
+    "RecommendOptions",
+    "PRIORITY_NAMES",
+    "OPERATING_RANGE_KMH",
+    "check_speeds",
+    "make_options",
+]
 
 #: Default operating speed range (lo, hi) of a recommendation, km/h: the papers' sweep range.
 #: The one default of every door (CLI ``--speeds``, the API's ``speeds_kmh``, the form).
@@ -17,6 +25,18 @@ OPERATING_RANGE_KMH = (5.0, 100.0)
 
 #: The three goals that ``priorities`` orders.
 PRIORITY_NAMES = ("shimmy", "margin", "closeness")
+
+
+def check_speeds(speeds_kmh: Sequence[float]) -> tuple[float, float]:
+    """The operating speed range (lo, hi) in km/h, checked: 0 < lo < hi <= 400
+    (ParameterError("speeds_kmh") otherwise)."""
+    try:
+        lo, hi = (float(v) for v in speeds_kmh)
+    except (TypeError, ValueError):
+        raise ParameterError("speeds_kmh", f"give (lo, hi) in km/h, got {speeds_kmh!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi <= 400.0):
+        raise ParameterError("speeds_kmh", f"need 0 < lo < hi <= 400 km/h, got {lo:g}, {hi:g}")
+    return lo, hi
 
 
 @dataclass

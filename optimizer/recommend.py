@@ -7,7 +7,6 @@ report when available); the result is one :class:`~optimizer.result.Recommendati
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 
@@ -19,8 +18,8 @@ from dynamics.params import ParamSet
 from dynamics.units import fmt_amplitude, fmt_intervals
 
 from .certify import certify
-from .linear import LinearDesign
-from .options import OPERATING_RANGE_KMH, RecommendOptions, make_options
+from .linear_design import LinearDesign
+from .options import OPERATING_RANGE_KMH, RecommendOptions, check_speeds, make_options
 from .result import (
     DesignReport,
     EvaluationCounts,
@@ -37,20 +36,10 @@ from .stages import StageClock
 from .surrogate import pareto_front
 from .verify import design_report, hopf_points, margin_info, sensitivities
 
-__all__ = ["recommend", "recommend_case"]
+__all__ = ["candidate_report", "margin_definition", "recommend", "recommend_case"]
 
 #: progress(fraction, phase=None): fraction done 0..1 and what is being done, in words.
 Progress = Callable[..., None]
-
-
-def _check_speeds(speeds_kmh: Sequence[float]) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in speeds_kmh)
-    except (TypeError, ValueError):
-        raise ParameterError("speeds_kmh", f"give (lo, hi) in km/h, got {speeds_kmh!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi <= 400.0):
-        raise ParameterError("speeds_kmh", f"need 0 < lo < hi <= 400 km/h, got {lo:g}, {hi:g}")
-    return lo, hi
 
 
 def recommend(
@@ -76,7 +65,7 @@ def recommend(
     infeasible goal is reported in the result, never raised.
     """
     opts = make_options(options)
-    lo, hi = _check_speeds(speeds_kmh)
+    lo, hi = check_speeds(speeds_kmh)
     if isinstance(mu_cases, (int, float)):
         mu_cases = [mu_cases]
     cases = [mu_case(model, c) for c in mu_cases]
@@ -116,9 +105,12 @@ def _goals(S: CaseSearch, c: Candidate, stab: StabilitySummary | None) -> dict[s
     }
 
 
-def _report(
+def candidate_report(
     S: CaseSearch, c: Candidate, stab: StabilitySummary | None, lin_in: LinearDesign
 ) -> DesignReport:
+    """The design report of a simulated candidate: its sweep metrics, Hopf points with
+    kingpin friction excluded (the search's linearisation) and included (``lin_in``), the
+    margin, the stability summary ``stab`` and the goals met."""
     o = S.opts
     ps_d = S.space.apply(S.ps, c.d)
     hx = hopf_points(S.model, ps_d, S.lin, S.space, c.d, o.hopf_scan_max_kmh)
@@ -213,8 +205,8 @@ def recommend_case(
     lap("certify", 0.8, "the nominal design: full-model sweep and stability report")
     before = S.run(space.nominal, "before", opts.verify, screen=False)[0]
     before_stab = S.stability(space.nominal, _fold_params(model, space))
-    rep_after = _report(S, final, cert.stability, lin_in)
-    rep_before = _report(S, before, before_stab, lin_in)
+    rep_after = candidate_report(S, final, cert.stability, lin_in)
+    rep_before = candidate_report(S, before, before_stab, lin_in)
     lap("before_and_reports", 0.9, "the margin-first alternative")
     margin_met = rep_after.margin.met
     mf = None if margin_met else _margin_first(S, lin_in)
@@ -230,7 +222,7 @@ def recommend_case(
         speeds_kmh=rep_after.margin.speeds_kmh,
         hard="margin" in S.hard and S.margin_reachable,
         nominal=rep_before.margin.achieved,
-        definition=_margin_definition(rep_after, speeds_kmh, opts),
+        definition=margin_definition(rep_after, speeds_kmh, opts),
     )
     rec = space.edge(final.d)
     nom = space.edge(space.nominal)
@@ -275,7 +267,7 @@ def recommend_case(
     )
 
 
-def _margin_definition(
+def margin_definition(
     rep: DesignReport, speeds_kmh: tuple[float, float], opts: RecommendOptions
 ) -> str:
     """The Hopf margin in words, with the speeds it covers."""
@@ -336,7 +328,7 @@ def _margin_first(S: CaseSearch, lin_in: LinearDesign) -> MarginFirst | None:
     if d is None:
         return None
     c = S.run(d, "margin-first", S.opts.verify, screen=False)[0]
-    rep = _report(S, c, S.stability(d), lin_in)
+    rep = candidate_report(S, c, S.stability(d), lin_in)
     mm = S.margin_max
     if S.margin_reachable and S.margin_closest is not None:
         txt = f"closest design meeting the margin {S.eps:g} 1/s; IPOPT {S.margin_closest.status}"

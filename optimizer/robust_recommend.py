@@ -1,13 +1,13 @@
 """Public entry point of robust design: one design for the whole uncertain box, certified by its
 distance to the critical manifold and audited by brute force.
 
-``recommend_robust(model, ps, box, ...)`` runs the search of :mod:`.robust`, traces the critical
-manifold through the closest point (two uncertain parameters: for plots), re-verifies the design
-at the box centre with today's machinery (``before`` / ``after``), computes today's per-μ
-recommendation at the top of the adhesion range (the nominal per-μ design) and audits both
-designs over the box (:mod:`.audit`). The result is a :class:`~.result.Recommendation` with
-``robust`` set: today's keys plus ``robust``. Infeasibility is reported (status and message),
-never raised.
+``recommend_robust(model, ps, box, ...)`` runs the search of :mod:`.robust_search`, traces the
+critical manifold through the closest point (two uncertain parameters: for plots), re-verifies
+the design at the box centre with the per-μ design's reports (``before`` / ``after``, as
+:mod:`.recommend` makes them), computes the per-μ recommendation at the top of the adhesion range
+(the nominal per-μ design) and audits both designs over the box (:mod:`.audit`). The result is a
+:class:`~.result.Recommendation` with ``robust`` set: the per-μ keys plus ``robust``.
+Infeasibility is reported (status and message), never raised.
 """
 
 from __future__ import annotations
@@ -30,12 +30,12 @@ from dynamics.runners import ChunkRunner
 from dynamics.units import KMH
 
 from .audit import AUDIT_SAMPLES, AuditResult, run_audit
-from .linear import LinearDesign
+from .linear_design import LinearDesign
 from .normal_vector import critical_system
-from .options import RecommendOptions, make_options
-from .recommend import _check_speeds, _margin_definition, _report, recommend_case
+from .options import RecommendOptions, check_speeds, make_options
+from .recommend import candidate_report, margin_definition, recommend_case
 from .result import EvaluationCounts, HopfMarginResult, Recommendation, SolverRun, clean
-from .robust import DistanceEval, RobustSearch
+from .robust_search import DistanceEval, RobustSearch
 from .search import CaseSearch
 from .space import build_space
 from .stages import StageClock
@@ -113,7 +113,7 @@ def _trace(
 ) -> dict[str, Any] | None:
     """The critical curve through the closest point (two uncertain parameters), scaled."""
     cp = ev.closest
-    if cp is None or box.n != 2:
+    if cp is None or box.dim != 2:
         return None
     sys_, y0, ia_s = critical_system(model, ps_d, box, cp.kind, cp, cp.scale, settings)
     if sys_ is None:
@@ -131,7 +131,7 @@ def _trace(
     if cp.kind == TIP:
         bounds.append(Bound(nx + 1, speeds[0], speeds[1], "speed"))
     pts, msg = trace_manifold(sys_, y0, bounds, box.half / 10.0, settings, TRACE_POINTS)
-    s = box.to_s(pts[:, ia : ia + 2])
+    s = box.to_scaled(pts[:, ia : ia + 2])
     sp = pts[:, nx + 1] / KMH if cp.kind == TIP else np.full(len(pts), cp.speed / KMH)
     return {"kind": cp.kind, "scaled": s.tolist(), "speed_kmh": sp.tolist(), "message": msg}
 
@@ -175,13 +175,13 @@ def recommend_robust(
 
     bounds, speeds_kmh, options, seed: as :func:`optimizer.recommend`. runner: chunk runner of
     the audits (default :func:`dynamics.runners.get_runner`). audit_samples: Sobol samples per
-    audit. nominal_design: the per-μ design to audit beside (edge values; default: today's
+    audit. nominal_design: the per-μ design to audit beside (edge values; default: the per-μ
     recommendation at the top of the adhesion range, computed here). progress(fraction).
     Raises BoundsError/OptionError/ParameterError for invalid input before any work.
     """
     t0 = time.perf_counter()
     opts = make_options(options)
-    lo, hi = _check_speeds(speeds_kmh)
+    lo, hi = check_speeds(speeds_kmh)
     ps_c, mu_c = _centre_case(model, ps, box)
     space = build_space(model, ps_c, bounds, opts.weights, opts.min_caster_deg)
     prog = progress or (lambda f: None)
@@ -196,7 +196,7 @@ def recommend_robust(
     R = RobustSearch(model, ps, box, space, (lo, hi), settings, tick)
     need = box.required_distance
     if opts.priorities[0] == "closeness":
-        ev = R.evaluate(np.clip(space.u_nominal, space.u_floor, 1.0))
+        ev = R.evaluate(np.clip(space.scaled_nominal, space.scaled_floor, 1.0))
         reached, limiting = ev.distance >= need, []
     else:
         ev, reached, limiting = R.design(need)
@@ -219,8 +219,8 @@ def recommend_robust(
     after_c, before_c = S.run(
         np.array([d, space.nominal]), ["after", "before"], opts.verify, screen=False
     )
-    rep_after = _report(S, after_c, S.stability(d), lin_in)
-    rep_before = _report(S, before_c, S.stability(space.nominal), lin_in)
+    rep_after = candidate_report(S, after_c, S.stability(d), lin_in)
+    rep_before = candidate_report(S, before_c, S.stability(space.nominal), lin_in)
     lap("reports", 0.65)
 
     def sub(a: float, b: float) -> Callable[[float], None]:
@@ -298,7 +298,7 @@ def recommend_robust(
             m.speeds_kmh,
             False,
             nominal=rep_before.margin.achieved,
-            definition=_margin_definition(rep_after, (lo, hi), opts),
+            definition=margin_definition(rep_after, (lo, hi), opts),
         ),
         margin_first=None,
         sensitivities=sens,

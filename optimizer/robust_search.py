@@ -11,11 +11,12 @@ Stages and solvers (why):
    design, warm-started from the closest point of the nearest design already evaluated, carried
    to the new design by Newton projections in steps of at most MAX_DU (a continuation in d); a
    tip that reaches a speed edge hands over to the edge-fold system.
-3. Design (SLSQP, ``scipy.optimize``): min Σ c_i |u_i − u0_i| (the weighted relative change of
-   today's recommendation, in the normalised box u) subject to l(u) ≥ √n + DISTANCE_BUFFER, the
-   L1 cost split into non-negative parts; l's gradient is the manifold's first-order shift
-   (exact up to the directional differences of the test functions). SLSQP because the problem
-   has 2m variables and one expensive smooth constraint. If no design reaches √n, the largest
+3. Design (SLSQP, ``scipy.optimize``): min Σ c_i |u_i − u0_i| (the weighted relative change from
+   nominal that the per-μ recommendation minimises, in the scaled box u) subject to
+   l(u) ≥ √n + DISTANCE_BUFFER, the L1 cost split into non-negative parts; l's gradient is the
+   manifold's first-order shift (exact up to the directional differences of the test
+   functions). SLSQP because the problem has 2·dim variables and one expensive smooth
+   constraint. If no design reaches √n, the largest
    distance in the box is found the same way and the design variables that bound it (at a box
    limit with dl/du pointing outward) are reported.
 """
@@ -167,10 +168,10 @@ class RobustSearch:
         lo = np.array([max(specs[n].lo for n in p.names) for p in box.params])
         hi = np.array([min(specs[n].hi for n in p.names) for p in box.params])
         out = [box.centre, *box.corners()]
-        signs = box.to_s(box.corners())
-        axes = np.vstack([np.eye(box.n), -np.eye(box.n)]) * math.sqrt(box.n)
+        signs = box.to_scaled(box.corners())
+        axes = np.vstack([np.eye(box.dim), -np.eye(box.dim)]) * math.sqrt(box.dim)
         for r in SEEK_RADII:
-            out += [np.clip(box.from_s(r * s), lo, hi) for s in np.vstack([signs, axes])]
+            out += [np.clip(box.from_scaled(r * s), lo, hi) for s in np.vstack([signs, axes])]
         return out
 
     # ------------------------------------------------------------------ distance
@@ -222,7 +223,7 @@ class RobustSearch:
                 st.alpha + dl * self.box.half * cp.normal_scaled,
                 st.scale,
             )
-            d_k = self.space.from_u(base.u + f_new * du)
+            d_k = self.space.from_scaled(base.u + f_new * du)
             ps_k = self._ps(d_k)
             res = project(self.model, ps_k, self.box, st.kind, pred, st.scale, self.settings)
             self.tick()
@@ -242,12 +243,12 @@ class RobustSearch:
     def evaluate(self, u: np.ndarray) -> DistanceEval:
         """l and dl/du at the normalised design u (cached; continuation from the nearest
         evaluated design, a fresh seek when none is near or tracking fails)."""
-        u = np.clip(np.asarray(u, float), self.space.u_floor, 1.0)
+        u = np.clip(np.asarray(u, float), self.space.scaled_floor, 1.0)
         for e in self.evals:
             if np.allclose(e.u, u, rtol=0, atol=1e-12):
                 return e
         base = self._nearest(u)
-        d = self.space.from_u(u)
+        d = self.space.from_scaled(u)
         cands: list[ClosestPoint] = []
         st = self._track(base, u) if base is not None else None
         if st is not None:
@@ -272,12 +273,12 @@ class RobustSearch:
     # ------------------------------------------------------------------ design
     def _slsqp(self, u0: np.ndarray, target: float | None) -> np.ndarray:
         """SLSQP from u0: min cost s.t. l >= target, or (target None) max l − 1e-3·cost."""
-        sp, m = self.space, self.space.m
-        c = sp.cost_u
-        un = np.clip(sp.u_nominal, sp.u_floor, 1.0)
+        sp, m = self.space, self.space.dim
+        c = sp.scaled_cost
+        un = np.clip(sp.scaled_nominal, sp.scaled_floor, 1.0)
 
         def u_of(x: np.ndarray) -> np.ndarray:
-            return np.clip(un + x[:m] - x[m:], sp.u_floor, 1.0)
+            return np.clip(un + x[:m] - x[m:], sp.scaled_floor, 1.0)
 
         def lval(x: np.ndarray) -> float:
             e = self.evaluate(u_of(x))
@@ -289,7 +290,7 @@ class RobustSearch:
             return np.concatenate([g, -g])
 
         bounds = [(0.0, 1.0 - un[i]) for i in range(m)] + [
-            (0.0, un[i] - sp.u_floor[i]) for i in range(m)
+            (0.0, un[i] - sp.scaled_floor[i]) for i in range(m)
         ]
         x0 = np.concatenate([np.maximum(u0 - un, 0), np.maximum(un - u0, 0)])
         cost = np.concatenate([c, c])
@@ -321,7 +322,7 @@ class RobustSearch:
         """The design closest to nominal with l >= required (+ buffer). Returns (its
         evaluation, reached, limiting design variables (edge names) if not reached)."""
         sp = self.space
-        u_nom = np.clip(sp.u_nominal, sp.u_floor, 1.0)
+        u_nom = np.clip(sp.scaled_nominal, sp.scaled_floor, 1.0)
         first = self.evaluate(u_nom)
         if first.distance >= required:
             return first, True, []
@@ -330,7 +331,7 @@ class RobustSearch:
         ev = self.evaluate(u)
         feas = [e for e in self.evals if e.distance >= required]
         if feas:
-            best = min(feas, key=lambda e: float(sp.cost_u @ np.abs(e.u - u_nom)))
+            best = min(feas, key=lambda e: float(sp.scaled_cost @ np.abs(e.u - u_nom)))
             return best, True, []
         u = self._slsqp(u, None)
         ev = max(self.evals, key=lambda e: e.distance)
@@ -342,7 +343,7 @@ class RobustSearch:
         if ev.grad_u is None:
             return out
         for i, name in enumerate(sp.edge_names):
-            at_lo = ev.u[i] <= sp.u_floor[i] + 1e-6 and ev.grad_u[i] < 0
+            at_lo = ev.u[i] <= sp.scaled_floor[i] + 1e-6 and ev.grad_u[i] < 0
             at_hi = ev.u[i] >= 1.0 - 1e-6 and ev.grad_u[i] > 0
             if at_lo or at_hi:
                 out.append(name)

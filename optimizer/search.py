@@ -35,7 +35,7 @@ from dynamics.params import ParamSet
 from dynamics.units import KMH, fmt_intervals
 
 from .evaluate import Evaluator, Fidelity, NonlinearMetrics, speed_grid
-from .linear import LinearDesign
+from .linear_design import LinearDesign
 from .margin_nlp import MarginSolution, margin_required_speeds, solve_margin
 from .options import RecommendOptions
 from .result import SolverRun, StabilitySummary
@@ -98,7 +98,7 @@ class CaseSearch:
     @property
     def u_start(self) -> np.ndarray:
         """Nominal design projected onto the admissible box, in u."""
-        return self.space.to_u(self.space.clip(self.space.nominal))
+        return self.space.to_scaled(self.space.clip(self.space.nominal))
 
     def grid(self, fid: Fidelity) -> np.ndarray:
         return speed_grid(self.lo, self.hi, fid.speed_step_kmh)
@@ -216,18 +216,18 @@ class CaseSearch:
     # ------------------------------------------------------------------ 2. sampling
     def sampling_stage(self, extra: list[tuple[np.ndarray, str]]) -> list[Candidate]:
         sp, o = self.space, self.opts
-        sob = qmc.Sobol(sp.m, scramble=True, seed=self.seed).random(o.n_samples)
-        uf = sp.u_floor
+        sob = qmc.Sobol(sp.dim, scramble=True, seed=self.seed).random(o.n_samples)
+        uf = sp.scaled_floor
         u = uf + sob * (1.0 - uf)
         # one-variable changes to either end of the box: the engineer's "caster only" options
         axis = []
-        for i in range(sp.m):
+        for i in range(sp.dim):
             for end in (sp.floor[i], sp.hi[i]):
                 d = sp.clip(sp.nominal)
                 if abs(d[i] - end) > 1e-12 * sp.width[i]:
                     d[i] = end
                     axis.append(d)
-        designs = [sp.clip(sp.nominal)] + list(sp.from_u(u)) + axis + [d for d, _ in extra]
+        designs = [sp.clip(sp.nominal)] + list(sp.from_scaled(u)) + axis + [d for d, _ in extra]
         stages = ["nominal"] + ["sobol"] * o.n_samples + ["axis"] * len(axis)
         stages += [s for _, s in extra]
         # not screened: every sample is simulated, for the Pareto front and the "why" messages
@@ -258,9 +258,9 @@ class CaseSearch:
         """Closest point of the convex surrogate's feasible set (u), or None."""
         sp = self.space
         sim = [c for c in self.cands if c.metrics is not None and c.fidelity == "sampling"]
-        if len(sim) < sp.m + 2:
+        if len(sim) < sp.dim + 2:
             return None
-        u = sp.to_u(np.array([c.d for c in sim]))
+        u = sp.to_scaled(np.array([c.d for c in sim]))
         y = np.array([c.metrics.violation_kmh for c in sim]) / max(self.hi - self.lo, 1e-9)
         ok = np.array([c.metrics.shimmy_ok for c in sim])
         q = fit_convex_surrogate(u, y, ok, self.u_start)
@@ -282,11 +282,11 @@ class CaseSearch:
         if self.hard_margin() and mc is not None:
             g = self._margin_gradient_u(mc.design)
             if g is not None:
-                uc = sp.to_u(mc.design)
+                uc = sp.to_scaled(mc.design)
                 cuts.append((g, self.eps - mc.margin + g @ uc))
         t0 = time.perf_counter()
         us, status, iters = closest_in_sublevel(
-            q, sp.u_nominal, sp.cost_u, sp.u_floor, np.ones(sp.m), cuts=cuts
+            q, sp.scaled_nominal, sp.scaled_cost, sp.scaled_floor, np.ones(sp.dim), cuts=cuts
         )
         self.solvers.append(
             SolverRun(
@@ -317,7 +317,7 @@ class CaseSearch:
         feas = sorted((c for c in self.cands if self.feasible(c)), key=lambda c: c.distance)
         ends: list[np.ndarray] = []
         for c in feas:
-            uc = sp.to_u(c.d)
+            uc = sp.to_scaled(c.d)
             if all(np.max(np.abs(uc - e)) > 0.05 for e in ends):
                 ends.append(uc)
             if len(ends) >= o.line_endpoints:
@@ -328,7 +328,7 @@ class CaseSearch:
             dirn = us - ua
             with np.errstate(divide="ignore", invalid="ignore"):
                 s_up = np.where(dirn > 0, (1.0 - ua) / dirn, np.inf)
-                s_dn = np.where(dirn < 0, (sp.u_floor - ua) / dirn, np.inf)
+                s_dn = np.where(dirn < 0, (sp.scaled_floor - ua) / dirn, np.inf)
             s_max = float(max(1.0, np.min(np.minimum(s_up, s_dn))))
             far = ua + s_max * dirn
             t_s = 1.0 / s_max
@@ -341,7 +341,7 @@ class CaseSearch:
             pts, owner = [], []
             for k, s in enumerate(segs):
                 for t in s["t"]:
-                    pts.append(sp.from_u(ua + t * (s["end"] - ua)))
+                    pts.append(sp.from_scaled(ua + t * (s["end"] - ua)))
                     owner.append((k, t))
             if not pts:
                 break
@@ -364,7 +364,9 @@ class CaseSearch:
             if not live:
                 break
             live.sort(
-                key=lambda s: float(sp.distance(sp.from_u(ua + s["t_feas"] * (s["end"] - ua)))[0])
+                key=lambda s: float(
+                    sp.distance(sp.from_scaled(ua + s["t_feas"] * (s["end"] - ua)))[0]
+                )
             )
             segs = live[:2]
             for s in segs:
@@ -402,7 +404,7 @@ class CaseSearch:
         blocked: dict[int, tuple] = {}
         for _ in range(o.polish_rounds):
             pts, owner = [], []
-            for i in range(self.space.m):
+            for i in range(self.space.dim):
                 if i in blocked and blocked[i] == key(best.d):
                     continue
                 fracs = o.polish_fractions[-1:] if i in blocked else o.polish_fractions

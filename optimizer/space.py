@@ -4,8 +4,9 @@ parameter are the model's declarations (``Model.design_variables``, ``design_bou
 ``caster_param``).
 
 Values are SI inside (``caster`` in rad); bounds given by the user use the parameter's edge name
-and unit (``caster_deg`` in degrees). Designs are arrays of shape (n, m) in SI, m = number of
-design variables; ``u`` is the same design normalised to the box, u = (d − lo) / (hi − lo).
+and unit (``caster_deg`` in degrees). Designs are arrays of shape (n, dim) in SI, dim = number of
+design variables; ``u`` is the same design in the box's scaled coordinates, u = (d − lo) / (hi − lo)
+(:class:`~optimizer.box.ScaledBox`, unit coordinates).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from dynamics.errors import ParameterError
 from dynamics.model import Model
 from dynamics.params import ParamSet, ParamSpec
 
+from .box import ScaledBox
 from .errors import BoundsError, OptionError
 
 __all__ = [
@@ -35,15 +37,17 @@ GENERIC_BOUND_FRACTION = 0.5
 
 
 @dataclass(frozen=True)
-class DesignSpace:
-    """Design variables of one problem.
+class DesignSpace(ScaledBox):
+    """Design variables of one problem, a box in unit coordinates u.
 
-    names: SI parameter names (m,). lo, hi: box (SI, (m,)). floor: lower bound after the
-    minimum caster (SI, (m,)); the admissible set is floor <= d <= hi. nominal: the nominal
-    design (SI, (m,)), possibly outside the box. weights (m,) and scale (m,, SI): the change
+    names: SI parameter names (dim,). lo, hi: box (SI, (dim,)). floor: lower bound after the
+    minimum caster (SI, (dim,)); the admissible set is floor <= d <= hi. nominal: the nominal
+    design (SI, (dim,)), possibly outside the box. weights (dim,) and scale (dim,, SI): the change
     from nominal is sum_i weights_i |d_i − nominal_i| / scale_i (scale = |nominal|, or the box
     width where the nominal is 0), i.e. a weighted sum of relative changes.
     """
+
+    COORDINATES = "unit"
 
     names: tuple[str, ...]
     specs: tuple[ParamSpec, ...]
@@ -55,40 +59,24 @@ class DesignSpace:
     scale: np.ndarray
 
     @property
-    def m(self) -> int:
-        return len(self.names)
-
-    @property
     def edge_names(self) -> tuple[str, ...]:
         return tuple(s.edge_name for s in self.specs)
 
     @property
-    def width(self) -> np.ndarray:
-        return self.hi - self.lo
-
-    def to_u(self, d: np.ndarray) -> np.ndarray:
-        """SI designs (..., m) -> normalised (..., m)."""
-        return (np.asarray(d, dtype=float) - self.lo) / self.width
-
-    def from_u(self, u: np.ndarray) -> np.ndarray:
-        """Normalised designs (..., m) -> SI (..., m)."""
-        return self.lo + np.asarray(u, dtype=float) * self.width
+    def scaled_nominal(self) -> np.ndarray:
+        return self.to_scaled(self.nominal)
 
     @property
-    def u_nominal(self) -> np.ndarray:
-        return self.to_u(self.nominal)
+    def scaled_floor(self) -> np.ndarray:
+        return self.to_scaled(self.floor)
 
     @property
-    def u_floor(self) -> np.ndarray:
-        return self.to_u(self.floor)
-
-    @property
-    def cost_u(self) -> np.ndarray:
-        """Change-from-nominal cost per unit of u, (m,): distance = sum cost_u |u − u0|."""
+    def scaled_cost(self) -> np.ndarray:
+        """Change-from-nominal cost per unit of u, (dim,): distance = sum scaled_cost |u − u0|."""
         return self.weights * self.width / self.scale
 
     def clip(self, d: np.ndarray) -> np.ndarray:
-        """Project SI designs (..., m) onto the admissible box [floor, hi]."""
+        """Project SI designs (..., dim) onto the admissible box [floor, hi]."""
         return np.clip(np.asarray(d, dtype=float), self.floor, self.hi)
 
     def admissible(self, d: np.ndarray, tol: float = 1e-12) -> np.ndarray:
@@ -98,16 +86,16 @@ class DesignSpace:
         return np.all((d >= self.floor - t) & (d <= self.hi + t), axis=1)
 
     def distance(self, d: np.ndarray) -> np.ndarray:
-        """Weighted relative change from nominal, (n,) for designs (n, m) (SI)."""
+        """Weighted relative change from nominal, (n,) for designs (n, dim) (SI)."""
         d = np.atleast_2d(np.asarray(d, dtype=float))
         return np.sum(self.weights * np.abs(d - self.nominal) / self.scale, axis=1)
 
     def edge(self, d: np.ndarray) -> dict[str, float]:
-        """One SI design (m,) as {edge name: value in edge units}."""
+        """One SI design (dim,) as {edge name: value in edge units}."""
         return {s.edge_name: float(s.to_edge(v)) for s, v in zip(self.specs, np.ravel(d))}
 
     def from_edge(self, values: Mapping[str, float]) -> np.ndarray:
-        """{edge name: value} -> SI design (m,); missing names take the nominal value."""
+        """{edge name: value} -> SI design (dim,); missing names take the nominal value."""
         out = self.nominal.copy()
         for i, s in enumerate(self.specs):
             if s.edge_name in values:
@@ -115,7 +103,7 @@ class DesignSpace:
         return out
 
     def apply(self, ps: ParamSet, d: np.ndarray) -> ParamSet:
-        """Copy of ``ps`` with the design (m,) (SI) set."""
+        """Copy of ``ps`` with the design (dim,) (SI) set."""
         return ps.copy(**{n: float(v) for n, v in zip(self.names, np.ravel(d))})
 
     def bounds_edge(self) -> dict[str, list[float]]:

@@ -1,8 +1,9 @@
 """The uncertain box of robust design: an adhesion range and parameter intervals.
 
 Each uncertain parameter α_j (SI) has an interval [lo_j, hi_j]; the box centre c (the nominal
-point) and half-widths h give the scaled coordinates s_j = (α_j − c_j) / h_j, in which the box is
-[−1, 1]^n and its circumscribing sphere has radius √n (the distance a robust design needs).
+point) and half-widths h give the scaled coordinates s_j = (α_j − c_j) / h_j
+(:class:`~optimizer.box.ScaledBox`, centred coordinates), in which the box is [−1, 1]^dim and its
+circumscribing sphere has radius √dim (the distance a robust design needs).
 Sources: ``mu_range`` (one range for every wheel, or one per axle), ``uncertain`` ({edge name:
 (lo, hi)} in edge units) and a calibration result (the JSON of ``shimmy calibrate --json``,
 read by :func:`optimizer.calibration.uncertainty_box`: ``parameters.NAME.ci95_profile``, ends
@@ -26,6 +27,8 @@ from dynamics.errors import ParameterError
 from dynamics.model import Model
 from dynamics.params import ParamSet
 
+from .box import ScaledBox
+from .calibration import uncertainty_box
 from .errors import BoundsError
 
 __all__ = [
@@ -75,14 +78,12 @@ class UncertainParam:
 
 
 @dataclass(frozen=True)
-class UncertainBox:
-    """The uncertain box (n parameters). Arrays are SI, shape (n,)."""
+class UncertainBox(ScaledBox):
+    """The uncertain box (dim parameters), in centred coordinates s. Arrays are SI, shape
+    (dim,)."""
 
+    COORDINATES = "centred"
     params: tuple[UncertainParam, ...]
-
-    @property
-    def n(self) -> int:
-        return len(self.params)
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -97,36 +98,20 @@ class UncertainBox:
         return np.array([p.hi for p in self.params])
 
     @property
-    def centre(self) -> np.ndarray:
-        return np.array([p.centre for p in self.params])
-
-    @property
-    def half(self) -> np.ndarray:
-        return np.array([p.half for p in self.params])
-
-    @property
     def required_distance(self) -> float:
-        """√n: the radius of the sphere that circumscribes the scaled box."""
-        return math.sqrt(self.n)
-
-    def to_s(self, alpha: np.ndarray) -> np.ndarray:
-        """SI values (..., n) -> scaled coordinates (..., n)."""
-        return (np.asarray(alpha, float) - self.centre) / self.half
-
-    def from_s(self, s: np.ndarray) -> np.ndarray:
-        """Scaled coordinates (..., n) -> SI values (..., n)."""
-        return self.centre + np.asarray(s, float) * self.half
+        """√dim: the radius of the sphere that circumscribes the scaled box."""
+        return math.sqrt(self.dim)
 
     def apply(self, ps: ParamSet, alpha: Sequence[float]) -> ParamSet:
-        """Copy of ps with the uncertain parameters at alpha (n,) SI."""
+        """Copy of ps with the uncertain parameters at alpha (dim,) SI."""
         return ps.copy(**{n: float(a) for p, a in zip(self.params, alpha) for n in p.names})
 
     def corners(self) -> np.ndarray:
-        """The 2^n corners of the box (2^n, n), SI."""
+        """The 2^dim corners of the box (2^dim, dim), SI."""
         return np.array(list(itertools.product(*[(p.lo, p.hi) for p in self.params])))
 
     def edge(self, alpha: Sequence[float]) -> dict[str, float]:
-        """{label: value in edge units} of alpha (n,) SI."""
+        """{label: value in edge units} of alpha (dim,) SI."""
         return {p.label: p.to_edge(a) for p, a in zip(self.params, alpha)}
 
     def to_dict(self) -> dict[str, Any]:
@@ -240,8 +225,6 @@ def calibration_intervals(
     profile-likelihood 95 % interval ``ci95_profile``, an end it lacks from the Wald ``ci95``,
     and an end that is not defined (a flat side) from the fit's ``bounds``. BoundsError naming
     ``FIELD.parameters.NAME`` when a parameter has no end on a side."""
-    from .calibration import uncertainty_box
-
     params = calibration.get("parameters") if isinstance(calibration, Mapping) else None
     if not isinstance(params, Mapping) or not params:
         raise BoundsError(f"{field}.parameters", "a calibration result with fitted parameters")

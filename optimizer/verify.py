@@ -3,8 +3,8 @@ the friction-excluded margin and the stability report (folds of cycles, fold-bas
 trigger threshold).
 
 Hopf points come from :func:`dynamics.linear.find_hopf_points`, the margin from the one definition
-in :mod:`dynamics.linear` (through :class:`~optimizer.linear.LinearDesign`), the stability report
-from :func:`dynamics.analysis.run_analysis`.
+in :mod:`dynamics.linear` (through :class:`~optimizer.linear_design.LinearDesign`), the stability
+report from :func:`dynamics.analysis.run_analysis`.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from dynamics.params import ParamSet
 from dynamics.units import KMH
 
 from .evaluate import NonlinearMetrics
-from .linear import EigenPair, LinearDesign
+from .linear_design import EigenPair, LinearDesign
 from .result import (
     AmplitudeCurves,
     DesignReport,

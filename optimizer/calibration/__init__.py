@@ -1,12 +1,12 @@
 """Parameter matching: calibrate a model to measured shimmy, with honest uncertainty.
 
 Data rows (:mod:`.data`: amplitudes, periods/frequencies, fold speeds, protocol-level
-quantities) are matched by the model's own machinery (:mod:`.orbit_rows`: periodic orbits
-reached by the excitation; :mod:`.fold_rows`: folds of cycles from the LPC system;
-:mod:`.protocol_rows`: the sweep protocol's intervals and swings), with exact derivatives where
-the machinery gives them. :mod:`.solver`: Gauss–Newton / Levenberg–Marquardt (scipy
-least_squares, trf, bounds in log space) with a Sobol multistart. :mod:`.uncertainty`: Wald
-and profile-likelihood intervals, correlation, identifiability, goodness of fit.
+quantities) are matched by the model's own machinery, one row family per kind of quantity
+(:mod:`.rows`: periodic orbits reached by the excitation, folds of cycles from the LPC system,
+the sweep protocol's intervals and swings), with exact derivatives where the machinery gives
+them; :mod:`.residuals` assembles them. :mod:`.solver`: Gauss–Newton / Levenberg–Marquardt
+(scipy least_squares, trf, bounds in log space) with a Sobol multistart. :mod:`.confidence`:
+Wald and profile-likelihood intervals, correlation, identifiability, goodness of fit.
 :mod:`.result`: the result and its JSON. Knows nothing of HTTP.
 
 Entry points: :func:`calibrate`, :func:`parse_csv` / :func:`parse_rows`,

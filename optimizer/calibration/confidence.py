@@ -1,4 +1,4 @@
-"""Uncertainty of a fit: Wald intervals, profile likelihoods, correlation, goodness of fit.
+"""Confidence of a fit: Wald intervals, profile likelihoods, correlation, goodness of fit.
 
 **χ² scaling (stated once, used everywhere).** Each row carries its σ, so the residuals are
 standardised and the covariance is the unscaled Gauss–Newton one, C = (JᵀJ)⁻¹ in θ; s² = χ²/dof
@@ -96,7 +96,7 @@ def _side(
     sp = problem.space
     thr = s.profile_threshold
     t0 = float(theta_hat[k])
-    bound = float(sp.theta_hi[k] if sign > 0 else sp.theta_lo[k])
+    bound = float(sp.scaled_hi[k] if sign > 0 else sp.scaled_lo[k])
     room = abs(bound - t0)
     notes: list[str] = []
     pts: list[tuple[float, float]] = []

@@ -17,8 +17,8 @@ from dynamics.orbits import seed_from_simulation, shoot
 from dynamics.simulate import steady_state
 from dynamics.units import KMH
 
-from .orbit_rows import ORBIT_QUANTITIES
 from .residuals import Evaluation, Problem
+from .rows import OrbitRows
 
 __all__ = ["model_curves"]
 
@@ -35,7 +35,7 @@ def model_curves(problem: Problem, theta: np.ndarray, ev: Evaluation) -> list[di
     ctx = problem.context(theta)
     groups: dict[tuple, dict[str, Any]] = {}
     for row in problem.data.rows:
-        if row.quantity not in ORBIT_QUANTITIES:
+        if row.quantity not in OrbitRows.QUANTITIES:
             continue
         cond = problem.condition(row)
         g = groups.setdefault(

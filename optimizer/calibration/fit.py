@@ -2,7 +2,7 @@
 
 :func:`calibrate` checks everything that can be checked (fit names, bounds that exclude the
 start, the data rows) before any computation, then runs the Sobol multistart of
-:mod:`.solver`, the uncertainty analysis of :mod:`.uncertainty` (Wald, profiles, correlation,
+:mod:`.solver`, the confidence analysis of :mod:`.confidence` (Wald, profiles, correlation,
 goodness of fit) and, on request, the model curves for the plots. ``progress(fraction)`` is
 called at every residual evaluation; it may raise :class:`dynamics.errors.Cancelled` to stop.
 :func:`uncertainty_box` gives the 95 % intervals for the robust design.
@@ -22,6 +22,7 @@ from dynamics.params import ParamSet
 from dynamics.runners import ChunkRunner, InlineRunner, describe
 
 from ..space import mu_case
+from .confidence import Z95, Profile, goodness_of_fit, profile, wald
 from .curves import model_curves
 from .data import CalibrationData
 from .parallel import fit_multistart_on
@@ -31,7 +32,6 @@ from .settings import DEFAULT_SETTINGS, CalibrationSettings
 from .solver import Multistart, fit_derivative_free, fit_multistart
 from .space import FitSpace, build_fit_space
 from .staged import PROTOCOL_METHODS, TwoStage, fit_two_stage
-from .uncertainty import Z95, Profile, goodness_of_fit, profile, wald
 
 __all__ = ["calibrate", "prepare", "uncertainty_box"]
 
@@ -77,9 +77,9 @@ def _interval(space: FitSpace, k: int, lo_t: float | None, hi_t: float | None) -
     def edge(t: float | None) -> float | None:
         if t is None:
             return None
-        th = np.array(space.theta_start)
+        th = np.array(space.scaled_start)
         th[k] = t
-        return float(spec.to_edge(space.from_theta(th)[k]))
+        return float(spec.to_edge(space.from_scaled(th)[k]))
 
     return [edge(lo_t), edge(hi_t)]
 
@@ -91,7 +91,7 @@ def _parameters(
     profiles: list[Profile] | None,
 ) -> dict[str, ParameterFit]:
     out = {}
-    p = space.from_theta(theta)
+    p = space.from_scaled(theta)
     bound = space.at_bound(theta)
     for k, spec in enumerate(space.specs):
         ci = None
@@ -105,9 +105,8 @@ def _parameters(
             ci_p, ident, flat = None, bool(np.isfinite(se[k])), None
         msgs = []
         if bound[k]:
-            where = (
-                "lower" if theta[k] - space.theta_lo[k] <= space.theta_hi[k] - theta[k] else "upper"
-            )
+            lower = theta[k] - space.scaled_lo[k] <= space.scaled_hi[k] - theta[k]
+            where = "lower" if lower else "upper"
             msgs.append(f"ends at its {where} bound")
         if flat is not None:
             msgs.append(
@@ -154,9 +153,9 @@ def _profile_dict(space: FitSpace, prof: Profile) -> dict[str, Any]:
     spec = space.specs[prof.k]
     vals = []
     for t in prof.theta:
-        th = np.array(space.theta_start)
+        th = np.array(space.scaled_start)
         th[prof.k] = t
-        vals.append(float(spec.to_edge(space.from_theta(th)[prof.k])))
+        vals.append(float(spec.to_edge(space.from_scaled(th)[prof.k])))
     return {"values": vals, "delta_chi2": prof.delta_chi2, "flat_side": prof.flat_side}
 
 
@@ -167,8 +166,8 @@ def _multistart_dict(space: FitSpace, ms: Multistart) -> dict[str, Any]:
         "best_share": ms.best_share,
         "runs": [
             {
-                "start": space.edge(space.from_theta(r.start)),
-                "value": space.edge(space.from_theta(r.theta)),
+                "start": space.edge(space.from_scaled(r.start)),
+                "value": space.edge(space.from_scaled(r.theta)),
                 "chi2": r.chi2,
                 "status": r.status,
                 "evaluations": r.nfev,
@@ -186,7 +185,7 @@ def _stages(
     value there under "start", which the caller moves into the residual rows)."""
     st = staged.stage
     ev1 = st.evaluate(theta)
-    dof1, p1, s1 = goodness_of_fit(ev1.chi2, st.n, problem.space.k)
+    dof1, p1, s1 = goodness_of_fit(ev1.chi2, st.n, problem.space.dim)
     out: dict[str, Any] = {
         "method": "two_stage",
         "stage1": {
@@ -212,7 +211,7 @@ def _stages(
     }
     if settings.evaluate_start:
         t0 = time.perf_counter()
-        start = problem.space.theta_start
+        start = problem.space.scaled_start
         out["start"] = problem.evaluate(start).values
         out["protocol"]["start"] = problem.protocol_summary(start)
         out["start_seconds"] = time.perf_counter() - t0
@@ -253,10 +252,10 @@ def calibrate(
     ps, space = prepare(model, ps, fit, bounds, mu)
     bar = _Progress(progress)
     problem = Problem(model, ps, data, space, settings, tick=bar.tick, warm_store=warm_store)
-    n_prof = space.k if settings.profiles else 0
+    n_prof = space.dim if settings.profiles else 0
     ms_end = 0.9 if not n_prof else 0.55
     bar.phase(0.0, ms_end)
-    # the problem the uncertainty is computed on: the stage-1 one of the two-stage method
+    # the problem the confidence intervals are computed on: the stage-1 one of the two-stage method
     unc, staged = problem, None
     # where the starts ran (an inline runner given by a service carries its fallback reason)
     ran_on: ChunkRunner = runner if isinstance(runner, InlineRunner) else InlineRunner()
@@ -279,14 +278,14 @@ def calibrate(
     if n_prof:
         profiles = []
         c_min = unc.evaluate(theta).chi2
-        for k in range(space.k):
-            lo = ms_end + (0.9 - ms_end) * k / space.k
-            bar.phase(lo, lo + (0.9 - ms_end) / space.k)
+        for k in range(space.dim):
+            lo = ms_end + (0.9 - ms_end) * k / space.dim
+            bar.phase(lo, lo + (0.9 - ms_end) / space.dim)
             profiles.append(profile(unc, k, theta, c_min, float(w.se[k]), settings, bar.set))
         ev = problem.evaluate(theta)
     bar.phase(0.9, 1.0)
     crv = model_curves(problem, theta, ev) if curves else []
-    dof, p_value, s2 = goodness_of_fit(ev.chi2, problem.n, space.k)
+    dof, p_value, s2 = goodness_of_fit(ev.chi2, problem.n, space.dim)
     params = _parameters(space, theta, w.se, profiles)
     residual_rows = _residual_rows(problem, ev)
     pen = [v for v in ev.values if v.penalized]

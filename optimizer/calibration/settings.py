@@ -20,7 +20,7 @@ PROFILE_THRESHOLD = float(chi2.ppf(0.95, 1))
 
 @dataclass(frozen=True)
 class CalibrationSettings:
-    """Tuning of the residuals, the solver and the uncertainty analysis."""
+    """Tuning of the residuals, the solver and the confidence analysis."""
 
     # ---- multistart and least squares
     #: Starts: the nominal start plus n_starts − 1 scrambled Sobol points in the θ box.
@@ -85,11 +85,11 @@ class CalibrationSettings:
     polish_scan: int = 6
     #: Two-stage: also evaluate every row at the start values (the side-by-side table).
     evaluate_start: bool = True
-    #: Branch-peak rows (:mod:`.swing_rows`): speed step (km/h) of the three-point peak search
+    #: Branch-peak rows (:mod:`.rows.swing`): speed step (km/h) of the three-point peak search
     #: and the largest number of moves of its centre.
     swing_step_kmh: float = 1.0
     swing_max_moves: int = 8
-    # ---- uncertainty
+    # ---- confidence intervals
     #: Compute profile likelihoods.
     profiles: bool = True
     #: Profile threshold (χ²(0.95, 1)).

@@ -28,6 +28,7 @@ __all__ = [
     "start_points",
     "fit_multistart",
     "fit_derivative_free",
+    "least_squares_run",
     "refit_fixed",
     "run_start",
     "summarise",
@@ -36,7 +37,7 @@ __all__ = [
 
 @dataclass
 class StartRun:
-    """One start: θ start (k,), final θ (k,), χ², status ("converged", "joined",
+    """One start: θ start (dim,), final θ (dim,), χ², status ("converged", "joined",
     "evaluation_limit", "failed"), evaluations, message."""
 
     start: np.ndarray
@@ -74,15 +75,17 @@ def start_points(problem: Problem, settings: CalibrationSettings) -> np.ndarray:
     """(n_starts, k) start θ: the nominal start, then scrambled Sobol points in the box."""
     sp = problem.space
     n = max(1, int(settings.n_starts))
-    pts = [sp.theta_start]
+    pts = [sp.scaled_start]
     if n > 1:
         m = int(math.ceil(math.log2(n - 1))) if n > 2 else 0
-        u = qmc.Sobol(d=sp.k, scramble=True, seed=settings.seed).random_base2(m)[: n - 1]
-        pts += list(sp.theta_lo + u * (sp.theta_hi - sp.theta_lo))
+        u = qmc.Sobol(d=sp.dim, scramble=True, seed=settings.seed).random_base2(m)[: n - 1]
+        pts += list(sp.scaled_lo + u * (sp.scaled_hi - sp.scaled_lo))
     return np.array(pts)
 
 
-def _lsq(fun, jac, x0, lo, hi, s: CalibrationSettings, max_nfev: int | None = None):
+def least_squares_run(fun, jac, x0, lo, hi, s: CalibrationSettings, max_nfev: int | None = None):
+    """One bounded least-squares run (trf, ``x_scale="jac"``, the settings' tolerances) of the
+    residuals ``fun`` with Jacobian ``jac`` from x0 clipped to [lo, hi]; scipy's result."""
     x0 = np.clip(x0, lo, hi)
     return least_squares(
         fun,
@@ -105,7 +108,7 @@ def fit_multistart(
 ) -> Multistart:
     """Least squares from every start (module docstring)."""
     sp = problem.space
-    lo, hi = sp.theta_lo, sp.theta_hi
+    lo, hi = sp.scaled_lo, sp.scaled_hi
     optima: list[tuple[np.ndarray, float, np.ndarray]] = []  # θ*, χ²*, JᵀJ
     runs: list[StartRun] = []
     starts = start_points(problem, settings)
@@ -125,7 +128,7 @@ def fit_multistart(
             return ev.r
 
         try:
-            res = _lsq(fun, problem.jacobian, th0, lo, hi, settings)
+            res = least_squares_run(fun, problem.jacobian, th0, lo, hi, settings)
             th = np.asarray(res.x, dtype=float)
             chi2 = problem.evaluate(th).chi2
             status = {0: "evaluation_limit", -1: "failed"}.get(int(res.status), "converged")
@@ -163,7 +166,9 @@ def summarise(runs: list[StartRun], tol: float) -> Multistart:
 def run_start(problem: Problem, th0: np.ndarray, settings: CalibrationSettings) -> StartRun:
     """One least-squares run from th0 (k,) to convergence, without joining other starts."""
     sp = problem.space
-    res = _lsq(problem.residuals, problem.jacobian, th0, sp.theta_lo, sp.theta_hi, settings)
+    res = least_squares_run(
+        problem.residuals, problem.jacobian, th0, sp.scaled_lo, sp.scaled_hi, settings
+    )
     th = np.asarray(res.x, dtype=float)
     status = {0: "evaluation_limit", -1: "failed"}.get(int(res.status), "converged")
     return StartRun(th0.copy(), th, problem.evaluate(th).chi2, status, res.nfev, str(res.message))
@@ -178,19 +183,19 @@ def refit_fixed(
 ) -> tuple[np.ndarray, float]:
     """Best θ with θ_k fixed at ``value`` (the others re-fitted from theta0); (θ, χ²)."""
     sp = problem.space
-    if sp.k == 1:
+    if sp.dim == 1:
         th = np.array([value], dtype=float)
         return th, problem.evaluate(th).chi2
-    others = [i for i in range(sp.k) if i != k]
+    others = [i for i in range(sp.dim) if i != k]
 
     def full(th_o: np.ndarray) -> np.ndarray:
-        th = np.empty(sp.k)
+        th = np.empty(sp.dim)
         th[others] = th_o
         th[k] = value
         return th
 
     if problem.derivative_free:
-        lo, hi = sp.theta_lo[others], sp.theta_hi[others]
+        lo, hi = sp.scaled_lo[others], sp.scaled_hi[others]
         res = minimize(
             lambda t: problem.evaluate(full(np.clip(t, lo, hi))).chi2,
             np.asarray(theta0, dtype=float)[others],
@@ -200,12 +205,12 @@ def refit_fixed(
         th = full(np.clip(res.x, lo, hi))
         return th, problem.evaluate(th).chi2
 
-    res = _lsq(
+    res = least_squares_run(
         lambda t: problem.residuals(full(t)),
         lambda t: problem.jacobian(full(t))[:, others],
         np.asarray(theta0, dtype=float)[others],
-        sp.theta_lo[others],
-        sp.theta_hi[others],
+        sp.scaled_lo[others],
+        sp.scaled_hi[others],
         settings,
     )
     th = full(np.asarray(res.x, dtype=float))
@@ -222,7 +227,7 @@ def fit_derivative_free(
     clipped to the box) from the best start in several. ``best_share``: share of the starts
     whose χ² is within best_share_rtol of the final best (how often a start alone finds it)."""
     sp = problem.space
-    lo, hi = sp.theta_lo, sp.theta_hi
+    lo, hi = sp.scaled_lo, sp.scaled_hi
     starts = start_points(problem, settings)
     chis = []
     for i, th in enumerate(starts):
@@ -233,7 +238,7 @@ def fit_derivative_free(
         StartRun(t.copy(), t.copy(), c, "scanned", 1, "scan point") for t, c in zip(starts, chis)
     ]
     i0 = int(np.argmin(chis))
-    if sp.k == 1:
+    if sp.dim == 1:
         order = np.argsort(starts[:, 0])
         pos = int(np.nonzero(order == i0)[0][0])
         a = starts[order[pos - 1], 0] if pos > 0 else lo[0]

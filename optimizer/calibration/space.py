@@ -2,9 +2,10 @@
 
 A parameter whose valid range is non-negative and whose start and bounds are > 0 is fitted in
 log space (θ = ln p); any other (a magic-formula coefficient that may be 0 or negative) in
-linear space (θ = p). Values are SI inside; names and bounds given by the user use the edge
-name and unit (``caster_deg`` in degrees). Default bounds: start / 2 to 2 · start (log
-parameters), start ± 1 (linear ones), clipped to the valid range.
+linear space (θ = p): the natural coordinates of a :class:`~optimizer.box.ScaledBox`. Values
+are SI inside; names and bounds given by the user use the edge name and unit (``caster_deg`` in
+degrees). Default bounds: start / 2 to 2 · start (log parameters), start ± 1 (linear ones),
+clipped to the valid range.
 Everything here is checked before any computation (:func:`build_fit_space` raises
 :class:`FitSetupError` naming the parameter).
 """
@@ -21,6 +22,8 @@ from dynamics.errors import ParameterError
 from dynamics.model import Model
 from dynamics.params import ParamSet, ParamSpec
 
+from ..box import ScaledBox
+
 __all__ = ["FitSetupError", "FitSpace", "build_fit_space", "DEFAULT_BOUND_FACTOR"]
 
 #: Default box of a log-space parameter: [start / f, start · f].
@@ -35,9 +38,11 @@ class FitSetupError(ParameterError):
 
 
 @dataclass(frozen=True)
-class FitSpace:
-    """Fitted parameters (k of them). names: SI names; specs; log (k,) bool; lo, hi, start (k,)
-    SI values; θ coordinates: ln p where log, else p."""
+class FitSpace(ScaledBox):
+    """Fitted parameters (dim of them), a box in natural coordinates θ. names: SI names; specs;
+    log (dim,) bool; lo, hi, start (dim,) SI values; θ: ln p where log, else p."""
+
+    COORDINATES = "natural"
 
     names: tuple[str, ...]
     specs: tuple[ParamSpec, ...]
@@ -47,60 +52,34 @@ class FitSpace:
     start: np.ndarray
 
     @property
-    def k(self) -> int:
-        return len(self.names)
-
-    @property
     def edge_names(self) -> tuple[str, ...]:
         return tuple(s.edge_name for s in self.specs)
 
-    def to_theta(self, p: np.ndarray) -> np.ndarray:
-        """SI values (k,) -> θ (k,)."""
-        p = np.asarray(p, dtype=float)
-        return np.where(self.log, np.log(np.where(self.log, p, 1.0)), p)
-
-    def from_theta(self, theta: np.ndarray) -> np.ndarray:
-        """θ (k,) -> SI values (k,)."""
-        t = np.asarray(theta, dtype=float)
-        return np.where(self.log, np.exp(np.where(self.log, t, 0.0)), t)
-
     @property
-    def theta_lo(self) -> np.ndarray:
-        return self.to_theta(self.lo)
-
-    @property
-    def theta_hi(self) -> np.ndarray:
-        return self.to_theta(self.hi)
-
-    @property
-    def theta_start(self) -> np.ndarray:
-        return self.to_theta(self.start)
-
-    def dp_dtheta(self, theta: np.ndarray) -> np.ndarray:
-        """dp/dθ (k,): p for log coordinates, 1 otherwise."""
-        return np.where(self.log, self.from_theta(theta), 1.0)
+    def scaled_start(self) -> np.ndarray:
+        return self.to_scaled(self.start)
 
     def directions(self, model: Model, theta: np.ndarray) -> np.ndarray:
-        """Parameter directions (np_full, k) of the θ coordinates: column i moves parameter i
+        """Parameter directions (np_full, dim) of the θ coordinates: column i moves parameter i
         by dp/dθ_i (SI)."""
-        D = np.zeros((model.np_full, self.k))
-        for i, (name, g) in enumerate(zip(self.names, self.dp_dtheta(theta))):
+        D = np.zeros((model.np_full, self.dim))
+        for i, (name, g) in enumerate(zip(self.names, self.derivative(theta))):
             D[model.index(name), i] = g
         return D
 
     def values(self, theta: np.ndarray) -> dict[str, float]:
         """{SI name: SI value} of θ."""
-        return {n: float(v) for n, v in zip(self.names, self.from_theta(theta))}
+        return {n: float(v) for n, v in zip(self.names, self.from_scaled(theta))}
 
     def edge(self, p: np.ndarray) -> dict[str, float]:
-        """{edge name: edge value} of SI values (k,)."""
+        """{edge name: edge value} of SI values (dim,)."""
         return {s.edge_name: float(s.to_edge(v)) for s, v in zip(self.specs, np.ravel(p))}
 
     def at_bound(self, theta: np.ndarray, rtol: float = 1e-6) -> np.ndarray:
-        """(k,) bool: θ within rtol of the box width of a bound."""
-        w = self.theta_hi - self.theta_lo
+        """(dim,) bool: θ within rtol of the box width of a bound."""
+        w = self.scaled_hi - self.scaled_lo
         t = np.asarray(theta, dtype=float)
-        return (t - self.theta_lo <= rtol * w) | (self.theta_hi - t <= rtol * w)
+        return (t - self.scaled_lo <= rtol * w) | (self.scaled_hi - t <= rtol * w)
 
 
 def _default_box(spec: ParamSpec, start: float, log: bool) -> tuple[float, float]:

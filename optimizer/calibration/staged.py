@@ -1,4 +1,4 @@
-"""The two-stage fit of protocol-level data (issue 18): smooth equivalents first, protocol after.
+"""The two-stage fit of protocol-level data: smooth equivalents first, protocol after.
 
 Protocol rows are piecewise constant in the parameters (edges move by grid steps), so a
 derivative-free search over them costs a full protocol run (a sweep per condition, a caster scan
@@ -8,9 +8,9 @@ the model's own machinery gives with exact derivatives:
 * the **outer edges** of a condition's speed intervals with multiple limit cycles (the first
   interval's lower edge, the last interval's upper edge) are the folds of cycles of the large
   isola: they become ``fold_kmh`` rows with ``edge`` lo / hi (the lowest / highest fold,
-  :mod:`.fold_rows`; dv/dp by the IFT on the fold system);
+  :mod:`.rows.fold`; dv/dp by the IFT on the fold system);
 * a **max swing** of a condition with such intervals is the peak of the axle's amplitude along
-  the stable branch (:mod:`.swing_rows`; dA/dp by the envelope theorem at the peak).
+  the stable branch (:mod:`.rows.swing`; dA/dp by the envelope theorem at the peak).
 
 Stage 1 fits those rows by the Levenberg–Marquardt multistart of :mod:`.solver`; its Jacobian
 gives the Wald intervals and profiles of the fit. Stage 2 evaluates **every** row (the outer
@@ -162,7 +162,7 @@ def polish_along_profile(
         done[t] = (th, problem.evaluate(th).chi2, c1)
         return done[t][1]
 
-    lo, hi = float(sp.theta_lo[k]), float(sp.theta_hi[k])
+    lo, hi = float(sp.scaled_lo[k]), float(sp.scaled_hi[k])
     n_scan = max(2, min(settings.polish_scan, settings.polish_evaluations))
     scan = sorted(np.linspace(lo, hi, n_scan), key=lambda t: abs(t - theta1[k]))
     for t in scan:
@@ -176,14 +176,14 @@ def polish_along_profile(
         minimize_scalar(
             at, bounds=(a, b), method="bounded", options={"maxiter": left, "xatol": 1e-3}
         )
-        msg += f", then Brent in [{spec.to_edge(sp.from_theta(_with(theta1, k, a))[k]):.4g}, "
-        msg += f"{spec.to_edge(sp.from_theta(_with(theta1, k, b))[k]):.4g}] "
+        msg += f", then Brent in [{spec.to_edge(sp.from_scaled(_with(theta1, k, a))[k]):.4g}, "
+        msg += f"{spec.to_edge(sp.from_scaled(_with(theta1, k, b))[k]):.4g}] "
         msg += spec.edge_unit or spec.unit
     best = min(done, key=lambda t: done[t][1])
     th, c, _ = done[best]
     path = [
         {
-            "value": float(spec.to_edge(sp.from_theta(_with(theta1, k, t))[k])),
+            "value": float(spec.to_edge(sp.from_scaled(_with(theta1, k, t))[k])),
             "chi2": done[t][1],
             "chi2_stage1": done[t][2],
         }

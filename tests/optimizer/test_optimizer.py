@@ -24,7 +24,7 @@ from optimizer import (
     recommend,
 )
 from optimizer.evaluate import VERIFY, Evaluator, speed_grid
-from optimizer.linear import LinearDesign
+from optimizer.linear_design import LinearDesign
 from optimizer.margin_nlp import margin_required_speeds, solve_margin
 from optimizer.result import clean
 from optimizer.space import parse_bounds_text
@@ -106,7 +106,7 @@ def test_linear_margin_matches_independent_eigenvalues(dual):
     ps = dual.with_adhesion(dual.param_set(), 0.8)
     sp = build_space(dual, ps)
     lin = LinearDesign(dual, ps, sp)
-    d = sp.from_u(np.array([0.3, 0.7, 0.2]))
+    d = sp.from_scaled(np.array([0.3, 0.7, 0.2]))
     speeds = np.array([5.0, 40.0, 100.0])
     me = lin.margins(d, speeds * KMH)
     ref = _brute_abscissa(dual, sp.apply(ps, d), speeds)
@@ -128,7 +128,7 @@ def test_sensitivities_match_finite_differences(dual):
     d0 = sp.nominal.copy()
     pair = lin.shimmy_modes(d0, 60 * KMH, band=0.0, limit=1)[0]
     g, gv = lin.eigen_sensitivity(d0, pair)
-    for i in range(sp.m):
+    for i in range(sp.dim):
         h = 1e-6 * sp.width[i]
         dp, dm = d0.copy(), d0.copy()
         dp[i] += h
@@ -160,8 +160,8 @@ def test_ipopt_margin_problems_against_brute_force(dual):
     chk = margin_required_speeds(5, 100, 5, 1)
     mm = solve_margin(lin, sp, "maximise", nlp_v, chk, sp.clip(sp.nominal))
     grid = np.array(list(itertools.product(*[np.linspace(0, 1, 5)] * 3)))
-    grid[:, 0] = sp.u_floor[0] + grid[:, 0] * (1 - sp.u_floor[0])
-    gm = lin.margins(sp.from_u(grid), chk).margin
+    grid[:, 0] = sp.scaled_floor[0] + grid[:, 0] * (1 - sp.scaled_floor[0])
+    gm = lin.margins(sp.from_scaled(grid), chk).margin
     assert mm.margin >= gm.max() - 1e-6
     eps = 0.05
     assert mm.margin > eps  # reachable at low adhesion (spec: small caster, stiff rods)
@@ -171,7 +171,7 @@ def test_ipopt_margin_problems_against_brute_force(dual):
     assert -indep.max() <= eps + 1e-4  # ... and active
     ok = gm >= eps
     assert ok.any()
-    assert sp.distance(mc.design)[0] <= sp.distance(sp.from_u(grid[ok])).min() + 1e-9
+    assert sp.distance(mc.design)[0] <= sp.distance(sp.from_scaled(grid[ok])).min() + 1e-9
 
 
 def test_padded_margin_solver_gives_the_unpadded_solution(dual, monkeypatch):
@@ -192,7 +192,7 @@ def test_padded_margin_solver_gives_the_unpadded_solution(dual, monkeypatch):
     assert {key[3] for key in margin_nlp._SOLVERS} - sizes  # it did pad
     assert padded.success and exact.success
     assert padded.margin == pytest.approx(exact.margin, abs=1e-8)
-    np.testing.assert_allclose(sp.to_u(padded.design), sp.to_u(exact.design), atol=1e-7)
+    np.testing.assert_allclose(sp.to_scaled(padded.design), sp.to_scaled(exact.design), atol=1e-7)
 
 
 def test_one_margin_solver_serves_every_adhesion(dual, monkeypatch):
@@ -216,7 +216,7 @@ def test_one_margin_solver_serves_every_adhesion(dual, monkeypatch):
     _, fresh = solve(0.6)
     assert m06.success and fresh.success
     assert m06.margin == pytest.approx(fresh.margin, abs=1e-8)
-    np.testing.assert_allclose(sp.to_u(m06.design), sp.to_u(fresh.design), atol=1e-7)
+    np.testing.assert_allclose(sp.to_scaled(m06.design), sp.to_scaled(fresh.design), atol=1e-7)
     assert abs(m06.margin - m08.margin) > 1e-3  # the two adhesions really differ
     assert reused, "the μ = 0.6 problem built a new solver"
 

@@ -19,7 +19,7 @@ from dynamics.continuation import DEFAULT
 from dynamics.units import KMH
 from optimizer.audit import audit_points, run_audit
 from optimizer.errors import BoundsError
-from optimizer.robust import DISTANCE_BUFFER, RobustSearch
+from optimizer.robust_search import DISTANCE_BUFFER, RobustSearch
 from optimizer.space import build_space
 from optimizer.uncertainty import build_box, calibration_intervals, parse_uncertain_text
 from tests.support.toy_models import fold_tip_model
@@ -45,7 +45,7 @@ def plane():
 
 def test_distance_to_a_plane_and_its_normal(plane):
     R, box, space = plane
-    ev = R.evaluate(space.to_u(space.nominal))
+    ev = R.evaluate(space.to_scaled(space.nominal))
     cp = ev.closest
     assert cp is not None and cp.kind == "tip"
     assert ev.distance == pytest.approx(1.5 / math.sqrt(2.0), abs=1e-6)
@@ -84,7 +84,7 @@ def test_distance_to_a_circle_from_outside_the_box():
     R, box, space = _search(
         {"p0": 1.0, "p1": 0.0, "p2": 0.0, "p3": -1.0}, {"a1": (1.5, 2.5), "a2": (-0.5, 0.5)}
     )
-    ev = R.evaluate(space.to_u(space.nominal))
+    ev = R.evaluate(space.to_scaled(space.nominal))
     assert ev.closest is not None, ev.message
     assert ev.distance == pytest.approx(2.0, abs=1e-5)
     np.testing.assert_allclose(ev.closest.alpha, [1.0, 0.0], atol=1e-5)
@@ -94,7 +94,7 @@ def test_distance_to_a_circle_from_outside_the_box():
 def test_unsafe_nominal_has_a_negative_distance():
     """Centre inside the coexistence region (φ(c) = 0.5 > 0): l = −0.5/√2 in the plane case."""
     R, box, space = _search({}, {"a1": (-1.0, 1.0), "a2": (-1.0, 3.0)})
-    ev = R.evaluate(space.to_u(space.nominal))
+    ev = R.evaluate(space.to_scaled(space.nominal))
     # φ(c) = 0 + 0.5 = 0.5; manifold s1 + s2 = −0.5 in s (h = (1, 2)): distance 0.5/√2
     assert ev.distance == pytest.approx(-0.5 / math.sqrt(2.0), abs=1e-6)
 
@@ -106,7 +106,7 @@ def test_box_scaling_and_corners():
     box = build_box(m, ps, (0.4, 0.8), {"M": (40.0, 65.0)})
     assert box.labels == ("mu", "M")
     assert box.required_distance == pytest.approx(math.sqrt(2.0))
-    s = box.to_s([[0.4, 40.0], [0.8, 65.0], [0.6, 52.5]])
+    s = box.to_scaled([[0.4, 40.0], [0.8, 65.0], [0.6, 52.5]])
     np.testing.assert_allclose(s, [[-1, -1], [1, 1], [0, 0]], atol=1e-12)
     assert len(box.corners()) == 4
     assert box.apply(ps, [0.5, 45.0]).values["mu3"] == 0.5

@@ -18,8 +18,8 @@ from dynamics.continuation import stability_report
 from dynamics.continuation.track import TrackedFold, fold_speed_sensitivity, track_fold
 from dynamics.units import KMH
 
-from .data import Row
-from .residuals import Condition, Context, RangeCase, RowValue
+from ..data import Row
+from .base import Condition, Context, FamilyHost, RangeCase, RowValue
 
 __all__ = ["FoldRows", "find_folds", "folds_at"]
 
@@ -59,9 +59,12 @@ def folds_at(
 
 
 class FoldRows:
-    """Evaluator of fold_kmh rows (module docstring)."""
+    """The fold_kmh rows (module docstring)."""
 
-    def __init__(self, problem, positions: list[int]) -> None:
+    QUANTITIES = ("fold_kmh",)
+    EXACT_JACOBIAN = True
+
+    def __init__(self, problem: FamilyHost, positions: list[int]) -> None:
         self.model, self.problem = problem.model, problem
         self.positions = positions
         s = problem.settings
@@ -135,7 +138,7 @@ class FoldRows:
     def jacobian(self, ctx: Context) -> np.ndarray:
         sol = self._solve(ctx)
         D = ctx.directions()
-        J = np.zeros((len(self.positions), ctx.space.k))
+        J = np.zeros((len(self.positions), ctx.space.dim))
         done: dict[int, np.ndarray] = {}
         for n, pos in enumerate(self.positions):
             case, row = self.order[pos]
@@ -147,6 +150,6 @@ class FoldRows:
                 try:
                     done[id(f)] = fold_speed_sensitivity(self.model, ps, f, D) / KMH
                 except np.linalg.LinAlgError:
-                    done[id(f)] = np.zeros(ctx.space.k)
+                    done[id(f)] = np.zeros(ctx.space.dim)
             J[n] = done[id(f)]
         return J

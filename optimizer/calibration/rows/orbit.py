@@ -31,12 +31,10 @@ from dynamics.orbits.sensitivity import orbit_sensitivity
 from dynamics.simulate import steady_state
 from dynamics.units import KMH
 
-from .data import Row
-from .residuals import Condition, Context, RowValue, WarmCache
+from ..data import Row
+from .base import Condition, Context, FamilyHost, RowValue, WarmCache
 
-__all__ = ["ORBIT_QUANTITIES", "OrbitRows", "OrbitCase", "solve_cases"]
-
-ORBIT_QUANTITIES = ("amplitude_deg", "period_s", "frequency_hz")
+__all__ = ["OrbitRows", "OrbitCase", "solve_cases"]
 
 
 @dataclass
@@ -181,9 +179,12 @@ def _from_simulation(model, case: OrbitCase, ctx: Context, p, amp, failed, messa
 
 
 class OrbitRows:
-    """Evaluator of amplitude, period and frequency rows (module docstring)."""
+    """The amplitude, period and frequency rows (module docstring)."""
 
-    def __init__(self, problem, positions: list[int]) -> None:
+    QUANTITIES = ("amplitude_deg", "period_s", "frequency_hz")
+    EXACT_JACOBIAN = True
+
+    def __init__(self, problem: FamilyHost, positions: list[int]) -> None:
         self.model = problem.model
         self.positions = positions
         cases: dict[tuple, OrbitCase] = {}
@@ -226,7 +227,7 @@ class OrbitRows:
         sol = dict(zip(map(id, self.cases), self._solve(ctx)))
         D = ctx.directions()
         sens = {}
-        J = np.zeros((len(self.where), ctx.space.k))
+        J = np.zeros((len(self.where), ctx.space.dim))
         for n, (case, row) in enumerate(self.where):
             w = sol[id(case)]
             if w.orbit is None:

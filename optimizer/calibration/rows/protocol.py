@@ -1,4 +1,4 @@
-"""Protocol-level rows (issue 18): max swing, protocol edges in speed and caster, no coexistence.
+"""Protocol-level rows: max swing, protocol edges in speed and caster, no coexistence.
 
 They are read off the sweep protocol itself, exactly as the paper and ``shimmy sweep`` do: per
 condition (adhesion per wheel, caster) one :func:`dynamics.sweep.run_sweep` over the rows'
@@ -16,7 +16,7 @@ speed range on a grid of ``protocol_speed_step_kmh`` with the 2° and 10° excit
 
 These values are piecewise constant in the parameters (they move by grid steps), so they have
 no derivative: the Jacobian rows are 0 and a data set with such rows is fitted by the
-derivative-free path of :mod:`.solver` (a scan of the starts, then a bounded Brent search in
+derivative-free path of :mod:`..solver` (a scan of the starts, then a bounded Brent search in
 one parameter, Nelder–Mead in several). Edges are resolved to the grid step, which is the
 paper's own resolution at 0.5 km/h.
 """
@@ -32,12 +32,10 @@ from dynamics.simulate import case_grid, steady_state
 from dynamics.sweep import run_sweep
 from dynamics.units import KMH
 
-from .data import PROTOCOL_EXCITATIONS_DEG, Row
-from .residuals import Context, RowValue
+from ..data import PROTOCOL_EXCITATIONS_DEG, Row
+from .base import Context, FamilyHost, RowValue
 
-__all__ = ["PROTOCOL_QUANTITIES", "ProtocolRows", "caster_scan"]
-
-PROTOCOL_QUANTITIES = ("max_swing_deg", "protocol_edge_kmh", "caster_edge_deg", "no_coexistence")
+__all__ = ["ProtocolRows", "caster_scan"]
 
 
 def _grid(lo: float, hi: float, step: float) -> list[float]:
@@ -63,9 +61,12 @@ def caster_scan(model, ps, speed_kmh: float, casters_deg: list[float], settings)
 
 
 class ProtocolRows:
-    """Evaluator of the protocol-level rows (module docstring)."""
+    """The protocol-level rows (module docstring)."""
 
-    def __init__(self, problem, positions: list[int]) -> None:
+    QUANTITIES = ("max_swing_deg", "protocol_edge_kmh", "caster_edge_deg", "no_coexistence")
+    EXACT_JACOBIAN = False
+
+    def __init__(self, problem: FamilyHost, positions: list[int]) -> None:
         self.model = problem.model
         self.positions = positions
         self.problem = problem
@@ -167,4 +168,4 @@ class ProtocolRows:
         return [self._value(r, sol[self._key(r)]) for r in self.rows]
 
     def jacobian(self, ctx: Context) -> np.ndarray:
-        return np.zeros((len(self.rows), ctx.space.k))
+        return np.zeros((len(self.rows), ctx.space.dim))

@@ -1,12 +1,12 @@
 """Max-swing rows as a smooth quantity: the peak of the stable cycle branch, with exact derivatives.
 
-The sweep protocol's ``max_swing_deg`` (:mod:`.protocol_rows`) is the largest settled amplitude
+The sweep protocol's ``max_swing_deg`` (:mod:`.protocol`) is the largest settled amplitude
 of an axle over a speed grid. Where the excitations reach the stable (large) cycle at its peak,
 that is the maximum over speed of the axle's amplitude along the stable branch,
 A*(p) = max_v A(v, p), which is smooth in the parameters: by the envelope theorem
 dA*/dp = ∂A/∂p at the argmax speed v*, the amplitude derivative of the orbit there
 (:func:`dynamics.orbits.sensitivity.orbit_sensitivity`). The first stage of the two-stage fit
-(:mod:`.staged`) fits these rows with least squares.
+(:mod:`..staged`) fits these rows with least squares.
 
 Per condition and axle, at θ:
 
@@ -35,8 +35,8 @@ from dynamics.orbits import PeriodicOrbit, get_shooter, orbit_scale, shoot
 from dynamics.orbits.sensitivity import orbit_sensitivity
 from dynamics.units import KMH
 
-from .data import Row
-from .residuals import Context, RangeCase, RowValue
+from ..data import Row
+from .base import Context, FamilyHost, RangeCase, RowValue
 
 __all__ = ["SwingRows", "Peak", "find_peak"]
 
@@ -122,9 +122,12 @@ def find_peak(
 
 
 class SwingRows:
-    """Evaluator of max_swing_deg rows as the branch peak (module docstring)."""
+    """The max_swing_deg rows as the branch peak (module docstring)."""
 
-    def __init__(self, problem, positions: list[int]) -> None:
+    QUANTITIES = ("max_swing_deg",)
+    EXACT_JACOBIAN = True
+
+    def __init__(self, problem: FamilyHost, positions: list[int]) -> None:
         self.model, self.problem, self.positions = problem.model, problem, positions
         by: dict[tuple, RangeCase] = {}
         self.where: list[tuple[RangeCase, Row]] = []
@@ -222,7 +225,7 @@ class SwingRows:
     def jacobian(self, ctx: Context) -> np.ndarray:
         sol = self._solve(ctx)
         D = ctx.directions()
-        J = np.zeros((len(self.where), ctx.space.k))
+        J = np.zeros((len(self.where), ctx.space.dim))
         done: dict[int, np.ndarray] = {}
         for n, (case, row) in enumerate(self.where):
             peak, _ = sol[id(case)][row.axle]
