@@ -21,23 +21,23 @@ dl/dd = −σ G_dᵀ u / ||n_s||.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from dynamics.continuation.critical import CriticalPoint, edge_point, tip_point
+from dynamics.continuation.critical import edge_point, tip_point
 from dynamics.continuation.settings import DEFAULT, ContinuationSettings
-from dynamics.continuation.tips import TIP, EdgeSystem, TipSystem, fold_system, newton
+from dynamics.continuation.special import TIP, SpecialPoint
+from dynamics.continuation.tips import EdgeSystem, TipSystem, fold_system, newton
 from dynamics.model import Model
 from dynamics.params import ParamSet
 
 from .uncertainty import UncertainBox
 
 __all__ = [
-    "ClosestPoint",
     "critical_system",
     "solve_closest",
     "project",
@@ -111,38 +111,6 @@ class _Residual(ca.Callback):
     def get_jacobian(self, name, inames, onames, opts):
         self._jac = _Jacobian(name, self.sys_, opts)
         return self._jac
-
-
-@dataclass
-class ClosestPoint:
-    """The closest critical point of a design.
-
-    kind: "tip" or "edge"; alpha (n,) SI and s (n,) scaled; speed (m/s), period (s), x0 (nx,) of
-    the fold cycle; normal (n,) unit in SI coordinates and normal_scaled (n,) unit in scaled
-    coordinates, both towards coexistence; distance: signed scaled distance l (positive: the
-    nominal point is on the safe side); critical/side_known: see CriticalPoint; nlp_status,
-    iterations: IPOPT's; kkt_angle_deg: angle between the normal and the line to the nominal
-    point (0 at an exact closest point); y, scale: to warm-start the next design.
-    """
-
-    kind: str
-    alpha: np.ndarray
-    s: np.ndarray
-    speed: float
-    period_s: float
-    x0: np.ndarray
-    normal: np.ndarray
-    normal_scaled: np.ndarray
-    distance: float
-    critical: bool
-    side_known: bool
-    nlp_status: str
-    iterations: int
-    kkt_angle_deg: float
-    y: np.ndarray
-    scale: np.ndarray
-    v_edge: float | None
-    message: str
 
 
 def _ipopt(sys_, y0: np.ndarray, ia: slice, box: UncertainBox, lbx, ubx):
@@ -242,15 +210,17 @@ def solve_closest(
     ps: ParamSet,
     box: UncertainBox,
     kind: str,
-    start: CriticalPoint | ClosestPoint,
+    start: SpecialPoint,
     scale: np.ndarray,
     speeds: tuple[float, float],
     settings: ContinuationSettings = DEFAULT,
-) -> ClosestPoint | None:
+) -> SpecialPoint | None:
     """Closest critical point of the design in ps (its uncertain parameters are the unknowns)
     from a start point (a critical point of this or a nearby design): the tip system
     (kind "tip") or the edge system at the start's speed (kind "edge"); speeds (m/s): the
-    operating range. None where the systems fail (no manifold reached from this start)."""
+    operating range. The result is the critical point with its scaled position ``s``, signed
+    distance, IPOPT's status and iterations, the KKT angle and ``scale``. None where the
+    systems fail (no manifold reached from this start)."""
     sys_, y, ia = critical_system(model, ps, box, kind, start, scale, settings)
     if sys_ is None:
         return None
@@ -281,17 +251,14 @@ def solve_closest(
         cp = edge_point(sys_, y_on, box.labels, start.speed <= speeds[0], settings)
     if cp is None:
         return None
-    return _closest(box, cp, status, iters, scale, None if kind == TIP else start.speed)
+    return _closest(box, cp, status, iters, scale)
 
 
 def _closest(
-    box: UncertainBox,
-    cp: CriticalPoint,
-    status: str,
-    iters: int,
-    scale: np.ndarray,
-    v_edge: float | None,
-) -> ClosestPoint:
+    box: UncertainBox, cp: SpecialPoint, status: str, iters: int, scale: np.ndarray
+) -> SpecialPoint:
+    """The critical point cp with what makes it the design's closest point (module
+    docstring: s, the signed distance l, the normal in scaled coordinates)."""
     s = box.to_s(cp.alpha)
     ns = box.half * cp.normal
     nrm = float(np.linalg.norm(ns))
@@ -303,25 +270,15 @@ def _closest(
         dist = r
     cosang = abs(float(ns @ s)) / r if r > 0 and nrm > 0 else 1.0
     angle = math.degrees(math.acos(min(1.0, cosang)))
-    return ClosestPoint(
-        cp.kind,
-        cp.alpha,
-        s,
-        cp.speed,
-        cp.period_s,
-        cp.x0,
-        cp.normal,
-        ns,
-        dist,
-        cp.critical,
-        cp.side_known,
-        status,
-        iters,
-        angle,
-        cp.y,
-        scale,
-        v_edge,
-        cp.message,
+    return dataclasses.replace(
+        cp,
+        s=s,
+        normal_scaled=ns,
+        distance=dist,
+        nlp_status=status,
+        iterations=iters,
+        kkt_angle_deg=angle,
+        scale=scale,
     )
 
 
@@ -331,7 +288,7 @@ def design_gradient(
     box: UncertainBox,
     design_names: Sequence[str],
     design: np.ndarray,
-    cp: ClosestPoint,
+    cp: SpecialPoint,
     settings: ContinuationSettings = DEFAULT,
 ) -> np.ndarray | None:
     """dl/dd (m,) per SI unit of each design variable at the closest point cp: the manifold's

@@ -6,7 +6,8 @@ Stages and solvers (why):
 1. Seek (continuation): stability reports at the box centre, its corners, then further out
    (SEEK_RADII times the box, corners and axes) until one shows
    folds of cycles; their fold curve in the first uncertain parameter gives tips
-   (:func:`dynamics.continuation.tips.curve_tips`) and edge folds, the starts on the manifold.
+   (found during its run, :mod:`dynamics.continuation.tips`) and edge folds, the starts on the
+   manifold.
 2. Distance l(d) (IPOPT through CasADi, :mod:`.normal_vector`): the closest critical point of a
    design, warm-started from the closest point of the nearest design already evaluated, carried
    to the new design by Newton projections in steps of at most MAX_DU (a continuation in d); a
@@ -31,16 +32,16 @@ from scipy.optimize import minimize
 
 from dynamics.continuation import fold_curves, stability_report
 from dynamics.continuation.settings import DEFAULT, ContinuationSettings
-from dynamics.continuation.tips import EDGE, TIP, curve_tips
+from dynamics.continuation.special import EDGE, ESTIMATED, REFINED, TIP, SpecialPoint
 from dynamics.model import Model
 from dynamics.params import ParamSet
 from dynamics.units import KMH
 
-from .normal_vector import ClosestPoint, design_gradient, project, solve_closest
+from .normal_vector import design_gradient, project, solve_closest
 from .space import DesignSpace
 from .uncertainty import UncertainBox
 
-__all__ = ["Start", "DistanceEval", "RobustSearch", "DISTANCE_BUFFER", "MAX_DU"]
+__all__ = ["DistanceEval", "RobustSearch", "DISTANCE_BUFFER", "MAX_DU"]
 
 #: The design search asks for l >= √n + this (scaled units), so that the returned design meets
 #: √n despite the solvers' tolerances.
@@ -61,30 +62,31 @@ EDGE_TOL = 1e-6
 
 
 @dataclass
-class Start:
-    """A start on the critical manifold: kind "tip"/"edge", fold cycle (x0 (nx,), period s,
-    speed m/s), alpha (n,) SI, state scales (nx,)."""
-
-    kind: str
-    x0: np.ndarray
-    period_s: float
-    speed: float
-    alpha: np.ndarray
-    scale: np.ndarray
-
-
-@dataclass
 class DistanceEval:
     """l at one design: u (m,) normalised, d (m,) SI, the closest point (None: none found),
     the signed distance (−inf where none was found), its gradient dl/du (m,) or None."""
 
     u: np.ndarray
     d: np.ndarray
-    closest: ClosestPoint | None
+    closest: SpecialPoint | None
     distance: float
     grad_u: np.ndarray | None
     message: str = ""
-    candidates: list[ClosestPoint] = field(default_factory=list)
+    candidates: list[SpecialPoint] = field(default_factory=list)
+
+
+def _start(
+    kind: str,
+    x0: np.ndarray,
+    period_s: float,
+    speed: float,
+    alpha: np.ndarray,
+    scale: np.ndarray,
+    status: str = REFINED,
+) -> SpecialPoint:
+    """A start on the critical manifold: kind "tip"/"edge", fold cycle (x0 (nx,), period s,
+    speed m/s), alpha (n,) SI, state scales (nx,); status "estimated" for a predicted one."""
+    return SpecialPoint(kind, status, speed, period_s, x0, alpha=alpha, scale=scale)
 
 
 class RobustSearch:
@@ -115,9 +117,10 @@ class RobustSearch:
     def _ps(self, d: np.ndarray) -> ParamSet:
         return self.space.apply(self.ps, d)
 
-    def seek(self, d: np.ndarray) -> list[Start]:
-        """Starts on the manifold of design d: tips and edge folds of the fold curves in the
-        first uncertain parameter, from the first of the probes that shows folds."""
+    def seek(self, d: np.ndarray) -> list[SpecialPoint]:
+        """Starts on the manifold of design d (with their state scales): tips and edge folds
+        of the fold curves in the first uncertain parameter, from the first of the probes
+        that shows folds."""
         self.seeks += 1
         box, (v_lo, v_hi) = self.box, self.speeds
         p0 = box.params[0]
@@ -144,15 +147,15 @@ class RobustSearch:
             starts = []
             for c in curves:
                 rest = list(a[1:])
-                for tp in curve_tips(self.model, ps_p, c, self.settings):
-                    if tp.converged and v_lo <= tp.speed <= v_hi:
+                for tp in c.tips:
+                    if tp.refined and v_lo <= tp.speed <= v_hi:
                         alpha = np.array([tp.value, *rest])
-                        starts.append(Start(TIP, tp.x0, tp.period_s, tp.speed, alpha, c.scale))
+                        starts.append(_start(TIP, tp.x0, tp.period_s, tp.speed, alpha, c.scale))
                 for i in (0, len(c.speed) - 1) if len(c.speed) else ():
                     if min(abs(c.speed[i] - v_lo), abs(c.speed[i] - v_hi)) < EDGE_TOL:
                         alpha = np.array([c.value[i], *rest])
                         starts.append(
-                            Start(EDGE, c.states[i], c.period_s[i], c.speed[i], alpha, c.scale)
+                            _start(EDGE, c.states[i], c.period_s[i], c.speed[i], alpha, c.scale)
                         )
             self.tick()
             if starts:
@@ -174,7 +177,7 @@ class RobustSearch:
         return out
 
     # ------------------------------------------------------------------ distance
-    def _solve(self, d: np.ndarray, kind: str, start) -> list[ClosestPoint]:
+    def _solve(self, d: np.ndarray, kind: str, start) -> list[SpecialPoint]:
         """Closest points from one start: its own kind, and the edge fold where a tip ends at
         a speed edge."""
         ps_d = self._ps(d)
@@ -190,7 +193,7 @@ class RobustSearch:
         out.append(cp)
         if cp.kind == TIP and min(abs(cp.speed - v) for v in self.speeds) < 1e-3:
             v_e = min(self.speeds, key=lambda v: abs(cp.speed - v))
-            st = Start(EDGE, cp.x0, cp.period_s, v_e, cp.alpha, cp.scale)
+            st = _start(EDGE, cp.x0, cp.period_s, v_e, cp.alpha, cp.scale, ESTIMATED)
             ce = solve_closest(
                 self.model, ps_d, self.box, EDGE, st, cp.scale, self.speeds, self.settings
             )
@@ -199,12 +202,12 @@ class RobustSearch:
                 out.append(ce)
         return out
 
-    def _track(self, base: DistanceEval, u: np.ndarray) -> Start | None:
+    def _track(self, base: DistanceEval, u: np.ndarray) -> SpecialPoint | None:
         """A start on the manifold of design u: base's closest point carried along the segment
         base.u -> u by Newton projections (steps of at most MAX_DU, halved on failure down to
         MIN_DU), α first shifted along the normal by the first-order change of l."""
         cp = base.closest
-        st = Start(cp.kind, cp.x0, cp.period_s, cp.speed, cp.alpha, cp.scale)
+        st = _start(cp.kind, cp.x0, cp.period_s, cp.speed, cp.alpha, cp.scale)
         du = u - base.u
         gap = float(np.max(np.abs(du)))
         if gap == 0.0:
@@ -214,13 +217,14 @@ class RobustSearch:
         while f < 1.0:
             f_new = min(1.0, f + step)
             dl = float(g @ du) * (f_new - f)
-            pred = Start(
+            pred = _start(
                 st.kind,
                 st.x0,
                 st.period_s,
                 st.speed,
                 st.alpha + dl * self.box.half * cp.normal_scaled,
                 st.scale,
+                ESTIMATED,
             )
             d_k = self.space.from_u(base.u + f_new * du)
             ps_k = self._ps(d_k)
@@ -231,7 +235,7 @@ class RobustSearch:
                 if step * gap < MIN_DU:
                     return None
                 continue
-            st = Start(st.kind, *res, st.scale)
+            st = _start(st.kind, *res, st.scale)
             f = f_new
         return st
 
@@ -248,7 +252,7 @@ class RobustSearch:
                 return e
         base = self._nearest(u)
         d = self.space.from_u(u)
-        cands: list[ClosestPoint] = []
+        cands: list[SpecialPoint] = []
         st = self._track(base, u) if base is not None else None
         if st is not None:
             cands = self._solve(d, st.kind, st)

@@ -13,11 +13,13 @@ range. Two-parameter fold curves (:func:`continue_fold`, :func:`fold_curves`) co
 bordered-system test function of the shooting Jacobian.
 
 Modules: :mod:`.settings` (every tuning number, :class:`ContinuationSettings`), :mod:`.results`
-(result types, status strings), :mod:`.systems` (cycle and fold systems), :mod:`.pac` (the one
-pseudo-arclength engine), :mod:`.events` (LPC/PD/NS detection and refinement, Hopf ends),
-:mod:`.branches` (one-parameter runs), :mod:`.report` (all branches, coexistence, threshold,
-stability report), :mod:`.folds` (fold curves). Straight running's linear stability comes
-from :mod:`dynamics.linear`.
+(result types, status strings), :mod:`.special` (the one special-point type, its kinds and
+statuses), :mod:`.systems` (cycle and fold systems), :mod:`.pac` (the one pseudo-arclength
+engine), :mod:`.events` (LPC/PD/NS detection and refinement, Hopf ends), :mod:`.branches`
+(one-parameter runs), :mod:`.report` (all branches, coexistence, threshold, stability report),
+:mod:`.folds` (fold curves), :mod:`.tips` (tips of fold curves: the tip and edge-fold systems,
+detection during the curve's run, refinement), :mod:`.critical` (normal vectors and manifolds
+of critical points). Straight running's linear stability comes from :mod:`dynamics.linear`.
 
 Speeds are m/s inside; names ending ``_kmh`` are km/h.
 """
@@ -37,11 +39,11 @@ from .results import (
     Branch,
     BranchPoint,
     FoldCurve,
-    SpecialPoint,
     StabilityReport,
     ThresholdCurve,
 )
 from .settings import DEFAULT, ContinuationSettings
+from .special import SpecialPoint
 
 __all__ = [
     "BRANCH_COMPLETE",

@@ -1,8 +1,9 @@
 """Critical points of robust design: normal vector, side and the manifold through them.
 
 A critical point is a tip of a fold curve (:class:`.tips.TipSystem`) or a fold at an edge of the
-operating speed range (:class:`.tips.EdgeSystem`) with k free parameters α. This module gives
-for a converged point its normal vector in α (n = G_αᵀ u, u the left null vector of the z-part
+operating speed range (:class:`.tips.EdgeSystem`) with k free parameters α, a
+:class:`~.special.SpecialPoint` of kind "tip" or "edge". This module gives for a converged point
+its normal vector in α (n = G_αᵀ u, u the left null vector of the z-part
 of the Jacobian), oriented towards the side where attractors coexist, and (k = 2) the curve of
 such points by the pseudo-arclength engine of :mod:`.pac`. See :mod:`.tips` for the systems and
 what is exact. Speeds m/s, parameters SI.
@@ -12,48 +13,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..units import KMH
 from .pac import Bound, PacPoint, Strategy, run_both_ways, tangent
 from .settings import DEFAULT, ContinuationSettings
+from .special import EDGE, REFINED, TIP, SpecialPoint
 from .systems import CycleSystem, FoldSystem, bordered_test
-from .tips import EDGE, TIP, EdgeSystem, TipSystem, newton
+from .tips import EdgeSystem, TipSystem, newton
 
-__all__ = ["CriticalPoint", "tip_point", "edge_point", "trace_manifold"]
-
-
-@dataclass
-class CriticalPoint:
-    """A point of a critical manifold.
-
-    kind: "tip" or "edge"; params: labels of α; alpha (k,) SI; speed (m/s), period_s (s), x0
-    (nx,): the fold cycle there. normal (k,): unit normal in α (SI coordinates) pointing to the
-    side with coexisting attractors (zeros where that side could not be told, side_known False;
-    at an edge fold: the side where the fold speed moves into the range, which is the
-    coexistence side where the point is critical).
-    critical: the point bounds the region with coexistence inside the speed range (always for a
-    tip; for an edge fold, only if the fold's cycles lie outside the range). y: the system's
-    unknowns. message: how side and criticality were found.
-    """
-
-    kind: str
-    params: tuple[str, ...]
-    alpha: np.ndarray
-    speed: float
-    period_s: float
-    x0: np.ndarray
-    normal: np.ndarray
-    side_known: bool
-    critical: bool
-    y: np.ndarray
-    message: str
-
-    @property
-    def speed_kmh(self) -> float:
-        return self.speed / KMH
+__all__ = ["tip_point", "edge_point", "trace_manifold"]
 
 
 def _complement(n: np.ndarray) -> np.ndarray:
@@ -91,7 +61,7 @@ def _fold_side(
 
 def tip_point(
     ts: TipSystem, y: np.ndarray, params: Sequence[str], settings: ContinuationSettings = DEFAULT
-) -> CriticalPoint | None:
+) -> SpecialPoint | None:
     """Critical point of a converged tip y (nx+2+k,): normal n = G_αᵀ ψ (ψ: left null vector
     of G_z) towards the folds. None where the Jacobian fails."""
     nv = ts.null_vectors(y)
@@ -106,18 +76,19 @@ def tip_point(
     n = n / nn
     side, msg = _fold_side(ts.fold, y, n, settings)
     cyc = ts.cyc
-    return CriticalPoint(
+    return SpecialPoint(
         TIP,
-        tuple(params),
-        y[nx + 2 : nx + 2 + k].copy(),
+        REFINED,
         float(y[nx + 1]),
         float(y[nx]),
         cyc.x0(y),
-        side * n,
-        side != 0,
-        True,
-        y.copy(),
         msg,
+        params=tuple(params),
+        alpha=y[nx + 2 : nx + 2 + k].copy(),
+        y=y.copy(),
+        normal=side * n,
+        side_known=side != 0,
+        critical=True,
     )
 
 
@@ -157,7 +128,7 @@ def edge_point(
     params: Sequence[str],
     low_edge: bool,
     settings: ContinuationSettings = DEFAULT,
-) -> CriticalPoint | None:
+) -> SpecialPoint | None:
     """Critical point of a converged edge fold y (nx+1+k,) at the low (``low_edge``) or high
     edge: normal n = G_αᵀ u (u: left null vector of G_(x0,T)), oriented along the α-direction
     that moves the fold speed into the range; critical if its cycles lie outside the range."""
@@ -188,18 +159,19 @@ def edge_point(
     msg = f"fold at the {'low' if low_edge else 'high'} speed edge; its cycles lie {where} it: " + (
         "the coexistence interval enters the range here" if critical else "not critical"
     )
-    return CriticalPoint(
+    return SpecialPoint(
         EDGE,
-        tuple(params),
-        y[nx + 1 : nx + 1 + k].copy(),
+        REFINED,
         es.v,
         float(y[nx]),
         es.cyc.x0(z),
-        side * n,
-        cyc_side != 0,
-        critical,
-        y.copy(),
         msg,
+        params=tuple(params),
+        alpha=y[nx + 1 : nx + 1 + k].copy(),
+        y=y.copy(),
+        normal=side * n,
+        side_known=cyc_side != 0,
+        critical=critical,
     )
 
 

@@ -11,6 +11,7 @@ zero-amplitude end point of a branch at a Hopf point of straight running.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Sequence
 
@@ -18,8 +19,9 @@ import numpy as np
 
 from ..orbits import ORBIT_CONVERGED
 from .pac import PacPoint, correct, solve_point, tangent
-from .results import POINT_INTERPOLATED, BranchPoint, SpecialPoint
+from .results import POINT_INTERPOLATED, BranchPoint
 from .settings import DEFAULT, ContinuationSettings
+from .special import ESTIMATED, REFINED, SpecialPoint
 from .systems import CycleSystem, FoldSystem
 from .track import fold_newton
 
@@ -185,8 +187,24 @@ def detect(
             r.pt.kind, r.refined, r.msg = kind, refined, msg
             out.append(r)
         out.append(b)
-    specials = [SpecialPoint.of(r.pt, i, r.refined, r.msg) for i, r in enumerate(out) if r.pt.kind]
+    specials = [_special(r, i) for i, r in enumerate(out) if r.pt.kind]
     return out, specials
+
+
+def _special(r: PacPoint, index: int) -> SpecialPoint:
+    """The special point of an inserted branch point (its cycle copied)."""
+    pt = copy.deepcopy(r.pt)
+    return SpecialPoint(
+        pt.kind,
+        REFINED if r.refined else ESTIMATED,
+        pt.speed,
+        pt.period_s,
+        pt.x0,
+        r.msg,
+        amplitude=pt.amplitude,
+        cycle=pt,
+        index=index,
+    )
 
 
 def hopf_end(cyc: CycleSystem, speed: float, omega_h: float, like: PacPoint) -> PacPoint:

@@ -3,12 +3,14 @@
 The minimally augmented system [shooting; g = 0] (:class:`.systems.FoldSystem`, g the
 bordered-system test function of the shooting Jacobian) is continued by the engine of
 :mod:`.pac` with the box [v_min, v_max] × [q_min, q_max] and the closed-curve rule. The curves
-bound the region where several attractors coexist. Speeds are m/s, parameters SI.
+bound the region where several attractors coexist. Their tips (turning points in the parameter)
+are detected during the run from the tangents and refined (:func:`.tips.curve_tips`). Speeds are
+m/s, parameters SI.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -20,32 +22,13 @@ from ..params import ParamSet
 from ..units import KMH
 from .pac import Bound, CurveClosure, PacPoint, Strategy, correct, run_both_ways, tangent
 from .report import stability_report
-from .results import (
-    BRANCH_COMPLETE,
-    BRANCH_FAILED,
-    BRANCH_INCOMPLETE,
-    FoldCurve,
-    SpecialPoint,
-    StabilityReport,
-)
+from .results import BRANCH_COMPLETE, BRANCH_FAILED, BRANCH_INCOMPLETE, FoldCurve, StabilityReport
 from .settings import DEFAULT, TINY, ContinuationSettings
-from .systems import CycleSystem, FoldSystem
+from .special import SpecialPoint
+from .systems import CycleSystem, FoldSystem, ParamName, param_indices
+from .tips import curve_tips
 
-__all__ = ["ParamName", "continue_fold", "fold_curves", "edge_text"]
-
-#: A design parameter: its SI name, a group of names moved together, or "mu" (adhesion).
-ParamName = str | Sequence[str]
-
-
-def _param_indices(model: Model, param: ParamName) -> tuple[str, list[int]]:
-    """Indices in the parameter vector of a parameter (SI name), a group, or "mu" (adhesion)."""
-    if isinstance(param, str):
-        names = list(model.adhesion_params) if param in ("mu", "adhesion") else [param]
-        label = param
-    else:
-        names, label = list(param), "+".join(param)
-    return label, [model.index(n) for n in names]
-
+__all__ = ["continue_fold", "fold_curves", "edge_text"]
 
 #: Keyword names of continue_fold's step control -> settings fields.
 _FOLD_STEP_NAMES = {
@@ -101,7 +84,7 @@ class _FoldRun(Strategy):
 def edge_text(model: Model, param: ParamName) -> Callable[[float], str]:
     """q (SI) -> "caster_deg = 7.13 deg" in the edge name and unit of the parameter ("μ = 0.6"
     for the adhesion), for messages."""
-    _, idx = _param_indices(model, param)
+    _, idx = param_indices(model, param)
     if param in ("mu", "adhesion"):
         return lambda q: f"μ = {q:.4g}"
     specs = [model.params[i] for i in idx]
@@ -137,12 +120,12 @@ def continue_fold(
 
     param: SI parameter name, a list of names moved together, or "mu" (all adhesion
     coefficients). Ends at the speed range, the parameter range [q_min, q_max] (default: the
-    specs' range), a closed curve, or when lost. scale (nx,): state scales (default: from the
-    fold's cycle). tuning: fields of ``settings`` to override; ds, ds_min, ds_max and
-    max_points set the ``fold_*`` fields.
+    specs' range), a closed curve, or when lost; the curve carries its tips. scale (nx,): state
+    scales (default: from the fold's cycle). tuning: fields of ``settings`` to override; ds,
+    ds_min, ds_max and max_points set the ``fold_*`` fields.
     """
     s = settings.with_(**{_FOLD_STEP_NAMES.get(k, k): v for k, v in tuning.items()})
-    label, idx = _param_indices(model, param)
+    label, idx = param_indices(model, param)
     vals = {ps.values[model.params[i].name] for i in idx}
     if len(vals) != 1:
         raise ParameterError(label, "the grouped parameters must have one common value")
@@ -187,7 +170,11 @@ def continue_fold(
     up, down = run_both_ways(
         fs, PacPoint(z, t0, None), omega, strategy_for, s.fold_steps, s, J0=out[1]
     )
-    zs = [p.z for p in (down.points if down else [])][::-1] + [z] + [p.z for p in up.points]
+    run = [(p, -1.0) for p in (down.points if down else [])][::-1] + [(PacPoint(z, t0, None), 1.0)]
+    run += [(p, 1.0) for p in up.points]
+    zs = [p.z for p, _ in run]
+    # the parameter's tangent component along the curve (the backward run's tangents point back)
+    slope = np.array([sgn * p.t[iq] if p.t is not None else np.nan for p, sgn in run])
     per, amps = [], []
     for zz in zs:
         m_ = sh.segments_for(zz[cyc.nx])
@@ -203,7 +190,7 @@ def continue_fold(
             f"towards smaller {edge_name}: {down.message}; towards larger {edge_name}: {up.message}"
         )
         normal = up.normal and down.normal
-    return FoldCurve(
+    curve = FoldCurve(
         label,
         zs_a[:, iv],
         zs_a[:, iq],
@@ -214,6 +201,8 @@ def continue_fold(
         np.array([cyc.x0(zz) for zz in zs]),
         np.asarray(scale, float).copy(),
     )
+    curve.tips = curve_tips(model, ps, curve, slope, s)
+    return curve
 
 
 def _on_curve(c: FoldCurve, v: float, q: float, qs: float, s: ContinuationSettings) -> bool:
@@ -249,7 +238,7 @@ def fold_curves(
     if report is None:
         report = stability_report(model, ps, v_min, v_max, settings=settings)
     curves: list[FoldCurve] = []
-    _, idx = _param_indices(model, param)
+    _, idx = param_indices(model, param)
     q_now = float(ps.values[model.params[idx[0]].name])
     spec_lo, spec_hi = _param_range(model, idx)
     qs = (spec_hi - spec_lo) / settings.param_scale_divisions

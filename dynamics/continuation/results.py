@@ -1,8 +1,9 @@
 """Result types of the continuation: branch points, special points, branches, reports.
 
 A branch point is a :class:`~dynamics.orbits.PeriodicOrbit` plus the orientation of the branch
-there and its kind; a special point is a branch point plus its position and whether it was
-refined. Results carry a **status string** with a message, never a bare integer:
+there and its kind; the special points of branches and fold curves are
+:class:`~.special.SpecialPoint` objects. Results carry a **status string** with a message,
+never a bare integer:
 
 * ``"complete"`` (:data:`BRANCH_COMPLETE`): both ends ended normally (speed or parameter
   boundary, closed loop, shrank to an equilibrium or Hopf point, period limit);
@@ -16,13 +17,14 @@ Speeds are m/s inside; names ending ``_kmh`` are km/h.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..linear import EquilibriumStability
 from ..orbits import PeriodicOrbit
 from ..units import KMH
+from .special import FOLD, SpecialPoint
 
 __all__ = [
     "Branch",
@@ -33,7 +35,6 @@ __all__ = [
     "FoldCurve",
     "POINT_INTERPOLATED",
     "RUN_STATUSES",
-    "SpecialPoint",
     "StabilityReport",
     "STATUS_CODES",
     "ThresholdCurve",
@@ -67,27 +68,6 @@ class BranchPoint(PeriodicOrbit):
     @property
     def speed_kmh(self) -> float:
         return self.speed / KMH
-
-
-@dataclass
-class SpecialPoint(BranchPoint):
-    """A bifurcation of cycles on a branch (kind "LPC" fold, "PD", "NS" or "BP"): the cycle
-    there, index: position of the inserted point in ``Branch.points``; refined False means the
-    location is the linear interpolation between two branch points (refinement failed);
-    message: "" if refined, else why not."""
-
-    index: int = 0
-    refined: bool = False
-
-    @classmethod
-    def of(cls, pt: BranchPoint, index: int, refined: bool, message: str) -> SpecialPoint:
-        """Special point from a branch point (arrays copied)."""
-        vals = {}
-        for f in fields(BranchPoint):
-            v = getattr(pt, f.name)
-            vals[f.name] = v.copy() if isinstance(v, np.ndarray) else v
-        vals["message"] = message
-        return cls(**vals, index=index, refined=refined)
 
 
 @dataclass
@@ -135,7 +115,7 @@ class Branch:
 
     @property
     def folds(self) -> list[SpecialPoint]:
-        return [s for s in self.special if s.kind == "LPC"]
+        return [s for s in self.special if s.kind == FOLD]
 
     def crossings(self, speed: float) -> list[tuple[BranchPoint, BranchPoint, float]]:
         """Consecutive point pairs (a, b) whose speeds bracket ``speed`` (m/s), with the
@@ -207,7 +187,8 @@ class FoldCurve:
     period_s (k,), amplitude (k, ny); status "complete" if both ends ended normally.
     states (k, nx): a point of each fold cycle (on its phase section), scale (nx,): the state
     scales the curve was computed with (both None where not computed); they let a point be
-    refined again (:func:`dynamics.continuation.tips.refine_tip`)."""
+    refined again (:func:`dynamics.continuation.tips.refine_tip`). tips: the curve's turning
+    points in the parameter, detected during its run (kind "tip", :mod:`.tips`)."""
 
     param: str
     speed: np.ndarray
@@ -218,6 +199,7 @@ class FoldCurve:
     message: str
     states: np.ndarray | None = None
     scale: np.ndarray | None = None
+    tips: list[SpecialPoint] = field(default_factory=list)
 
     @property
     def speed_kmh(self) -> np.ndarray:

@@ -240,5 +240,5 @@ class ContinuationSettings:
 #: Legacy keyword names of the public functions -> settings fields.
 ALIASES = {"excitations_rad": "probe_excitations_rad", "amplitude_rad": "hopf_amplitude_rad"}
 
-#: The default settings (today's numbers).
+#: The default settings.
 DEFAULT = ContinuationSettings()

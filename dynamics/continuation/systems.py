@@ -20,7 +20,28 @@ from ..params import ParamSet
 from .results import BranchPoint
 from .settings import DEFAULT, ContinuationSettings
 
-__all__ = ["CycleSystem", "FoldSystem", "bordered_test", "border_vectors"]
+__all__ = [
+    "CycleSystem",
+    "FoldSystem",
+    "ParamName",
+    "bordered_test",
+    "border_vectors",
+    "param_indices",
+]
+
+#: A design parameter: its SI name, a group of names moved together, or "mu" (adhesion).
+ParamName = str | Sequence[str]
+
+
+def param_indices(model: Model, param: ParamName) -> tuple[str, list[int]]:
+    """(label, indices in the parameter vector) of a parameter (SI name), a group (label: the
+    names joined by '+'), or "mu" (the adhesion coefficients)."""
+    if isinstance(param, str):
+        names = list(model.adhesion_params) if param in ("mu", "adhesion") else [param]
+        label = param
+    else:
+        names, label = list(param), "+".join(param)
+    return label, [model.index(n) for n in names]
 
 
 def bordered_test(

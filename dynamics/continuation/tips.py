@@ -27,43 +27,53 @@ Jacobian along the fold's null vector (step ``fold_jacobian_step``). h's value i
 solve with G_z, which holds g's gradient; h's gradient is a directional difference of G's
 Jacobian along h's null vector (step ``tip_jacobian_step``).
 
+**Tips during a fold-curve run.** :func:`tip_brackets` finds them as :mod:`.events` finds folds
+of cycles: where the parameter component of the curve's tangent changes sign between two
+consecutive points. :func:`curve_tips` refines each by Newton on the tip system from the
+computed point nearer the extremum (:func:`refine_tip`); where refinement is off or fails,
+:func:`estimate_tip` estimates the tip from the computed points (the vertex of the parabola
+through three of them) and says so. :func:`dynamics.continuation.continue_fold` calls it and
+keeps the tips on the curve.
+
 Units: speeds m/s, parameters SI, y = the system's unknowns (scaled states W x0, T in s, v in
-m/s, α SI). Failures are data (``converged`` False and a message), never exceptions or NaN.
+m/s, α SI). Tips are :class:`~.special.SpecialPoint` s of kind "tip"; failures are data (status
+"failed" or "estimated" and a message), never exceptions or NaN.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..model import Model
 from ..orbits import orbit_amplitude
 from ..params import ParamSet
-from ..units import KMH
-from .folds import ParamName, _param_indices
 from .results import FoldCurve
 from .settings import DEFAULT, ContinuationSettings
-from .systems import CycleSystem, FoldSystem, border_vectors, bordered_test
+from .special import EDGE, ESTIMATED, FAILED, REFINED, TIP, SpecialPoint
+from .systems import (
+    CycleSystem,
+    FoldSystem,
+    ParamName,
+    border_vectors,
+    bordered_test,
+    param_indices,
+)
 
 __all__ = [
     "TIP",
     "EDGE",
     "TipSystem",
     "EdgeSystem",
-    "TipPoint",
     "fold_system",
     "newton",
+    "tip_brackets",
     "refine_tip",
+    "estimate_tip",
     "curve_tips",
 ]
-
-#: Kind of a critical point: a tip of a fold curve (extremum in α).
-TIP = "tip"
-#: Kind of a critical point: a fold at an edge of the operating speed range.
-EDGE = "edge"
 
 
 class TipSystem:
@@ -207,7 +217,7 @@ def fold_system(
     """Fold system with free parameters ``params`` (each a name, a group or "mu") at a fold
     cycle through x0 (nx,) with period (s) at speed (m/s) and α (k,) SI. Returns (system or
     None, y (nx+2+k,)); the phase section and borders are set at y."""
-    groups = [_param_indices(model, p)[1] for p in params]
+    groups = [param_indices(model, p)[1] for p in params]
     cyc = CycleSystem(model, ps, scale, period_s, groups[0], groups[1:])
     y = cyc.z_of(x0, period_s, speed, alpha)
     cyc.reanchor(y)
@@ -267,40 +277,25 @@ def _backtrack(sys_, y, dy, A, b, rn: float, tries: int) -> np.ndarray:
     return y + lam * dy
 
 
-@dataclass
-class TipPoint:
-    """A refined tip of a fold curve: the curve's parameter (label, SI value), the speed (m/s),
-    period (s), a state x0 (nx,) of the fold cycle and its amplitudes (ny,, SI); extremum "min"
-    or "max" in the parameter; curve_index: the curve point it started from. converged False
-    means the fields hold the start point and ``message`` says why."""
-
-    param: str
-    value: float
-    speed: float
-    period_s: float
-    x0: np.ndarray
-    amplitude: np.ndarray
-    extremum: str
-    converged: bool
-    message: str
-    iterations: int
-    residual: float
-    curve_index: int
-
-    @property
-    def speed_kmh(self) -> float:
-        return self.speed / KMH
-
-
-def _interior_extrema(values: np.ndarray) -> list[tuple[int, str]]:
-    """Indices of the interior local minima and maxima of a sampled curve."""
-    d = np.diff(values)
+# =========================================================================== tips of a curve
+def tip_brackets(value: np.ndarray, slope: np.ndarray) -> list[tuple[int, str]]:
+    """The tips of a computed fold curve: (index of the computed point nearer the extremum,
+    "min" or "max") wherever the parameter's tangent component ``slope`` (k,) (along the
+    curve, NaN where the point has no tangent: the chord to its neighbour stands in) changes
+    sign between consecutive points; value (k,) SI."""
+    q = np.asarray(value, dtype=float)
+    d = np.asarray(slope, dtype=float).copy()
+    if q.size < 2:
+        return []
+    chord = np.append(np.diff(q), q[-1] - q[-2])
+    d[np.isnan(d)] = chord[np.isnan(d)]
     out = []
-    for i in range(1, len(values) - 1):
-        if d[i - 1] < 0 <= d[i] or d[i - 1] <= 0 < d[i]:
-            out.append((i, "min"))
-        elif d[i - 1] > 0 >= d[i] or d[i - 1] >= 0 > d[i]:
-            out.append((i, "max"))
+    for j in range(q.size - 1):
+        if d[j] == 0 or np.sign(d[j]) == np.sign(d[j + 1]):
+            continue
+        kind = "max" if d[j] > 0 else "min"
+        lower = q[j] <= q[j + 1]
+        out.append((j if lower == (kind == "min") else j + 1, kind))
     return out
 
 
@@ -308,23 +303,17 @@ def refine_tip(
     model: Model,
     ps: ParamSet,
     curve: FoldCurve,
-    index: int | None = None,
+    index: int,
+    extremum: str = "min",
     settings: ContinuationSettings = DEFAULT,
-) -> TipPoint:
-    """Refine a tip of a fold curve by Newton on the tip system, from the curve point ``index``
-    (default: its lowest interior point, else its highest). ps: the parameters the curve was
-    computed with (its own parameter is taken from the curve)."""
-    ext = _interior_extrema(np.asarray(curve.value))
-    if index is None:
-        pick = [e for e in ext if e[1] == "min"] or ext
-        if not pick:
-            return _tip_failed(model, curve, 0, "the curve has no interior extremum")
-        i = min(pick, key=lambda e: curve.value[e[0]] * (1 if e[1] == "min" else -1))[0]
-    else:
-        i = int(index)
-    kind = dict(ext).get(i, "min")
+) -> SpecialPoint:
+    """A tip of a fold curve refined by Newton on the tip system from the curve point
+    ``index`` (an extremum "min" or "max" in the parameter); status "failed" with the start
+    point's values where Newton fails. ps: the parameters the curve was computed with (its own
+    parameter is taken from the curve)."""
+    i = int(index)
     if curve.states is None or curve.scale is None:
-        return _tip_failed(model, curve, i, "the curve carries no fold states")
+        return _tip_at(model, curve, i, extremum, "the curve carries no fold states")
     names = curve.param.split("+") if "+" in curve.param else curve.param
     fs, y = fold_system(
         model,
@@ -339,37 +328,97 @@ def refine_tip(
     )
     ts = TipSystem.at(fs, y, settings) if fs is not None else None
     if ts is None:
-        return _tip_failed(model, curve, i, "tip system: Jacobian failed at the start point")
+        return _tip_at(model, curve, i, extremum, "tip system: Jacobian failed at the start point")
     ts.reanchor(y)
     y_t, its, rn = newton(ts, y, settings=settings)
     if y_t is None:
-        return _tip_failed(model, curve, i, f"Newton on the tip system failed (residual {rn:.2e})")
+        msg = f"Newton on the tip system failed (residual {rn:.2e})"
+        return _tip_at(model, curve, i, extremum, msg)
     nx = model.nx
-    return TipPoint(
-        curve.param,
-        float(y_t[nx + 2]),
+    return SpecialPoint(
+        TIP,
+        REFINED,
         float(y_t[nx + 1]),
         float(y_t[nx]),
         ts.cyc.x0(y_t),
-        _amplitude(ts.cyc, y_t),
-        kind,
-        True,
         f"converged in {its} Newton iterations",
-        its,
-        rn,
-        i,
+        params=(curve.param,),
+        alpha=np.array([float(y_t[nx + 2])]),
+        amplitude=_amplitude(ts.cyc, y_t),
+        index=i,
+        extremum=extremum,
+        iterations=its,
+        residual=rn,
+        scale=curve.scale,
     )
 
 
+def estimate_tip(curve: FoldCurve, index: int, extremum: str = "min") -> SpecialPoint:
+    """A tip estimated from the computed points around ``index``: the vertex of the parabola
+    q(v) through three of them (q has an extremum in v there); the computed point itself where
+    the parabola is degenerate. Status "estimated"."""
+    n = len(curve.value)
+    i = int(index)
+    c = min(max(i, 1), n - 2)
+    v = np.asarray(curve.speed[c - 1 : c + 2], dtype=float)
+    q = np.asarray(curve.value[c - 1 : c + 2], dtype=float)
+    T = np.asarray(curve.period_s[c - 1 : c + 2], dtype=float)
+    a = 0.0
+    if n >= 3:
+        try:
+            a, b, c0 = np.polyfit(v, q, 2)
+        except (np.linalg.LinAlgError, ValueError):
+            a = 0.0
+    if a == 0 or not np.isfinite(a) or np.ptp(v) == 0:
+        tip = _tip_at(
+            None,
+            curve,
+            i,
+            extremum,
+            "lowest computed point (the parabola through its neighbours is degenerate); not "
+            "refined by Newton",
+        )
+        tip.status = ESTIMATED
+        return tip
+    vs = float(np.clip(-b / (2 * a), v.min(), v.max()))
+    order = np.argsort(v)
+    tip = _tip_at(
+        None,
+        curve,
+        i,
+        extremum,
+        "estimated from the computed curve (parabola through 3 points); not refined by Newton",
+    )
+    tip.status = ESTIMATED
+    tip.speed = vs
+    tip.alpha = np.array([float(np.polyval([a, b, c0], vs))])
+    tip.period_s = float(np.interp(vs, v[order], T[order]))
+    return tip
+
+
 def curve_tips(
-    model: Model, ps: ParamSet, curve: FoldCurve, settings: ContinuationSettings = DEFAULT
-) -> list[TipPoint]:
-    """Every interior extremum of a fold curve in its parameter, refined (issue 17's special
-    points of the design plane)."""
-    return [
-        refine_tip(model, ps, curve, i, settings)
-        for i, _ in _interior_extrema(np.asarray(curve.value))
-    ]
+    model: Model,
+    ps: ParamSet,
+    curve: FoldCurve,
+    slope: np.ndarray,
+    settings: ContinuationSettings = DEFAULT,
+) -> list[SpecialPoint]:
+    """Every tip of a computed fold curve (:func:`tip_brackets` on the tangent's parameter
+    component ``slope`` (k,)), refined if ``settings.refine`` (else, or where Newton fails,
+    estimated, with the reason in the message)."""
+    out = []
+    for k, extremum in tip_brackets(curve.value, slope):
+        why = ""
+        if settings.refine:
+            tip = refine_tip(model, ps, curve, k, extremum, settings)
+            if tip.refined:
+                out.append(tip)
+                continue
+            why = f"Newton did not converge ({tip.message}); "
+        est = estimate_tip(curve, k, extremum)
+        est.message = why + est.message
+        out.append(est)
+    return out
 
 
 def _amplitude(cyc: CycleSystem, y: np.ndarray) -> np.ndarray:
@@ -378,23 +427,27 @@ def _amplitude(cyc: CycleSystem, y: np.ndarray) -> np.ndarray:
     return orbit_amplitude(Y)[0]
 
 
-def _tip_failed(model: Model, curve: FoldCurve, i: int, message: str) -> TipPoint:
-    """A failed refinement: the start point's values (zeros for an empty curve)."""
+def _tip_at(
+    model: Model | None, curve: FoldCurve, i: int, extremum: str, message: str
+) -> SpecialPoint:
+    """A tip with the values of the curve point i (zeros for an empty curve), status
+    "failed"."""
 
     def at(a, default) -> np.ndarray:
         return np.asarray(a[i], float) if a is not None and len(a) > i else default
 
-    return TipPoint(
-        curve.param,
-        float(at(curve.value, np.zeros(()))),
+    nx = model.nx if model is not None else 0
+    return SpecialPoint(
+        TIP,
+        FAILED,
         float(at(curve.speed, np.zeros(()))),
         float(at(curve.period_s, np.zeros(()))),
-        at(curve.states, np.zeros(model.nx)),
-        at(curve.amplitude, np.zeros(model.ny)),
-        "min",
-        False,
+        at(curve.states, np.zeros(nx)),
         message,
-        0,
-        0.0,
-        i,
+        params=(curve.param,),
+        alpha=np.array([float(at(curve.value, np.zeros(())))]),
+        amplitude=at(curve.amplitude, np.zeros(model.ny if model is not None else 0)),
+        index=i,
+        extremum=extremum,
+        scale=curve.scale,
     )

@@ -206,8 +206,8 @@ MODEL = Model(
     design_variables=("caster", "k_t1", "k_t2"),
     design_bounds={"caster_deg": (0.5, 4.0), "k_t1": (1.0e5, 1.5e6), "k_t2": (1.0e5, 1.5e6)},
     caster_param="caster",
-    # paper_fit: the kingpin friction amplitude fitted to the dual-axle paper's tables (issue
-    # 18, bench/paper_fit.py: two-stage fit, full chi2 minimised along M; README "The paper's
+    # paper_fit: the kingpin friction amplitude fitted to the dual-axle paper's tables
+    # (bench/paper_fit.py: two-stage fit, full chi2 minimised along M; README "The paper's
     # tables"). The defaults stay the spec's hand calibration.
     presets={"sample_truck": {}, "paper_fit": {"M": 49.73}},
     # kingpin angles, axle roll (rad), rockers (rad), rates (rad/s), slip angles (rad)
