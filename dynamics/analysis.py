@@ -18,7 +18,6 @@ import numpy as np
 
 from . import continuation as cont
 from . import linear
-from .continuation.special import SpecialPoint
 from .errors import ParameterError
 from .explain import explain_analysis
 from .metrics import intervals_from_mask
@@ -92,98 +91,29 @@ class EquilibriumCurve:
 
 @dataclass
 class SpecialPointReport:
-    """Bifurcation of cycles on a branch: LPC (fold), PD (period doubling), NS (torus), in edge
-    units (a :class:`~dynamics.continuation.SpecialPoint` of a branch)."""
+    """Bifurcation of cycles on a branch: LPC (fold), PD (period doubling), NS (torus)."""
 
-    kind: str = field(
-        metadata={
-            "description": "'LPC' (fold of cycles), 'PD' (period doubling), 'NS' (torus) or "
-            "'BP' (a real multiplier through +1 without a fold).",
-            "example": "LPC",
-        }
-    )
-    speed_kmh: float = field(
-        metadata={"description": "Speed of the bifurcation.", "unit": "km/h", "example": 71.87}
-    )
-    period_s: float = field(
-        metadata={"description": "Period of the cycle there.", "unit": "s", "example": 0.47}
-    )
-    floquet_max_abs: float = field(
-        metadata={
-            "description": "Largest non-trivial multiplier modulus (≈ 1 at a fold).",
-            "example": 1.0,
-        }
-    )
-    refined: bool = field(
-        metadata={
-            "description": "Located by Newton on the bifurcation condition (bool).",
-            "example": True,
-        }
-    )
-    message: str = field(
-        metadata={"description": "Refinement note, empty when refined.", "example": ""}
-    )
-
-    @classmethod
-    def of(cls, sp: SpecialPoint) -> SpecialPointReport:
-        """The report of a branch's special point (SI -> edge units)."""
-        return cls(
-            sp.kind,
-            float(sp.speed / KMH),
-            float(sp.period_s),
-            float(sp.floquet_max_abs),
-            bool(sp.refined),
-            sp.message,
-        )
+    kind: str
+    speed_kmh: float
+    period_s: float
+    floquet_max_abs: float
+    refined: bool
+    message: str
 
 
 @dataclass
 class FoldTipReport:
     """A special point of a fold curve: its turning point ("tip") with respect to the
-    parameter, e.g. the smallest caster with coexisting cycles, in edge units (a
-    :class:`~dynamics.continuation.SpecialPoint` of kind "tip")."""
+    parameter, e.g. the smallest caster with coexisting cycles: value (edge unit), speed (km/h),
+    period (s) of the cycle there; refined: located by Newton on the fold-of-the-fold system
+    (False: estimated from the computed points, see message)."""
 
-    kind: str = field(
-        metadata={"description": "'tip': the curve turns back in the parameter.", "example": "tip"}
-    )
-    value: float = field(
-        metadata={
-            "description": "Parameter value at the tip, edge unit of the curve's param.",
-            "example": 0.74,
-        }
-    )
-    speed_kmh: float = field(
-        metadata={"description": "Speed of the tip.", "unit": "km/h", "example": 29.27}
-    )
-    period_s: float = field(
-        metadata={"description": "Period of the cycle there.", "unit": "s", "example": 0.42}
-    )
-    refined: bool = field(
-        metadata={
-            "description": "Located by Newton on the fold-of-the-fold system (bool); false: "
-            "estimated from the computed points (see message).",
-            "example": False,
-        }
-    )
-    message: str = field(
-        metadata={
-            "description": "How it was located.",
-            "example": "estimated from the computed curve (parabola through 3 points); not "
-            "refined by Newton",
-        }
-    )
-
-    @classmethod
-    def of(cls, tip: SpecialPoint, factor: float) -> FoldTipReport:
-        """The report of a fold curve's tip; factor: SI per edge unit of its parameter."""
-        return cls(
-            tip.kind,
-            float(tip.value / factor),
-            float(tip.speed / KMH),
-            float(tip.period_s),
-            bool(tip.refined),
-            tip.message,
-        )
+    kind: str
+    value: float
+    speed_kmh: float
+    period_s: float
+    refined: bool
+    message: str
 
 
 @dataclass
@@ -341,12 +271,32 @@ def run_analysis(
             row.update({f"{w}_deg": float(np.degrees(a[i])) for i, w in enumerate(model.wheels)})
             thr.append(row)
     thr.sort(key=lambda r: r["speed_kmh"])
-    special = [SpecialPointReport.of(s) for s in rep.special]
+    special = [
+        SpecialPointReport(
+            s.kind,
+            float(s.speed / KMH),
+            float(s.period_s),
+            float(s.floquet_max_abs),
+            bool(s.refined),
+            s.message,
+        )
+        for s in rep.special
+    ]
     curves: list[FoldCurveReport] = []
     for i, (si, edge, unit, factor) in enumerate(fold_names):
         step(0.7 + 0.3 * i / len(fold_names), f"fold curve in (speed, {edge}) at μ = {mu_text}")
         for fc in cont.fold_curves(model, ps, si, lo, hi, report=rep):
-            tips = [FoldTipReport.of(t, factor) for t in fc.tips]
+            tips = [
+                FoldTipReport(
+                    t.kind,
+                    float(t.value / factor),
+                    float(t.speed / KMH),
+                    float(t.period_s),
+                    bool(t.refined),
+                    t.message,
+                )
+                for t in fc.tips
+            ]
             curves.append(
                 FoldCurveReport(
                     edge,

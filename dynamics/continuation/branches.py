@@ -33,6 +33,7 @@ from .pac import (
 )
 from .results import BRANCH_COMPLETE, BRANCH_FAILED, BRANCH_INCOMPLETE, Branch, BranchPoint
 from .settings import AMPLITUDE_FLOOR, DEFAULT, TINY, ContinuationSettings
+from .special import HOPF
 from .systems import CycleSystem
 
 __all__ = ["continue_cycles", "branch_from_hopf", "cycles_at"]
@@ -156,7 +157,7 @@ def _assemble(
     raws, specials = detect(cyc, raws, omega, settings)
     status = BRANCH_COMPLETE if (bwd.normal and fwd.normal) else BRANCH_INCOMPLETE
     msg = f"backward: {bwd.message}; forward: {fwd.message}" if not fwd.closed else fwd.message
-    if back and back[-1].pt.kind == "HB" and len(back) == 1:
+    if back and back[-1].pt.kind == HOPF and len(back) == 1:
         msg = f"from the Hopf point at {back[0].pt.speed_kmh:.2f} km/h: {fwd.message}"
     return Branch(
         [r.pt for r in raws],

@@ -21,7 +21,16 @@ from ..orbits import ORBIT_CONVERGED
 from .pac import PacPoint, correct, solve_point, tangent
 from .results import POINT_INTERPOLATED, BranchPoint
 from .settings import DEFAULT, ContinuationSettings
-from .special import ESTIMATED, REFINED, SpecialPoint
+from .special import (
+    BRANCH_POINT,
+    ESTIMATED,
+    FOLD,
+    HOPF,
+    PERIOD_DOUBLING,
+    REFINED,
+    TORUS,
+    SpecialPoint,
+)
 from .systems import CycleSystem, FoldSystem
 from .track import fold_newton
 
@@ -65,7 +74,7 @@ def _refine_fold(
     lo, hi = sorted([a.z[iv], b.z[iv]])
     if not (lo - s.fold_bracket_margin <= z[iv] <= hi + s.fold_bracket_margin):
         return None
-    return solve_point(cyc, z, omega, a.t, lambda z_, M, t: cyc.point(z_, M, t, kind="LPC"))
+    return solve_point(cyc, z, omega, a.t, lambda z_, M, t: cyc.point(z_, M, t, kind=FOLD))
 
 
 def _refine_crossing(
@@ -149,10 +158,10 @@ def detect(
     refine = s.refine
     iv = cyc.nx + 1
     out: list[PacPoint] = [raws[0]]
-    tests = (("PD", lambda mu: phi_pd(mu, s)), ("NS", lambda mu: phi_ns(mu, s)))
+    tests = ((PERIOD_DOUBLING, lambda mu: phi_pd(mu, s)), (TORUS, lambda mu: phi_ns(mu, s)))
     for a, b in zip(raws[:-1], raws[1:]):
         found: list[tuple[PacPoint, str, bool, str]] = []
-        if a.pt.kind == "HB" or b.pt.kind == "HB":
+        if a.pt.kind == HOPF or b.pt.kind == HOPF:
             out.append(b)
             continue
         lpc = np.sign(a.t[iv]) != np.sign(b.t[iv]) and a.t[iv] != 0
@@ -160,9 +169,9 @@ def detect(
             r = _refine_fold(cyc, a, b, omega, s) if refine else None
             if r is None:
                 f = a.t[iv] / (a.t[iv] - b.t[iv])
-                found.append((_interpolated(cyc, a, b, f, "LPC"), "LPC", False, "interpolated"))
+                found.append((_interpolated(cyc, a, b, f, FOLD), FOLD, False, "interpolated"))
             else:
-                found.append((r, "LPC", True, ""))
+                found.append((r, FOLD, True, ""))
         for kind, phi in tests:
             fa, fb = phi(a.pt.multipliers), phi(b.pt.multipliers)
             if fa * fb < 0:
@@ -175,8 +184,8 @@ def detect(
         if a.pt.n_unstable != b.pt.n_unstable and not found:
             found.append(
                 (
-                    _interpolated(cyc, a, b, 0.5, "BP"),
-                    "BP",
+                    _interpolated(cyc, a, b, 0.5, BRANCH_POINT),
+                    BRANCH_POINT,
                     False,
                     "real multiplier crossed +1 without a fold (branch point?)",
                 )
@@ -241,7 +250,7 @@ def hopf_end(cyc: CycleSystem, speed: float, omega_h: float, like: PacPoint) -> 
         iterations=0,
         output_names=tuple(cyc.model.output_names),
         dv_ds=0.0,
-        kind="HB",
+        kind=HOPF,
     )
     return PacPoint(z, like.t, like.M, pt, True, "branch ends at a Hopf point of straight running")
 

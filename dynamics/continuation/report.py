@@ -32,6 +32,7 @@ from .results import (
     ThresholdCurve,
 )
 from .settings import AMPLITUDE_FLOOR, DEFAULT, ContinuationSettings
+from .special import FOLD, HOPF
 
 __all__ = ["find_branches", "coexistence_kmh", "trigger_threshold", "stability_report"]
 
@@ -157,7 +158,7 @@ def find_branches(
     if hopf and equilibrium is not None:
         for vh, _ in equilibrium.hopf:
             if any(
-                p.kind == "HB" and abs(p.speed - vh) < s.hopf_branch_match
+                p.kind == HOPF and abs(p.speed - vh) < s.hopf_branch_match
                 for br in branches
                 for p in br.points
             ):
@@ -219,7 +220,7 @@ def trigger_threshold(
         names = names or br.output_names
         run: list[BranchPoint] = []
         for p in br.points + [None]:
-            keep = p is not None and (p.n_unstable == 1 or p.kind == "LPC")
+            keep = p is not None and (p.n_unstable == 1 or p.kind == FOLD)
             if keep and equilibrium is not None:
                 keep = equilibrium.stable_at(p.speed)
             if keep:
@@ -230,7 +231,7 @@ def trigger_threshold(
                 segs.append(
                     (np.array([q.speed / KMH for q in run]), np.array([q.amplitude for q in run]))
                 )
-            run = [p] if p is not None and p.kind == "LPC" else []
+            run = [p] if p is not None and p.kind == FOLD else []
     segs.sort(key=lambda s: s[0][0])
     return ThresholdCurve(segs, names)
 
@@ -261,7 +262,7 @@ def stability_report(
     co = coexistence_kmh(branches, eq, v_min, v_max, s)
     thr = trigger_threshold(branches, eq)
     special = [sp for br in branches for sp in br.special]
-    folds = sorted(sp.speed_kmh for sp in special if sp.kind == "LPC")
+    folds = sorted(sp.speed_kmh for sp in special if sp.kind == FOLD)
     bad = [br for br in branches if br.status != BRANCH_COMPLETE]
     status = BRANCH_INCOMPLETE if bad or lost else BRANCH_COMPLETE
     msg = "; ".join(notes) if notes else "no cycles found"
