@@ -36,8 +36,9 @@ through three of them) and says so. :func:`dynamics.continuation.continue_fold` 
 keeps the tips on the curve.
 
 Units: speeds m/s, parameters SI, y = the system's unknowns (scaled states W x0, T in s, v in
-m/s, α SI). Tips are :class:`~.special.SpecialPoint` s of kind "tip"; failures are data (status
-"failed" or "estimated" and a message), never exceptions or NaN.
+m/s, α SI). Tips are special points (:class:`~.special.SpecialPoint`) of kind "tip" (TIP and
+EDGE are re-exported from there); failures are data (status "failed" or "estimated" and a
+message), never exceptions or NaN.
 """
 
 from __future__ import annotations
@@ -359,39 +360,26 @@ def estimate_tip(curve: FoldCurve, index: int, extremum: str = "min") -> Special
     the parabola is degenerate. Status "estimated"."""
     n = len(curve.value)
     i = int(index)
-    c = min(max(i, 1), n - 2)
-    v = np.asarray(curve.speed[c - 1 : c + 2], dtype=float)
-    q = np.asarray(curve.value[c - 1 : c + 2], dtype=float)
-    T = np.asarray(curve.period_s[c - 1 : c + 2], dtype=float)
+    mid = min(max(i, 1), n - 2)  # the three points around i, inside the curve
+    v = np.asarray(curve.speed[mid - 1 : mid + 2], dtype=float)
+    q = np.asarray(curve.value[mid - 1 : mid + 2], dtype=float)
+    T = np.asarray(curve.period_s[mid - 1 : mid + 2], dtype=float)
     a = 0.0
     if n >= 3:
         try:
-            a, b, c0 = np.polyfit(v, q, 2)
+            a, b, c = np.polyfit(v, q, 2)
         except (np.linalg.LinAlgError, ValueError):
             a = 0.0
     if a == 0 or not np.isfinite(a) or np.ptp(v) == 0:
-        tip = _tip_at(
-            None,
-            curve,
-            i,
-            extremum,
-            "lowest computed point (the parabola through its neighbours is degenerate); not "
-            "refined by Newton",
-        )
-        tip.status = ESTIMATED
-        return tip
+        end = "lowest" if extremum == "min" else "highest"
+        why = f"{end} computed point (the parabola through its neighbours is degenerate)"
+        return _tip_at(None, curve, i, extremum, why + "; not refined by Newton", ESTIMATED)
     vs = float(np.clip(-b / (2 * a), v.min(), v.max()))
     order = np.argsort(v)
-    tip = _tip_at(
-        None,
-        curve,
-        i,
-        extremum,
-        "estimated from the computed curve (parabola through 3 points); not refined by Newton",
-    )
-    tip.status = ESTIMATED
+    note = "estimated from the computed curve (parabola through 3 points); not refined by Newton"
+    tip = _tip_at(None, curve, i, extremum, note, ESTIMATED)
     tip.speed = vs
-    tip.alpha = np.array([float(np.polyval([a, b, c0], vs))])
+    tip.alpha = np.array([float(np.polyval([a, b, c], vs))])
     tip.period_s = float(np.interp(vs, v[order], T[order]))
     return tip
 
@@ -428,10 +416,14 @@ def _amplitude(cyc: CycleSystem, y: np.ndarray) -> np.ndarray:
 
 
 def _tip_at(
-    model: Model | None, curve: FoldCurve, i: int, extremum: str, message: str
+    model: Model | None,
+    curve: FoldCurve,
+    i: int,
+    extremum: str,
+    message: str,
+    status: str = FAILED,
 ) -> SpecialPoint:
-    """A tip with the values of the curve point i (zeros for an empty curve), status
-    "failed"."""
+    """A tip with the values of the curve point i (zeros for an empty curve)."""
 
     def at(a, default) -> np.ndarray:
         return np.asarray(a[i], float) if a is not None and len(a) > i else default
@@ -439,7 +431,7 @@ def _tip_at(
     nx = model.nx if model is not None else 0
     return SpecialPoint(
         TIP,
-        FAILED,
+        status,
         float(at(curve.speed, np.zeros(()))),
         float(at(curve.period_s, np.zeros(()))),
         at(curve.states, np.zeros(nx)),
