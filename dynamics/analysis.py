@@ -18,10 +18,8 @@ import numpy as np
 
 from . import continuation as cont
 from . import linear
-from .continuation.tips import refine_tip as newton_tip
 from .errors import ParameterError
 from .explain import explain_analysis
-from .fold_tips import TipRefiner, fold_curve_tips
 from .metrics import intervals_from_mask
 from .model import Model
 from .params import ParamSet
@@ -227,14 +225,12 @@ def run_analysis(
     fold_params: Sequence[str] = (),
     progress: Callable[..., None] | None = None,
     n_probe: int = 12,
-    refine_tip: TipRefiner | None = newton_tip,
 ) -> AnalysisReport:
     """Stability report over [min(speeds_kmh), max(speeds_kmh)]; the speed list also sets the
     grid of the equilibrium curves. fold_params: parameters (edge names, or "mu") whose
-    two-parameter fold curves (speed, parameter) to add, each with its turning points
-    (``refine_tip``: by default Newton on the fold-of-the-fold system,
-    :func:`dynamics.continuation.tips.refine_tip`; None: estimated from the computed curve; see
-    :mod:`dynamics.fold_tips`).
+    two-parameter fold curves (speed, parameter) to add, each with its turning points (found
+    during the curve's run and refined by Newton on the fold-of-the-fold system, or estimated
+    from the computed curve where that fails: :mod:`dynamics.continuation.tips`).
     progress(fraction, phase) is called with a phase text as the work proceeds."""
     t0 = time.perf_counter()
     speeds = np.asarray(sorted(float(v) for v in speeds_kmh))
@@ -292,14 +288,14 @@ def run_analysis(
         for fc in cont.fold_curves(model, ps, si, lo, hi, report=rep):
             tips = [
                 FoldTipReport(
-                    "tip",
+                    t.kind,
                     float(t.value / factor),
                     float(t.speed / KMH),
                     float(t.period_s),
-                    bool(t.converged),
+                    bool(t.refined),
                     t.message,
                 )
-                for t in fold_curve_tips(model, ps, fc, refine_tip)
+                for t in fc.tips
             ]
             curves.append(
                 FoldCurveReport(
