@@ -19,6 +19,7 @@ import pytest
 
 from dynamics import csim
 from dynamics.errors import CompileError
+from tests.support.polling import poll
 
 LOADER = r"""
 import json, sys, time
@@ -73,10 +74,12 @@ def test_cold_workers_compile_once_and_the_others_wait(tmp_path):
         )
         for k in range(n)
     ]
-    deadline = time.monotonic() + 120
-    while not all((tmp_path / f"ready{k}").exists() for k in range(n)):
-        assert time.monotonic() < deadline and all(p.poll() is None for p in procs)
-        time.sleep(0.02)
+
+    def all_ready() -> bool:
+        assert all(p.poll() is None for p in procs), "a loader exited early"
+        return all((tmp_path / f"ready{k}").exists() for k in range(n))
+
+    poll(all_ready, timeout=120, interval=0.02, what="every loader to be ready")
     (tmp_path / "go").touch()  # all ask for the kernel at once
 
     out = [json.loads(p.communicate(timeout=180)[0]) for p in procs]
@@ -99,10 +102,12 @@ def test_a_killed_compiler_does_not_block_the_next(tmp_path):
     )
     (tmp_path / "go").touch()
     try:
-        deadline = time.monotonic() + 120
-        while _calls(tmp_path) == 0:  # it holds the lock and sits in the slow compiler
-            assert time.monotonic() < deadline and first.poll() is None
-            time.sleep(0.05)
+
+        def compiling() -> bool:  # it holds the lock and sits in the slow compiler
+            assert first.poll() is None, "the first loader exited early"
+            return _calls(tmp_path) > 0
+
+        poll(compiling, timeout=120, what="the slow compiler to start")
     finally:
         os.killpg(first.pid, signal.SIGKILL)
         first.wait()

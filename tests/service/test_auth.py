@@ -13,14 +13,17 @@ import pytest
 
 from app.cli import main as shimmy
 from app.service.users import Users, split_key, verify_secret
-from tests.service.test_service import client, fake_kind, registry
 from tests.support.jobs import failing_job, slow_job
+from tests.support.polling import wait_state
+from tests.support.service import client, fake_kind, fake_recommendation, registry
 
 JOB_ROUTES = ("", "/result", "/events", "/report", "/report.pdf")  # the report: issue 17
 
 
 def kinds():
-    return registry(fake_kind("slow", slow_job), fake_kind("fail", failing_job))
+    return registry(
+        fake_recommendation(), fake_kind("slow", slow_job), fake_kind("fail", failing_job)
+    )
 
 
 def bearer(key: str) -> dict[str, str]:
@@ -37,17 +40,6 @@ def submit(c, key: str, kind: str = "slow", **body) -> dict:
     return r.json()
 
 
-def wait_state(c, job_id: str, key: str, timeout: float = 60.0) -> dict:
-    """The job's status once it is finished (polled with ``key``)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        st = c.get(f"/v1/jobs/{job_id}", headers=bearer(key)).json()
-        if st["state"] in ("done", "failed", "cancelled", "interrupted"):
-            return st
-        time.sleep(0.05)
-    raise AssertionError(f"job {job_id} stuck in {st['state']}")
-
-
 def assert_401(r, invalid: bool) -> None:
     assert r.status_code == 401, r.text
     challenge = r.headers["www-authenticate"]
@@ -61,9 +53,9 @@ def test_another_users_job_is_404_on_every_route_and_admins_see_all(tmp_path):
         u = users_of(c)
         alice, bob, root = u.add("alice"), u.add("bob"), u.add("root", "admin")
         failed = submit(c, alice, "fail")
-        wait_state(c, failed["id"], alice, timeout=30)
+        wait_state(c, failed["id"], headers=bearer(alice), timeout=30)
         mine = submit(c, bob, steps=1, dt=0.0)
-        wait_state(c, mine["id"], bob, timeout=30)
+        wait_state(c, mine["id"], headers=bearer(bob), timeout=30)
         running = submit(c, alice, steps=3000, dt=0.01)  # 30 s: cancelled below
         assert running["owner"] == "alice" and mine["owner"] == "bob"
 
@@ -100,8 +92,8 @@ def test_another_users_job_is_404_on_every_route_and_admins_see_all(tmp_path):
         assert r.status_code == 202 and r.json()["owner"] == "alice"  # the job stays alice's
         r = c.delete(f"/v1/jobs/{running['id']}", headers=bearer(root))
         assert r.status_code == 202
-        assert wait_state(c, running["id"], root)["state"] == "cancelled"
-        assert wait_state(c, mine["id"], bob)["state"] == "done"
+        assert wait_state(c, running["id"], headers=bearer(root))["state"] == "cancelled"
+        assert wait_state(c, mine["id"], headers=bearer(bob))["state"] == "done"
         r = c.get(f"/v1/jobs/{mine['id']}/result", headers=bearer(bob))
         assert r.status_code == 200 and r.json()["job_id"] == mine["id"]
         assert c.get(f"/v1/jobs/{mine['id']}/result", headers=bearer(alice)).status_code == 404
@@ -172,14 +164,7 @@ def test_single_user_mode_and_a_locked_server(tmp_path):
         assert_401(c.get("/v1/jobs"), invalid=False)
         page = c.get("/v1/jobs", headers=bearer(key)).json()
         assert page["total"] == 0  # the single-user job has no owner: admins only
-    from fastapi.testclient import TestClient
-
-    from app.service import Settings, create_app
-    from app.service.executors import ThreadExecutor
-
-    s = Settings(data_dir=tmp_path / "locked")
-    app = create_app(s, executor=ThreadExecutor(), kinds=kinds(), open_without_users=False)
-    with TestClient(app) as c:
+    with client(tmp_path / "locked", kinds=kinds(), open_without_users=False) as c:
         assert c.app.state.service.auth.mode() == "locked"
         r = c.get("/v1/jobs")
         assert_401(r, invalid=False)
@@ -222,7 +207,7 @@ def test_per_user_job_limit_is_429_with_retry_after(tmp_path):
         assert "SHIMMY_MAX_USER_JOBS" in r.json()["detail"]
         assert submit(c, bob, steps=1, dt=0.0)  # the limit is per user
         assert c.delete(f"/v1/jobs/{first['id']}", headers=bearer(alice)).status_code == 202
-        wait_state(c, first["id"], alice)
+        wait_state(c, first["id"], headers=bearer(alice))
         assert submit(c, alice, steps=1, dt=0.0)
 
 

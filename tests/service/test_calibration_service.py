@@ -4,19 +4,14 @@ restart lose nothing, and a recommendation on a finished calibration."""
 from __future__ import annotations
 
 import time
-from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
-from fastapi.testclient import TestClient
 
-from app.service import Settings, create_app
-from app.service.executors import ThreadExecutor
 from app.service.jobs import KindRegistry
 from app.service.kinds import calibration as cal_kind
-from app.service.kinds import recommendation as rec_kind
-from tests.service.test_service import wait_state
-from tests.support.jobs import FakeRecommendation, fake_recommend_job
+from tests.support.polling import wait_state
+from tests.support.service import client, fake_recommendation, registry
 
 ROOT = Path(__file__).resolve().parents[2]
 CSV = (ROOT / "examples/calibration/synthetic_M.csv").read_text()
@@ -35,16 +30,8 @@ TWO_ROWS = [
 
 
 def kinds() -> KindRegistry:
-    reg = KindRegistry([cal_kind.KIND])
-    reg.register(rec_kind.make_kind(fake_recommend_job, FakeRecommendation))
-    return reg
-
-
-@contextmanager
-def client(data_dir):
-    app = create_app(Settings(data_dir=data_dir), executor=ThreadExecutor(), kinds=kinds())
-    with TestClient(app) as c:
-        yield c, app
+    """The calibration kind and a fake recommendation."""
+    return registry(cal_kind.KIND, fake_recommendation(), sweep=False)
 
 
 def body(**kw):
@@ -54,7 +41,7 @@ def body(**kw):
 
 
 def test_json_rows_and_csv_upload_give_the_cli_fields(tmp_path):
-    with client(tmp_path / "d") as (c, _):
+    with client(tmp_path / "d", kinds()) as c:
         r = c.post("/v1/calibrations", json=body())
         assert r.status_code == 202 and r.headers["location"].startswith("/v1/jobs/")
         up = c.post(
@@ -112,7 +99,7 @@ def test_json_rows_and_csv_upload_give_the_cli_fields(tmp_path):
     ],
 )
 def test_bad_requests_are_422_naming_row_and_column(tmp_path, payload, field, words):
-    with client(tmp_path / "d") as (c, _):
+    with client(tmp_path / "d", kinds()) as c:
         r = c.post("/v1/calibrations", json=payload)
         assert r.status_code == 422, r.text
         d = r.json()["detail"][0]
@@ -122,7 +109,7 @@ def test_bad_requests_are_422_naming_row_and_column(tmp_path, payload, field, wo
 
 
 def test_csv_upload_422_and_415(tmp_path):
-    with client(tmp_path / "d") as (c, _):
+    with client(tmp_path / "d", kinds()) as c:
         bad = c.post(
             "/v1/calibrations/csv?fit=M",
             content=b"quantity,value\nx,1\n",
@@ -135,7 +122,7 @@ def test_csv_upload_422_and_415(tmp_path):
 
 def test_cancel_and_restart_lose_nothing(tmp_path):
     slow = body(rows=None, csv=CSV, starts=64, profiles=True)
-    with client(tmp_path / "d") as (c, _):
+    with client(tmp_path / "d", kinds()) as c:
         jid = c.post("/v1/calibrations", json=slow).json()["id"]
         wait_state(c, jid, ("running",))
         time.sleep(0.5)
@@ -147,10 +134,10 @@ def test_cancel_and_restart_lose_nothing(tmp_path):
         req = c.get(f"/v1/jobs/{jid}/result")
         assert req.status_code == 409
     # the server stopped with the resubmitted job running: it is interrupted, request intact
-    with client(tmp_path / "d") as (c, app):
+    with client(tmp_path / "d", kinds()) as c:
         st = c.get(f"/v1/jobs/{again}").json()
         assert st["state"] == "interrupted"
-        store = app.state.service.store
+        store = c.app.state.service.store
         assert store.get(again).request == store.get(jid).request
         assert store.get(jid).request["csv"] == CSV and store.get(jid).request["starts"] == 64
         third = c.post(f"/v1/jobs/{again}/resubmit").json()["id"]
@@ -159,7 +146,7 @@ def test_cancel_and_restart_lose_nothing(tmp_path):
 
 
 def test_a_recommendation_takes_a_finished_calibration(tmp_path):
-    with client(tmp_path / "d") as (c, app):
+    with client(tmp_path / "d", kinds()) as c:
         cal = c.post("/v1/calibrations", json=body()).json()["id"]
         wait_state(c, cal)
         fitted = c.get(f"/v1/jobs/{cal}/result").json()["result"]["parameters"]["M"]
@@ -173,7 +160,7 @@ def test_a_recommendation_takes_a_finished_calibration(tmp_path):
             },
         )
         assert r.status_code == 202
-        req = app.state.service.store.get(r.json()["id"]).request
+        req = c.app.state.service.store.get(r.json()["id"]).request
         assert req["parameters"]["M"] == fitted["value"]
         lo, hi = req["calibration_intervals"]["M"]
         assert lo < fitted["value"] < hi and [lo, hi] == fitted["ci95"]  # no profile: Wald
@@ -196,17 +183,14 @@ def test_another_users_calibration_cannot_be_named(tmp_path):
     answers as a job that does not exist (ownership, issue 16), an admin may use it."""
     from app.service.users import Users
 
-    with client(tmp_path / "d") as (c, app):
-        users = Users(app.state.service.store.engine)
+    with client(tmp_path / "d", kinds()) as c:
+        users = Users(c.app.state.service.store.engine)
         alice, bob, root = users.add("alice"), users.add("bob"), users.add("root", "admin")
         auth = {
             k: {"Authorization": f"Bearer {v}"} for k, v in (("a", alice), ("b", bob), ("r", root))
         }
         cal = c.post("/v1/calibrations", json=body(), headers=auth["a"]).json()["id"]
-        deadline = time.monotonic() + 120
-        while c.get(f"/v1/jobs/{cal}", headers=auth["a"]).json()["state"] != "done":
-            assert time.monotonic() < deadline
-            time.sleep(0.1)
+        wait_state(c, cal, ("done",), headers=auth["a"])
         rec = {
             "model": DUAL,
             "mu_cases": [0.8],

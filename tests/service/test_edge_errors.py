@@ -5,16 +5,13 @@ that names the body (with line and column), not a character offset."""
 from __future__ import annotations
 
 import pytest
-from fastapi.testclient import TestClient
 
-from app.service import Settings, create_app
-from app.service.executors import ThreadExecutor
+from tests.support import service
 
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
-    app = create_app(Settings(data_dir=tmp_path_factory.mktemp("e422")), executor=ThreadExecutor())
-    with TestClient(app) as c:
+    with service.client(tmp_path_factory.mktemp("e422"), service.builtin()) as c:
         yield c
 
 

@@ -23,18 +23,18 @@ import time
 from collections import Counter
 
 import pytest
-from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 from pydantic import BaseModel, ConfigDict
 
-from app.service import Settings, create_app
 from app.service.edge_errors import UNION_TAGS
 from app.service.executors import LocalProcessExecutor, ThreadExecutor
-from app.service.jobs import JobKind, KindRegistry
+from app.service.jobs import JobKind
 from app.service.kinds import sweep as sweep_kind
 from dynamics import get_model, list_models
 from tests.support.jobs import FakeResult, options_job
+from tests.support.polling import wait_state
+from tests.support.service import builtin, client, registry
 
 MODELS = list_models()
 EXAMPLES_OK = 60  # per model, synchronous; plus EXAMPLES_JOB through jobs
@@ -64,10 +64,9 @@ def report_counts(request):
 
 @pytest.fixture(scope="module")
 def api(tmp_path_factory):
-    s = Settings(data_dir=tmp_path_factory.mktemp("input") / "data", sync_timeout_s=SYNC_TIMEOUT_S)
-    app = create_app(s, executor=ThreadExecutor(workers=1))
-    with TestClient(app) as c:
-        yield c, app.openapi()
+    d = tmp_path_factory.mktemp("input")
+    with client(d, builtin(), ThreadExecutor(workers=1), sync_timeout_s=SYNC_TIMEOUT_S) as c:
+        yield c, c.app.openapi()
 
 
 def strict_json(text: str):
@@ -201,12 +200,7 @@ def test_in_range_sweeps_as_jobs_end_done_or_failed_with_a_reason(api):
         r = post_sweep(c, body, headers={"Prefer": "respond-async"})
         assert r.status_code == 202, r.text
         job_id = r.json()["id"]
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            job = c.get(f"/v1/jobs/{job_id}").json()
-            if job["state"] in ("done", "failed"):
-                break
-            time.sleep(0.02)
+        job = wait_state(c, job_id, timeout=60)
         assert job["state"] in ("done", "failed"), job
         if job["state"] == "failed":
             assert job["error"]["reason"] and job["error"]["type"] != "WorkerDied"
@@ -351,16 +345,11 @@ def test_the_per_case_wall_time_cap_reaches_the_numerics(tmp_path, monkeypatch):
         return real(*args, **kw)
 
     monkeypatch.setattr(sweep_kind, "run_sweep", run_sweep)
-    kinds = KindRegistry([sweep_kind.KIND])
-    s = Settings(data_dir=tmp_path / "data", case_max_seconds=7.5)
-    with TestClient(create_app(s, executor=ThreadExecutor(), kinds=kinds)) as c:
+    with client(tmp_path, registry(), case_max_seconds=7.5) as c:
         body = {"model": MODELS[0], "speeds_kmh": [40.0], "excitations_deg": [2.0]}
         assert c.post("/v1/sweeps", json=body).status_code == 200
         job = c.post("/v1/sweeps", json=body, headers={"Prefer": "respond-async"}).json()
-        for _ in range(600):
-            if c.get(f"/v1/jobs/{job['id']}").json()["state"] == "done":
-                break
-            time.sleep(0.02)
+        wait_state(c, job["id"])
         assert c.get("/v1/models").json()["limits"]["case_max_seconds"] == 7.5
     assert seen == [7.5, 7.5]
 
@@ -377,12 +366,8 @@ def test_the_per_case_wall_time_cap_reaches_the_numerics(tmp_path, monkeypatch):
         cost=None,
     )
     ex = LocalProcessExecutor(workers=1)
-    with TestClient(create_app(s, executor=ex, kinds=KindRegistry([opts]))) as c:
+    with client(tmp_path, registry(opts, sweep=False), ex, case_max_seconds=7.5) as c:
         job = c.post("/v1/test-opts", json={}).json()
-        for _ in range(1500):
-            st_ = c.get(f"/v1/jobs/{job['id']}").json()
-            if st_["state"] in ("done", "failed"):
-                break
-            time.sleep(0.02)
+        wait_state(c, job["id"])
         res = c.get(f"/v1/jobs/{job['id']}/result").json()
     assert res["result"]["echo"] == {"case_max_seconds": 7.5}

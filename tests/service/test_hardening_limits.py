@@ -18,86 +18,41 @@ from __future__ import annotations
 import json
 import threading
 import time
-from contextlib import contextmanager
 
 import pytest
 import sqlalchemy as sa
-from fastapi.testclient import TestClient
-from pydantic import BaseModel, ConfigDict, Field
 
-from app.service import Settings, create_app
+from app.service import Settings
 from app.service.executors import LocalProcessExecutor, ThreadExecutor
-from app.service.jobs import JobKind, KindRegistry
-from app.service.kinds import sweep as sweep_kind
+from app.service.jobs import KindRegistry
 from app.service.settings import ConfigError
 from dynamics.sweep import MAX_CASES
-from tests.support.jobs import FakeResult, slow_job, stubborn_job
+from tests.support.jobs import slow_job, stubborn_job
+from tests.support.polling import poll, wait_state
+from tests.support.service import client, fake_kind, registry
 
 DUAL = "dual_axle_9dof"
-TERMINAL = ("done", "failed", "cancelled", "interrupted")
 
 
-class FakeRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True)
-    steps: int = Field(20, ge=1, le=10_000, description="Work steps (count). Example: 20.")
-    dt: float = Field(0.02, ge=0.0, le=1.0, description="Seconds per step (s). Example: 0.02.")
-    seconds: float = Field(30.0, ge=0.0, le=120.0, description="Run time (s). Example: 30.")
-
-
-def kind(name: str, fn, sync: bool = False) -> JobKind:
-    return JobKind(
-        name=name,
-        request_model=FakeRequest,
-        run=fn,
-        result_schema=FakeResult,
-        path=f"/v1/test-{name}",
-        operation_id=f"create_{name}",
-        tag="jobs",
-        summary=f"test kind {name}",
-        cost=(lambda r: 1) if sync else None,
-        sync_max_cost=1,
+def kinds() -> KindRegistry:
+    """The sweep and the fake kinds slow and stubborn, as jobs and answered synchronously."""
+    return registry(
+        fake_kind("slow", slow_job),
+        fake_kind("stubborn", stubborn_job),
+        fake_kind("slowsync", slow_job, sync=True),
+        fake_kind("stubbornsync", stubborn_job, sync=True),
     )
-
-
-def registry() -> KindRegistry:
-    return KindRegistry(
-        [
-            sweep_kind.KIND,
-            kind("slow", slow_job),
-            kind("stubborn", stubborn_job),
-            kind("slowsync", slow_job, sync=True),
-            kind("stubbornsync", stubborn_job, sync=True),
-        ]
-    )
-
-
-@contextmanager
-def client(tmp_path, executor=None, **settings):
-    s = Settings(data_dir=tmp_path / "data", **settings)
-    app = create_app(s, executor=executor or ThreadExecutor(), kinds=registry())
-    with TestClient(app) as c:
-        yield c
 
 
 def wait_sync(c, pred, timeout: float = 10.0) -> dict:
-    """Wait until the synchronous-computation counters of /healthz satisfy pred."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        sync = c.get("/healthz").json()["sync"]
-        if pred(sync):
-            return sync
-        time.sleep(0.01)
-    raise AssertionError(f"sync counters never matched: {sync}")
-
-
-def wait_state(c, job_id, states=TERMINAL, timeout=60.0) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        st = c.get(f"/v1/jobs/{job_id}").json()
-        if st["state"] in states:
-            return st
-        time.sleep(0.02)
-    raise AssertionError(f"job {job_id} stuck: {st}")
+    """The synchronous-computation counters of /healthz once they satisfy pred."""
+    return poll(
+        lambda: c.get("/healthz").json()["sync"],
+        pred,
+        timeout=timeout,
+        interval=0.01,
+        what="the sync counters",
+    )
 
 
 SMALL = {"model": DUAL, "speeds_kmh": [40.0], "excitations_deg": [2.0]}
@@ -114,7 +69,7 @@ def test_request_bodies_over_the_limit_are_413_json(tmp_path):
         for k in range(0, len(big), 8192):
             yield big[k : k + 8192]
 
-    with client(tmp_path, max_body_bytes=limit) as c:
+    with client(tmp_path, kinds(), max_body_bytes=limit) as c:
         r1 = c.post("/v1/sweeps", content=big, headers=hdr)  # Content-Length says so
         r2 = c.post("/v1/sweeps", content=chunks(), headers=hdr)  # chunked: counted
         r3 = c.post("/v1/sweeps", content=ok, headers=hdr)  # under the limit: validated
@@ -144,7 +99,7 @@ def test_request_bodies_over_the_limit_are_413_json(tmp_path):
     ],
 )
 def test_malformed_bodies_are_4xx_never_5xx(tmp_path, raw):
-    with client(tmp_path) as c:
+    with client(tmp_path, kinds()) as c:
         r = c.post("/v1/sweeps", content=raw, headers={"content-type": "application/json"})
         r2 = c.post("/v1/test-slow", content=raw, headers={"content-type": "application/json"})
     for x in (r, r2):
@@ -163,7 +118,7 @@ def test_work_cap_cases_per_request(tmp_path):
         "excitations_deg": [1.0 + k for k in range(n_exc)],
         "speeds_kmh": {"lo": 0.0, "hi": (n_speeds - 1) * 0.01, "step": 0.01},
     }
-    with client(tmp_path) as c:
+    with client(tmp_path, kinds()) as c:
         r = c.post("/v1/sweeps", json=body)
         limits = c.get("/v1/models").json()["limits"]
     assert r.status_code == 422
@@ -174,7 +129,7 @@ def test_work_cap_cases_per_request(tmp_path):
 
 # --------------------------------------------------------------------------- queue cap
 def test_queued_jobs_cap_is_503_with_retry_after(tmp_path):
-    with client(tmp_path, max_pending_jobs=3) as c:
+    with client(tmp_path, kinds(), max_pending_jobs=3) as c:
         ids = [
             c.post("/v1/test-slow", json={"steps": 2000, "dt": 0.01}).json()["id"] for _ in range(3)
         ]
@@ -193,7 +148,7 @@ def test_queued_jobs_cap_is_503_with_retry_after(tmp_path):
 
 # --------------------------------------------------------------------------- sync bounds
 def test_sync_requests_beyond_slots_and_line_are_503_with_retry_after(tmp_path):
-    with client(tmp_path, sync_slots=1, sync_queue=1, sync_timeout_s=30) as c:
+    with client(tmp_path, kinds(), sync_slots=1, sync_queue=1, sync_timeout_s=30) as c:
         out: list = []
 
         def call():
@@ -216,7 +171,7 @@ def test_sync_requests_beyond_slots_and_line_are_503_with_retry_after(tmp_path):
 
 
 def test_sync_requests_past_the_time_limit_are_504_and_stopped(tmp_path):
-    with client(tmp_path, sync_slots=1, sync_queue=0, sync_timeout_s=0.5) as c:
+    with client(tmp_path, kinds(), sync_slots=1, sync_queue=0, sync_timeout_s=0.5) as c:
         t0 = time.monotonic()
         r = c.post("/v1/test-slowsync", json={"steps": 1000, "dt": 0.01})  # 10 s of work
         el = time.monotonic() - t0
@@ -238,7 +193,7 @@ def test_sync_requests_past_the_time_limit_are_504_and_stopped(tmp_path):
 
 # --------------------------------------------------------------------------- job limit
 def test_job_time_limit_in_threads(tmp_path):
-    with client(tmp_path, executor=ThreadExecutor(job_timeout_s=0.5)) as c:
+    with client(tmp_path, kinds(), executor=ThreadExecutor(job_timeout_s=0.5)) as c:
         t0 = time.monotonic()
         job = c.post("/v1/test-slow", json={"steps": 1000, "dt": 0.01}).json()
         st = wait_state(c, job["id"], timeout=10)
@@ -250,7 +205,7 @@ def test_job_time_limit_in_threads(tmp_path):
 
 def test_job_time_limit_kills_a_stuck_worker_process(tmp_path):
     ex = LocalProcessExecutor(workers=1, job_timeout_s=1.0)
-    with client(tmp_path, executor=ex) as c:
+    with client(tmp_path, kinds(), executor=ex) as c:
         assert ex.wait_ready()
         pids = ex.worker_pids()
         stuck = c.post("/v1/test-stubborn", json={"seconds": 60}).json()  # ignores cancel
@@ -265,7 +220,7 @@ def test_job_time_limit_kills_a_stuck_worker_process(tmp_path):
 
 # --------------------------------------------------------------------------- store errors
 def test_job_store_errors_are_503_with_the_reason(tmp_path, monkeypatch):
-    with client(tmp_path) as c:
+    with client(tmp_path, kinds()) as c:
         job = c.post("/v1/test-slow", json={"steps": 1, "dt": 0.0}).json()
         wait_state(c, job["id"])
         store = c.app.state.service.store
@@ -286,7 +241,9 @@ def test_job_store_errors_are_503_with_the_reason(tmp_path, monkeypatch):
 
 # --------------------------------------------------------------------------- published
 def test_limits_are_published_and_settings_are_checked(tmp_path):
-    with client(tmp_path, max_pending_jobs=7, sync_timeout_s=12.0, job_timeout_s=99.0) as c:
+    with client(
+        tmp_path, kinds(), max_pending_jobs=7, sync_timeout_s=12.0, job_timeout_s=99.0
+    ) as c:
         lim = c.get("/v1/models").json()["limits"]
         doc = c.get("/openapi.json").json()["paths"]["/v1/sweeps"]["post"]["responses"]
     assert lim["max_pending_jobs"] == 7 and lim["sync_timeout_s"] == 12.0

@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import app.report as report
 from app.report.calibration import calibration_section
-from tests.service.test_calibration_service import DUAL, body, client
-from tests.service.test_service import wait_state
+from tests.service.test_calibration_service import DUAL, body, kinds
+from tests.support.polling import wait_state
+from tests.support.service import client
 
 
 def test_the_report_route_passes_the_named_calibration(tmp_path, monkeypatch):
@@ -19,7 +20,7 @@ def test_the_report_route_passes_the_named_calibration(tmp_path, monkeypatch):
         return b"<html></html>"
 
     monkeypatch.setattr(report, "render", fake_render)
-    with client(tmp_path / "d") as (c, _app):
+    with client(tmp_path / "d", kinds()) as c:
         cal = c.post("/v1/calibrations", json=body()).json()["id"]
         wait_state(c, cal)
         fit = c.get(f"/v1/jobs/{cal}/result").json()["result"]

@@ -12,8 +12,10 @@ import pytest
 
 from app.service.jobs import KindRegistry
 from app.service.kinds import recommendation as rec_kind
-from app.service.kinds import sweep as sweep_kind
-from tests.service.test_service import DUAL, client, wait_state
+from tests.support.polling import wait_state
+from tests.support.service import client, registry
+
+DUAL = "dual_axle_9dof"
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = {"model": DUAL, "speeds_kmh": {"lo": 5, "hi": 100}}
@@ -30,9 +32,7 @@ class FakeRobust:
 
 
 def _registry() -> KindRegistry:
-    reg = KindRegistry([sweep_kind.KIND])
-    reg.register(rec_kind.make_kind(rec_kind.run, FakeRobust))
-    return reg
+    return registry(rec_kind.make_kind(rec_kind.run, FakeRobust))
 
 
 @pytest.mark.parametrize(

@@ -7,92 +7,19 @@ import json
 import math
 import re
 import time
-from contextlib import contextmanager
 
 import pytest
-from fastapi.testclient import TestClient
-from pydantic import BaseModel, ConfigDict, Field
 
-from app.service import Settings, create_app
-from app.service.executors import LocalProcessExecutor, ThreadExecutor
+from app.service.executors import LocalProcessExecutor
 from app.service.field_docs import FIELD_DOCS, field_docs
-from app.service.jobs import REGISTRY, JobKind, KindRegistry
-from app.service.kinds import recommendation as rec_kind
-from app.service.kinds import sweep as sweep_kind
+from app.service.jobs import REGISTRY, KindRegistry
 from dynamics import get_model, list_models
 from dynamics.sweep import MAX_CASES, SweepReport, run_sweep
-from tests.support.jobs import (
-    FakeRecommendation,
-    FakeResult,
-    crashing_job,
-    failing_job,
-    fake_analysis_job,
-    fake_recommend_job,
-    slow_job,
-    stubborn_job,
-)
+from tests.support.jobs import fake_analysis_job
+from tests.support.polling import wait_state
+from tests.support.service import client
 
 DUAL = "dual_axle_9dof"
-
-
-class FakeRequest(BaseModel):
-    """Request of the fake kinds: steps × dt seconds of work."""
-
-    model_config = ConfigDict(extra="forbid", strict=True)
-    steps: int = Field(20, ge=1, le=10_000, description="Work steps (count). Example: 20.")
-    dt: float = Field(0.02, ge=0.0, le=1.0, description="Seconds per step (s). Example: 0.02.")
-    seconds: float = Field(30.0, ge=0.0, le=120.0, description="Run time (s). Example: 30.")
-    reason: str = Field("Newton iteration did not converge", description="Failure text.")
-
-
-def fake_kind(name: str, fn, path: str | None = None) -> JobKind:
-    return JobKind(
-        name=name,
-        request_model=FakeRequest,
-        run=fn,
-        result_schema=FakeResult,
-        path=path or f"/v1/test-{name}",
-        operation_id=f"create_{name}",
-        tag="jobs",
-        summary=f"test kind {name}",
-        cost=None,
-    )
-
-
-def registry(*extra: JobKind) -> KindRegistry:
-    reg = KindRegistry([sweep_kind.KIND])
-    reg.register(rec_kind.make_kind(fake_recommend_job, FakeRecommendation))
-    for k in extra:
-        reg.register(k)
-    return reg
-
-
-@contextmanager
-def client(tmp_path, executor=None, kinds=None, **settings):
-    s = Settings(data_dir=tmp_path / "data", **settings)
-    app = create_app(
-        s,
-        executor=executor or ThreadExecutor(),
-        kinds=kinds
-        or registry(
-            fake_kind("slow", slow_job),
-            fake_kind("fail", failing_job),
-            fake_kind("stubborn", stubborn_job),
-            fake_kind("crash", crashing_job),
-        ),
-    )
-    with TestClient(app) as c:
-        yield c
-
-
-def wait_state(c, job_id, states=("done", "failed", "cancelled", "interrupted"), timeout=60):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        st = c.get(f"/v1/jobs/{job_id}").json()
-        if st["state"] in states:
-            return st
-        time.sleep(0.05)
-    raise AssertionError(f"job {job_id} stuck in {st['state']}")
 
 
 def sweep_body(**kw):

@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import base64
 import io
-import time
 from pathlib import Path
 
 import numpy as np
-from fastapi.testclient import TestClient
 
-from app.service.app import create_app
-from app.service.executors import ThreadExecutor
-from app.service.settings import Settings
 from dynamics.maps import MapAxis, run_map
+from tests.support.polling import wait_state
+from tests.support.service import builtin, client
 
 BODY = {
     "model": "dual_axle_9dof",
@@ -25,15 +22,11 @@ BODY = {
 
 
 def test_map_job_equals_direct_map(tmp_path: Path, dual):
-    with TestClient(create_app(Settings(data_dir=tmp_path), executor=ThreadExecutor())) as c:
+    with client(tmp_path, builtin()) as c:
         r = c.post("/v1/maps", json=BODY)
         assert r.status_code == 202 and r.headers["location"].startswith("/v1/jobs/")
         jid = r.json()["id"]
-        for _ in range(600):
-            st = c.get(f"/v1/jobs/{jid}").json()
-            if st["state"] in ("done", "failed"):
-                break
-            time.sleep(0.1)
+        st = wait_state(c, jid)
         assert st["state"] == "done", st
         res = c.get(f"/v1/jobs/{jid}/result").json()["result"]
     arrays = np.load(io.BytesIO(base64.b64decode(res["npz_base64"])))
@@ -52,7 +45,7 @@ def test_map_job_equals_direct_map(tmp_path: Path, dual):
 
 
 def test_map_request_errors_name_the_field(tmp_path: Path):
-    with TestClient(create_app(Settings(data_dir=tmp_path), executor=ThreadExecutor())) as c:
+    with client(tmp_path, builtin()) as c:
         same = {**BODY, "y": {"name": "caster_deg", "lo": 1, "hi": 2, "step": 1}}
         nospeed = {**BODY, "speeds_kmh": []}
         unknown = {**BODY, "x": {"name": "nonsense", "lo": 1, "hi": 2, "step": 1}}

@@ -33,6 +33,7 @@ from dynamics.runners import (
     get_runner,
     run_chunk,
 )
+from tests.support.polling import poll
 from tests.support.server import free_port
 
 REPO = Path(__file__).resolve().parents[2]
@@ -102,9 +103,13 @@ def rogues(lc, tmp_path_factory):
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-        deadline = time.monotonic() + 30
-        while set(client.nthreads()) & set(names.values()) and time.monotonic() < deadline:
-            time.sleep(0.1)
+        poll(
+            lambda: set(client.nthreads()) & set(names.values()),
+            lambda left: not left,
+            timeout=30,
+            interval=0.1,
+            what="the rogue workers to leave",
+        )
 
 
 def test_map_refused_naming_each_rogue_and_both_versions(dual, lc, rogues):
@@ -161,9 +166,7 @@ def test_cluster_status_ok_and_no_workers(dual, lc, rogues):
     cluster, client = lc
     for addr in rogues.values():
         client.retire_workers([addr], close_workers=True)
-    deadline = time.monotonic() + 30
-    while client.nthreads() and time.monotonic() < deadline:
-        time.sleep(0.1)
+    poll(client.nthreads, lambda w: not w, timeout=30, interval=0.1, what="no workers")
     assert cluster_status(cluster.scheduler_address).state == "no-workers"
     cluster.scale(1)
     client.wait_for_workers(1, timeout=60)

@@ -34,6 +34,7 @@ import httpx
 import pytest
 
 from app.service.store import JobStore
+from tests.support.polling import started, wait_state
 from tests.support.server import LiveServer, worker_pids
 
 DUAL = "dual_axle_9dof"
@@ -43,23 +44,7 @@ MEDIUM = {
     "speeds_kmh": {"lo": 10.0, "hi": 100.0, "step": 2.0},
     "excitations_deg": [2.0, 10.0],
 }  # 46 × 2 = 92 cases, a couple of seconds
-TERMINAL = ("done", "failed", "cancelled", "interrupted")
 JOBS = {"SHIMMY_SYNC_LIMITS": "sweep=0"}  # every sweep is a job here
-
-
-def wait(c: httpx.Client, job_id: str, pred, timeout: float = 120.0) -> dict:
-    deadline = time.monotonic() + timeout
-    st: dict = {}
-    while time.monotonic() < deadline:
-        st = c.get(f"/v1/jobs/{job_id}").json()
-        if pred(st):
-            return st
-        time.sleep(0.05)
-    raise AssertionError(f"timeout waiting for job {job_id}: {st}")
-
-
-def finished(st: dict) -> bool:
-    return st["state"] in TERMINAL
 
 
 # --------------------------------------------------------------------------- worker crash
@@ -69,20 +54,20 @@ def test_worker_killed_during_a_job_fails_it_with_a_reason_and_the_server_stays_
         with httpx.Client(base_url=srv.url, timeout=30) as c:
             victim = c.post("/v1/sweeps", json=MEDIUM).json()["id"]
             behind = c.post("/v1/sweeps", json=SMALL).json()["id"]
-            wait(c, victim, lambda s: s["state"] == "running" and s["progress"] > 0)
+            wait_state(c, victim, started)
             pids = worker_pids(srv.proc.pid)
             assert len(pids) == 1, pids
             os.kill(pids[0], signal.SIGKILL)  # the fault
-            st = wait(c, victim, finished, 30)
+            st = wait_state(c, victim, timeout=30)
             assert st["state"] == "failed" and st["error"]["type"] == "WorkerDied", st
             assert "exit code -9" in st["error"]["reason"]
             assert c.get("/healthz").json()["status"] == "ok"
-            assert wait(c, behind, finished)["state"] == "done"  # the pool was refilled
+            assert wait_state(c, behind)["state"] == "done"  # the pool was refilled
             new_pids = worker_pids(srv.proc.pid)
             assert len(new_pids) == 1 and new_pids != pids
             again = c.post(f"/v1/jobs/{victim}/resubmit")
             assert again.status_code == 202
-            assert wait(c, again.json()["id"], finished)["state"] == "done"
+            assert wait_state(c, again.json()["id"])["state"] == "done"
             assert c.get(f"/v1/jobs/{again.json()['id']}/result").json()["result"]["cases"] == 92
     finally:
         srv.stop()
@@ -111,12 +96,12 @@ def test_kill_9_with_jobs_running_queued_and_in_flight_loses_no_job(tmp_path):
     try:
         with httpx.Client(base_url=srv.url, timeout=30) as c:
             first = c.post("/v1/sweeps", json=SMALL).json()["id"]
-            assert wait(c, first, finished)["state"] == "done"
+            assert wait_state(c, first)["state"] == "done"
             result = c.get(f"/v1/jobs/{first}/result").json()
             running = c.post("/v1/sweeps", json=MEDIUM).json()["id"]
             t = threading.Thread(target=submitter)
             t.start()
-            wait(c, running, lambda s: s["state"] == "running" and s["progress"] > 0)
+            wait_state(c, running, started)
             time.sleep(0.3)
         srv.kill()  # SIGKILL: no shutdown hook runs
         stop.set()
@@ -132,18 +117,18 @@ def test_kill_9_with_jobs_running_queued_and_in_flight_loses_no_job(tmp_path):
             for job_id in accepted:
                 r = c.get(f"/v1/jobs/{job_id}")
                 assert r.status_code == 200, f"job {job_id} was answered 202 and is lost"
-                states[job_id] = wait(c, job_id, finished, 120)["state"]
+                states[job_id] = wait_state(c, job_id, timeout=120)["state"]
             lost = [j for j, s in states.items() if s not in ("done", "interrupted")]
             assert lost == [], states
             # a submission in flight at the kill may have been stored without its 202 reaching
             # the client: it runs now too; let every stored job finish before counting
             page = c.get("/v1/jobs", params={"limit": 200}).json()["items"]
             for st in page:
-                wait(c, st["id"], finished, 120)
+                wait_state(c, st["id"], timeout=120)
             assert c.get("/v1/jobs", params={"state": "running"}).json()["total"] == 0
             assert c.get("/v1/jobs", params={"state": "queued"}).json()["total"] == 0
             again = c.post(f"/v1/jobs/{running}/resubmit").json()["id"]
-            assert wait(c, again, finished)["state"] == "done"
+            assert wait_state(c, again)["state"] == "done"
             total = c.get("/v1/jobs", params={"limit": 1}).json()["total"]
             assert total >= len(accepted) + 3  # first, running, its resubmission, accepted
     finally:
@@ -216,7 +201,7 @@ def test_runtime_disk_full_answers_503_and_recovers(tmp_path):
         try:
             with httpx.Client(base_url=srv.url, timeout=30) as c:
                 ok = c.post("/v1/sweeps", json=SMALL).json()["id"]
-                assert wait(c, ok, finished)["state"] == "done"
+                assert wait_state(c, ok)["state"] == "done"
                 fill(mnt / "fill")  # the fault: fill the disk
                 codes = [c.post("/v1/sweeps", json=SMALL) for _ in range(5)]
                 assert {r.status_code for r in codes} == {503}, [r.text for r in codes]
@@ -226,7 +211,7 @@ def test_runtime_disk_full_answers_503_and_recovers(tmp_path):
                 (mnt / "fill").unlink()
                 again = c.post("/v1/sweeps", json=SMALL)
                 assert again.status_code == 202
-                assert wait(c, again.json()["id"], finished)["state"] == "done"
+                assert wait_state(c, again.json()["id"])["state"] == "done"
         finally:
             srv.stop()
 

@@ -4,11 +4,11 @@ finished results are intact, queued jobs run, and one call resubmits the interru
 from __future__ import annotations
 
 import os
-import time
 import uuid
 
 import httpx
 
+from tests.support.polling import poll, started, wait_state
 from tests.support.server import LiveServer, processes_with
 
 BIG = {
@@ -19,20 +19,6 @@ BIG = {
 SMALL = {"model": "dual_axle_9dof", "speeds_kmh": [40.0, 60.0], "excitations_deg": [2.0]}
 
 
-def wait(c: httpx.Client, job_id: str, pred, timeout: float = 120.0) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        st = c.get(f"/v1/jobs/{job_id}").json()
-        if pred(st):
-            return st
-        time.sleep(0.05)
-    raise AssertionError(f"timeout waiting for job {job_id}: {st}")
-
-
-def finished(st: dict) -> bool:
-    return st["state"] in ("done", "failed", "cancelled", "interrupted")
-
-
 def test_kill_9_during_a_job_then_restart_and_resubmit(tmp_path):
     marker = f"SHIMMY_TEST_MARKER={uuid.uuid4().hex}"
     env = {"SHIMMY_SYNC_LIMITS": "sweep=0", marker.split("=")[0]: marker.split("=")[1]}
@@ -40,17 +26,20 @@ def test_kill_9_during_a_job_then_restart_and_resubmit(tmp_path):
     try:
         with httpx.Client(base_url=srv.url, timeout=30) as c:
             done_id = c.post("/v1/sweeps", json=SMALL).json()["id"]
-            assert wait(c, done_id, finished)["state"] == "done"
+            assert wait_state(c, done_id)["state"] == "done"
             done_result = c.get(f"/v1/jobs/{done_id}/result").json()
             big_id = c.post("/v1/sweeps", json=BIG).json()["id"]
             queued_id = c.post("/v1/sweeps", json=SMALL).json()["id"]
-            st = wait(c, big_id, lambda s: s["state"] == "running" and s["progress"] > 0)
+            st = wait_state(c, big_id, started)
             assert st["progress"] < 1.0
         srv.kill()  # SIGKILL: no shutdown hook runs
-        deadline = time.monotonic() + 15
-        while processes_with(marker) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert processes_with(marker) == [], "worker processes outlived the server"
+        poll(
+            lambda: processes_with(marker),
+            lambda ps: not ps,
+            timeout=15,
+            interval=0.1,
+            what="the worker processes to end with the server",
+        )
 
         srv.start()
         with httpx.Client(base_url=srv.url, timeout=30) as c:
@@ -63,7 +52,7 @@ def test_kill_9_during_a_job_then_restart_and_resubmit(tmp_path):
             assert c.get(f"/v1/jobs/{done_id}/result").json() == done_result
             assert c.get(f"/v1/jobs/{done_id}").json()["state"] == "done"
             # the job that was queued behind it runs after the restart
-            assert wait(c, queued_id, finished)["state"] == "done"
+            assert wait_state(c, queued_id)["state"] == "done"
             # the event history survived and ends with the interruption
             with c.stream("GET", f"/v1/jobs/{big_id}/events") as s:
                 lines = [x for x in s.iter_lines() if x.startswith("data: ")]
@@ -73,7 +62,7 @@ def test_kill_9_during_a_job_then_restart_and_resubmit(tmp_path):
             new_id = r.json()["id"]
             assert r.headers["location"] == f"/v1/jobs/{new_id}" and new_id != big_id
             assert r.json()["resubmitted_from"] == big_id
-            assert wait(c, new_id, finished)["state"] == "done"
+            assert wait_state(c, new_id)["state"] == "done"
             res = c.get(f"/v1/jobs/{new_id}/result").json()
             assert (
                 res["result"]["cases"] == 192 and res["request"]["speeds_kmh"] == BIG["speeds_kmh"]
@@ -81,7 +70,10 @@ def test_kill_9_during_a_job_then_restart_and_resubmit(tmp_path):
             assert c.get(f"/v1/jobs/{big_id}").json()["resubmitted_as"] == new_id
     finally:
         srv.stop()
-    deadline = time.monotonic() + 15
-    while processes_with(marker) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert not [p for p in processes_with(marker) if p != os.getpid()]
+    poll(
+        lambda: [p for p in processes_with(marker) if p != os.getpid()],
+        lambda ps: not ps,
+        timeout=15,
+        interval=0.1,
+        what="the server's processes to end",
+    )

@@ -7,7 +7,6 @@ from __future__ import annotations
 import base64
 import io
 import socket
-import time
 from pathlib import Path
 
 import distributed
@@ -19,6 +18,7 @@ from app.service.app import create_app
 from app.service.executors import ThreadExecutor
 from app.service.routes import health
 from app.service.settings import Settings
+from tests.support.polling import wait_state
 
 BODY = {
     "model": "dual_axle_9dof",
@@ -29,13 +29,9 @@ BODY = {
 }
 
 
-def _result(c: TestClient, jid: str, polls: int = 1200) -> dict:
-    """The result of job jid once it is done (polled every 0.1 s)."""
-    for _ in range(polls):
-        st = c.get(f"/v1/jobs/{jid}").json()
-        if st["state"] in ("done", "failed", "cancelled"):
-            break
-        time.sleep(0.1)
+def _result(c: TestClient, jid: str, timeout: float = 120.0) -> dict:
+    """The result of job jid once it is done."""
+    st = wait_state(c, jid, timeout=timeout)
     assert st["state"] == "done", st
     return c.get(f"/v1/jobs/{jid}/result").json()["result"]
 
@@ -103,7 +99,7 @@ CALIBRATION = {"model": "dual_axle_9dof", "csv": CSV, "fit": ["M"], "mu": 0.8, "
 def _calibration_job(c: TestClient) -> dict:
     r = c.post("/v1/calibrations", json=CALIBRATION | {"profiles": False})
     assert r.status_code == 202, r.text
-    return _result(c, r.json()["id"], polls=3000)
+    return _result(c, r.json()["id"], timeout=300)
 
 
 def test_calibration_multistart_runs_on_the_cluster_and_finds_the_same_fit(

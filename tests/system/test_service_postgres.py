@@ -8,13 +8,14 @@ DATABASE_URL_TEST. Each test run uses its own schema (dropped afterwards).
 from __future__ import annotations
 
 import os
-import time
 import uuid
 from urllib.parse import quote
 
 import psycopg  # noqa: F401  (the driver behind postgresql+psycopg URLs; a test extra)
 import pytest
 import sqlalchemy as sa
+
+from tests.support.polling import wait_state
 
 URL = os.environ.get("DATABASE_URL_TEST")
 pytestmark = [
@@ -91,10 +92,7 @@ def test_service_runs_a_job_on_postgres_and_survives_a_new_instance(pg_url, tmp_
     with TestClient(create_app(settings, executor=ThreadExecutor())) as c:
         assert c.get("/healthz").json()["database"] == "ok"
         job_id = c.post("/v1/sweeps", json=body).json()["id"]
-        deadline = time.monotonic() + 60
-        while c.get(f"/v1/jobs/{job_id}").json()["state"] != "done":
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
+        wait_state(c, job_id, ("done",), timeout=60)
         result = c.get(f"/v1/jobs/{job_id}/result").json()
         assert result["result"]["cases"] == 2
     with TestClient(create_app(settings, executor=ThreadExecutor())) as c:  # a restart

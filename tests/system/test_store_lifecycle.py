@@ -36,6 +36,7 @@ from app.service.preflight import check_store
 from app.service.settings import ConfigError
 from app.service.store import JobStore
 from app.service.users import Users
+from tests.support.polling import poll
 
 PG = os.environ.get("DATABASE_URL_TEST")
 REV1 = Path(__file__).resolve().parents[1] / "support" / "schema_rev1"
@@ -431,9 +432,7 @@ def test_backup_while_jobs_run_and_restore(backend, tmp_path, sweep_result):
     writer = Writer(url, sweep_result)
     writer.start()
     try:
-        deadline = time.monotonic() + 60
-        while writer.made < 30 and time.monotonic() < deadline:
-            time.sleep(0.05)
+        poll(lambda: writer.made, lambda n: n >= 30, what="30 jobs written")
         backups = []
         for k in range(2):  # online: the writer keeps going during and between the copies
             before = writer.made

@@ -29,6 +29,7 @@ import httpx
 import pytest
 from playwright import sync_api
 
+from tests.support.polling import poll
 from tests.support.server import LiveServer
 
 pytestmark = pytest.mark.browser
@@ -432,12 +433,12 @@ def test_recommendation_job_progress_table_and_link(page, server, catalogue):
     assert body["speeds_kmh"] == {"lo": 10, "hi": 60} and body["bounds"] is None
     assert page.locator("#cancel").is_enabled()
     seen = []
-    deadline = time.monotonic() + 240
-    while time.monotonic() < deadline:
+
+    def progress_until_values() -> int:
         seen.append(int(page.locator("#progress").get_attribute("value")))
-        if page.locator("#rec-values").count():
-            break
-        time.sleep(0.5)
+        return page.locator("#rec-values").count()
+
+    poll(progress_until_values, timeout=240, interval=0.5, what="the recommended values")
     print(f"recommendation: {time.monotonic() - t0:.1f} s, progress seen {sorted(set(seen))}")
     page.wait_for_selector("#rec-values")
     assert page.locator("#progress").get_attribute("value") == "100"
@@ -569,9 +570,12 @@ def test_cancel_a_running_job(page, server):
         page.click("#run-sweep")
     assert resp.value.status == 202
     job = resp.value.json()["id"]
-    deadline = time.monotonic() + 60
-    while "running" not in page.locator("#status").inner_text() and time.monotonic() < deadline:
-        time.sleep(0.2)
+    poll(
+        lambda: page.locator("#status").inner_text(),
+        lambda status: "running" in status,
+        interval=0.2,
+        what="the sweep to run",
+    )
     page.click("#cancel")
     page.locator("#errors:has-text('cancelled')").wait_for(timeout=60_000)
     state = httpx.get(f"{server.url}/v1/jobs/{job}", headers=auth(), timeout=30).json()["state"]

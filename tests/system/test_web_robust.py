@@ -5,11 +5,10 @@ table and the scaled-plane plot) drawn from a result."""
 
 from __future__ import annotations
 
-import time
-
 import httpx
 import pytest
 
+from tests.support.polling import wait_state
 from tests.system import test_web_browser as wb
 from tests.system.test_web_browser import fill, open_form, shot, traces
 
@@ -47,15 +46,8 @@ def test_robust_inputs_are_checked_then_sent_as_the_box(page, server):
     job = resp.value.json()["id"]
     page.click("#cancel")
     page.locator("#errors:has-text('cancelled')").wait_for(timeout=120_000)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        state = httpx.get(f"{server.url}/v1/jobs/{job}", headers=wb.auth(), timeout=30).json()[
-            "state"
-        ]
-        if state == "cancelled":
-            break
-        time.sleep(0.5)
-    assert state == "cancelled"
+    with httpx.Client(base_url=server.url, headers=wb.auth(), timeout=30) as c:
+        wait_state(c, job, ("cancelled",), timeout=60)
 
 
 def test_server_rejection_of_an_uncertain_parameter_is_shown_next_to_it(page, server):

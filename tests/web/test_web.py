@@ -8,21 +8,16 @@ import re
 from html.parser import HTMLParser
 
 import pytest
-from fastapi.testclient import TestClient
 
-from app.service import create_app
-from app.service.executors import ThreadExecutor
-from app.service.settings import Settings
 from app.web.fields import num
 from app.web.model_view import GROUPS
 from app.web.routes import STATIC_DIR
+from tests.support import service
 
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
-    d = tmp_path_factory.mktemp("web")
-    app = create_app(Settings(data_dir=d), executor=ThreadExecutor())
-    with TestClient(app) as c:
+    with service.client(tmp_path_factory.mktemp("web"), service.builtin()) as c:
         yield c
 
 

@@ -8,20 +8,18 @@ import json
 import re
 
 import pytest
-from fastapi.testclient import TestClient
 
-from app.service import create_app
-from app.service.executors import ThreadExecutor
 from app.service.jobs import KindRegistry
 from app.service.kinds import calibration, sweep
-from app.service.settings import Settings
+from tests.support import service
 
 
 @pytest.fixture(scope="module")
 def app_client(tmp_path_factory):
     def make(kinds=None):
-        d = tmp_path_factory.mktemp("web")
-        return TestClient(create_app(Settings(data_dir=d), executor=ThreadExecutor(), kinds=kinds))
+        return service.client(
+            tmp_path_factory.mktemp("web"), kinds if kinds is not None else service.builtin()
+        )
 
     return make
 
