@@ -26,7 +26,7 @@ Bounded: every client stops at the deadline, every request has a 60 s timeout, t
 its own limit; the server is stopped (SIGINT, then SIGKILL) in all cases.
 
 Run: ``python bench/load.py`` (60 s, 20 clients); ``python bench/load.py --duration 10
---clients 5`` (the test in tests/test_hardening_load.py).
+--clients 5`` (the test in tests/system/test_load.py).
 """
 
 from __future__ import annotations

@@ -100,7 +100,7 @@ def test_strictness_and_the_repository_allow_list():
     assert entries and all(isinstance(e, AllowEntry) and e.why for e in entries)
     # what the list allows: kernel refusals; what it does not: missing packages or services
     allowed = [
-        ("tests/system/test_hardening_faults.py::test_x", "mount not permitted here: EPERM"),
+        ("tests/system/test_faults.py::test_x", "mount not permitted here: EPERM"),
         (
             "tests/system/test_multinode.py::test_x",
             "no network namespaces here: 'ip netns add p' failed: x",
@@ -112,7 +112,7 @@ def test_strictness_and_the_repository_allow_list():
             "tests/system/test_service_postgres.py::test_x",
             "DATABASE_URL_TEST not set (no PostgreSQL server)",
         ),
-        ("tests/system/test_hardening_faults.py::test_x", "needs root to mount a tmpfs"),
+        ("tests/system/test_faults.py::test_x", "needs root to mount a tmpfs"),
         (
             "tests/system/test_multinode.py::test_x",
             "no network namespaces here: iproute2 ('ip') is not installed",

@@ -12,7 +12,7 @@
 * The per-case wall-time cap reaches the numerics (sync, thread jobs, process-pool jobs).
 
 Numbers: ``EXAMPLES_OK`` in-range requests per model, ``EXAMPLES_BAD`` rejected ones in all;
-the counts are printed at the end of the module (``hardening-input: ...``).
+the counts are printed at the end of the module (``request-fuzz: ...``).
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ class Empty(BaseModel):
 @pytest.fixture(scope="module", autouse=True)
 def report_counts(request):
     yield
-    line = "hardening-input: " + ", ".join(f"{k}={v}" for k, v in sorted(COUNT.items()))
+    line = "request-fuzz: " + ", ".join(f"{k}={v}" for k, v in sorted(COUNT.items()))
     tr = request.config.pluginmanager.get_plugin("terminalreporter")
     capman = request.config.pluginmanager.get_plugin("capturemanager")
     if tr is not None and capman is not None:
