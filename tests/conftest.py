@@ -2,8 +2,9 @@
 
 Each directory is a tier with a marker of its own, so ``pytest -m dynamics`` or ``pytest
 tests/dynamics`` runs the numerics alone: ``dynamics``, ``optimizer``, ``service`` (in-process
-app), ``web`` (the form's server side) and ``system`` (subprocess servers, browser, PostgreSQL,
-clusters). Test doubles live in ``tests/support``. Numerics use the compiled simulator;
+app), ``web`` (the form's server side), ``report`` (the design-review report) and ``system``
+(subprocess servers, browser, PostgreSQL, clusters). Test doubles and the shared helpers
+(polling, the in-process service) live in ``tests/support``. Numerics use the compiled simulator;
 SHIMMY_THREADS may limit its threads.
 
 Under CI (``CI=true``) a skipped test fails the run unless ``tests/skip_allowlist.txt`` allows
@@ -20,7 +21,7 @@ from dynamics import get_model
 
 pytest_plugins = ["tests.support.skip_policy"]
 
-TIERS = ("dynamics", "optimizer", "service", "web", "system")
+TIERS = ("dynamics", "optimizer", "service", "web", "report", "system")
 _ROOT = Path(__file__).resolve().parent
 
 
