@@ -53,7 +53,7 @@ MODELS = ("dual_axle_9dof", "whole_vehicle_7dof")
 TERMINAL = {"done", "failed", "cancelled", "interrupted"}
 NUMERICAL_FAILURE_TYPES = {"ShimmyError", "ParameterError", "ConvergenceError", "CompileError"}
 MIX = (("sync", 0.40), ("submit", 0.15), ("poll", 0.30), ("read", 0.15))
-#: The default run (20 clients, 60 s, 1 worker) before authentication existed (issue 16).
+#: The default run (20 clients, 60 s, 1 worker) before authentication existed.
 PREVIOUS = {"sync_p50_ms": 934, "sync_p95_ms": 1148, "requests": 3500, "jobs": "171/171"}
 
 

@@ -1,4 +1,4 @@
-"""The paper fit (issue 18): calibrate the dual-axle model to the paper's published tables.
+"""The paper fit: calibrate the dual-axle model to the paper's published tables.
 
 Data: ``examples/calibration/paper_tables.csv`` (the project's copy, source in its header).
 Method: the two-stage fit of :mod:`optimizer.calibration.staged`. Stage 1 fits the rows that

@@ -1,9 +1,9 @@
-"""Benchmark: the robust recommendation of issue 14 on the dual-axle model, its audits, and the
+"""Benchmark: the robust recommendation on the dual-axle model, its audits, and the
 brute-force check of its distance.
 
 1. ``recommend_robust`` over μ ∈ [0.4, 0.8] (every wheel) × M ∈ [40, 65] N·m, speeds 5-100 km/h,
    default options and 2,048 Sobol audit samples per design (plus the box corners every
-   5 km/h): wall time of the recommendation (search, manifold trace, today's per-μ design at
+   5 km/h): wall time of the recommendation (search, manifold trace, the per-μ design at
    μ = 0.8, before/after reports) and of the two audits, and the share of each stage.
 2. Brute force, independent of the tip system and the NLP: for M on a grid, a stability report
    at μ = MU_PROBES (the first with folds) finds the folds of the robust design, their fold

@@ -1,4 +1,4 @@
-"""Benchmark: shimmy against AUTO-07p on the same problem, in one run (issue 15, item 1).
+"""Benchmark: shimmy against AUTO-07p on the same problem, in one run.
 
 Problem: the closed branch (isola) of limit cycles of the dual-axle model at μ = 0.8 over
 5-100 km/h, stable and unstable cycles through both folds, and one two-parameter fold curve in

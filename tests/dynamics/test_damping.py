@@ -1,5 +1,5 @@
-"""The friction's viscous equivalent at zero rate (issue 18): the friction-included linearisation
-of straight running is the friction-excluded one with each kingpin damping raised by M·μs·σr,
+"""The friction's viscous equivalent at zero rate: the friction-included linearisation of
+straight running is the friction-excluded one with each kingpin damping raised by M·μs·σr,
 and a Hopf point (a small cycle's birth) exists exactly when M·μs·σr is below the critical
 added damping c*."""
 

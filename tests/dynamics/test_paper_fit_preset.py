@@ -1,4 +1,4 @@
-"""The paper_fit preset (issue 18): only the kingpin friction amplitude M differs from the spec
+"""The paper_fit preset: only the kingpin friction amplitude M differs from the spec
 default, and a sweep with it reproduces the README's numbers for it (bench/paper_fit.py, the
 paper's 0.5 km/h grid): at μ = 0.8 the 2° and 10° excitations settle apart on 11–20.5 and
 65–73 km/h (the default: 11–22 and 61.5–71.5). Coarse setting: two short speed windows

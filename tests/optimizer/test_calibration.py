@@ -1,9 +1,9 @@
-"""Calibration (issue 13): synthetic recovery, identifiability, exact derivatives, bad input.
+"""Calibration: synthetic recovery, identifiability, exact derivatives, bad input.
 
 Synthetic data come from the model itself at known parameters (periodic orbits found by
 simulation + shooting, folds by the stability report) with seeded noise, or from a closed form
 (the Hopf normal form, whose cycle radius is sqrt(λ / (M g))). Settings are coarse (few starts,
-few speeds); the benchmark ``bench/calibrate.py`` runs the issue's full figures.
+few speeds); the benchmark ``bench/calibrate.py`` runs the full-size figures.
 """
 
 from __future__ import annotations

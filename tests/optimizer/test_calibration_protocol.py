@@ -1,4 +1,4 @@
-"""Protocol-level calibration rows (issue 18): synthetic protocol edges made by the sweep at a
+"""Protocol-level calibration rows: synthetic protocol edges made by the sweep at a
 known M are recovered by the derivative-free path within its stated tolerance (the edges are
 resolved to the grid step: the fitted model reproduces every edge on the grid, and M is within
 one grid step of fold movement of the truth)."""

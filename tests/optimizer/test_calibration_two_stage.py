@@ -1,4 +1,4 @@
-"""The two-stage method of protocol-level data (issue 18): synthetic protocol rows made by the
+"""The two-stage method of protocol-level data: synthetic protocol rows made by the
 sweep protocol at a known M (outer edges of the interval with multiple limit cycles, max swing
 per axle) are recovered by stage 1 (outer edges as folds of cycles, max swings as branch
 peaks, least squares) within the protocol grid's resolution, and stage 2 evaluates the rows by

@@ -23,7 +23,7 @@ pytestmark = pytest.mark.slow
 MUS = (0.4, 0.5, 0.6, 0.7, 0.8)
 OPTS = RecommendOptions()
 LIMIT = OPTS.amplitude_limit_deg
-#: The issue's default design box of the dual-axle truck (edge units).
+#: The default design box of the dual-axle truck (edge units).
 BOX = {"caster_deg": (0.5, 4.0), "k_t1": (1.0e5, 1.5e6), "k_t2": (1.0e5, 1.5e6)}
 
 

@@ -1,9 +1,9 @@
-"""Acceptance of issue 14 on the dual-axle truck (slow: one robust recommendation, its two
-audits of 2,048 Sobol points plus the box corners each).
+"""The robust recommendation on the dual-axle truck, end to end (slow: one robust
+recommendation, its two audits of 2,048 Sobol points plus the box corners each).
 
 ``shimmy recommend --mu-range 0.4:0.8 --uncertain M=40:65 --json`` must return a design whose
 certified distance reaches √2 (the circle around the scaled box), with no shimmy and no
-coexistence anywhere in box × 5–100 km/h by brute-force simulation, while today's per-μ design
+coexistence anywhere in box × 5–100 km/h by brute-force simulation, while the per-μ design
 at μ = 0.8 does show shimmy over the same box.
 """
 

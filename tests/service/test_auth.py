@@ -17,7 +17,7 @@ from tests.support.jobs import failing_job, slow_job
 from tests.support.polling import wait_state
 from tests.support.service import client, fake_kind, fake_recommendation, registry
 
-JOB_ROUTES = ("", "/result", "/events", "/report", "/report.pdf")  # the report: issue 17
+JOB_ROUTES = ("", "/result", "/events", "/report", "/report.pdf")
 
 
 def kinds():

@@ -180,7 +180,7 @@ def test_a_recommendation_takes_a_finished_calibration(tmp_path):
 
 def test_another_users_calibration_cannot_be_named(tmp_path):
     """A recommendation may name only a calibration its caller may see: another user's job
-    answers as a job that does not exist (ownership, issue 16), an admin may use it."""
+    answers as a job that does not exist (ownership), an admin may use it."""
     from app.service.users import Users
 
     with client(tmp_path / "d", kinds()) as c:
