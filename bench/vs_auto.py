@@ -5,11 +5,12 @@ Problem: the closed branch (isola) of limit cycles of the dual-axle model at μ 
 (speed, caster) over 5-100 km/h. Both codes start from the same periodic orbit (found by
 shimmy's ``find_orbit`` at --start-kmh; AUTO reads it as a ``dat`` file).
 
-AUTO side (``bench/auto07p.py``): installed from Debian when missing, the equation file
-generated from the model's CasADi definition (FUNC and the analytic DFDU/DFDP in AUTO's units:
-PAR(1) = speed km/h, PAR(2) = caster deg), NCOL 4, OMP_NUM_THREADS=--threads, each run timed as
-a process. NTST is refined through --ntst; the reference is the last (finest) mesh, the chosen
-NTST the smallest from which every finer mesh has its folds within --tol-kmh of the reference.
+AUTO side (``bench/auto_runs.py`` over the driver ``bench/auto07p.py``): installed from
+Debian when missing, the equation file generated from the model's CasADi definition (FUNC and
+the analytic DFDU/DFDP in AUTO's units: PAR(1) = speed km/h, PAR(2) = caster deg), NCOL 4,
+OMP_NUM_THREADS=--threads, each run timed as a process. NTST is refined through --ntst; the
+reference is the last (finest) mesh, the chosen NTST the smallest from which every finer mesh
+has its folds within --tol-kmh of the reference.
 The fold curve is AUTO's LP continuation (ISW=2) from the fold, both ways, at the chosen NTST
 (three processes: AUTO's start of the extended system, then one run per direction).
 
@@ -51,13 +52,13 @@ from dynamics.units import DEG, KMH
 
 try:
     from bench import auto07p as auto
+    from bench.auto_runs import auto_branch, auto_fold_curve, max_diff, refine_ntst
 except ImportError:  # run as a script: python bench/vs_auto.py
     import auto07p as auto
+    from auto_runs import auto_branch, auto_fold_curve, max_diff, refine_ntst
 
 __all__ = [
     "main",
-    "auto_branch",
-    "auto_fold_curve",
     "shimmy_branch",
     "shimmy_fold",
     "shimmy_report",
@@ -152,117 +153,6 @@ def _process(cmd: list[str], threads: int) -> tuple[auto.ProcessTiming, dict]:
         return pt, {"status": 2, "message": f"exit {pt.returncode}: {pt.output.strip()[-400:]}"}
 
 
-# --------------------------------------------------------------------------- AUTO side
-def _save(run: auto.AutoRun, wd: Path, tag: str) -> None:
-    """Keep a run's files as c.TAG, b.TAG, s.TAG, d.TAG (AUTO's names) for --keep."""
-    for kind in ("c", "b", "s", "d"):
-        (wd / f"{kind}.{tag}").write_text(getattr(run, kind))
-
-
-def _lp_speeds(run: auto.AutoRun) -> list[float]:
-    return sorted(r.values["PAR(1)"] for r in run.labelled("LP"))
-
-
-def auto_branch(
-    exe: Path, wd: Path, nx: int, ntst: int, v0: float, v_lo: float, v_hi: float, threads: int
-) -> tuple[auto.AutoRun, dict]:
-    """One AUTO branch run at this NTST and its summary (folds km/h, steps, closed)."""
-    run = auto.run_auto(exe, wd, auto.branch_constants(nx, ntst, v0, v_lo, v_hi), threads=threads)
-    _save(run, wd, f"ntst{ntst}")
-    rows = run.rows if run.ok else []
-    closed = bool(rows) and rows[-1].type == "UZ" and len(run.labelled("UZ")) == 2
-    return run, {
-        "ntst": ntst,
-        "ok": run.ok and closed,
-        "wall_seconds": run.wall_seconds,
-        "cpu_seconds": run.cpu_seconds,
-        "steps": len(rows),
-        "folds_kmh": _lp_speeds(run) if run.ok else [],
-        "end": rows[-1].type if rows else "",
-        "message": run.message if not run.ok else ("" if closed else "branch did not close"),
-    }
-
-
-def _fold_failed(wall: float, cpu: float, message: str) -> dict:
-    ends: dict[str, list[float]] = {"v_min": [], "v_max": []}
-    return {
-        "ok": False,
-        "wall_seconds": wall,
-        "cpu_seconds": cpu,
-        "steps": 0,
-        "ends": ends,
-        "start_fold_kmh": None,
-        "fold_kmh": None,
-        "message": message,
-    }
-
-
-def auto_fold_curve(
-    exe: Path,
-    wd: Path,
-    nx: int,
-    ntst: int,
-    branch: auto.AutoRun,
-    v_fold: float,
-    bounds: tuple[float, float, float, float],
-    threads: int,
-) -> dict:
-    """AUTO's fold-curve continuation from the branch's LP nearest v_fold (km/h): the start of
-    the extended system (AUTO's first ISW=2 run), then the curve both ways from it to the
-    bounds (v_min, v_max km/h, q_min, q_max deg). wall_seconds: the three processes summed.
-    fold_kmh: the start after Newton on the extended system (AUTO's fold on this mesh)."""
-    lps = branch.labelled("LP")
-    if not lps:
-        return _fold_failed(0.0, 0.0, "no LP on AUTO's branch to start from")
-    lp = min(lps, key=lambda r: abs(r.values["PAR(1)"] - v_fold))
-    c = auto.fold_constants(nx, ntst, lp.label, 0.5, bounds)
-    first = auto.run_auto(exe, wd, c, start=branch.s, threads=threads)
-    _save(first, wd, "fold_start")
-    total, cpu, steps, msgs = first.wall_seconds, first.cpu_seconds, 0, []
-    ends: dict[str, list[float]] = {"v_min": [], "v_max": []}
-    eps = first.labelled("EP") if first.ok else []
-    if not eps:
-        return _fold_failed(total, cpu, f"extended start failed: {first.message}")
-    start = eps[-1]
-    for ds in (0.5, -0.5):
-        c = auto.fold_constants(nx, ntst, start.label, ds, bounds)
-        run = auto.run_auto(exe, wd, c, start=first.s, threads=threads)
-        _save(run, wd, f"fold{'+' if ds > 0 else '-'}")
-        total += run.wall_seconds
-        cpu += run.cpu_seconds
-        rows = run.rows if run.ok else []
-        if not rows:
-            msgs.append(f"DS={ds:+}: {run.message or 'no output'}")
-            continue
-        steps += len(rows)
-        last = rows[-1]
-        v, q = last.values["PAR(1)"], last.values["PAR(2)"]
-        for key, b in (("v_min", bounds[0]), ("v_max", bounds[1])):
-            if last.type == "UZ" and abs(v - b) < 1e-6:
-                ends[key].append(q)
-        msgs.append(
-            f"DS={ds:+}: ended {last.type or 'regular'} at v = {v:.4f} km/h, "
-            f"{FOLD_PARAM} = {q:.4f} deg after {len(rows)} points"
-        )
-    ok = len(msgs) == 2 and all("ended UZ" in m for m in msgs)
-    return {
-        "ok": ok,
-        "wall_seconds": total,
-        "cpu_seconds": cpu,
-        "steps": steps,
-        "ends": ends,
-        "start_fold_kmh": lp.values["PAR(1)"],
-        "fold_kmh": start.values["PAR(1)"],
-        "message": "; ".join(msgs),
-    }
-
-
-def _max_diff(a: list[float], b: list[float]) -> float | None:
-    if len(a) != len(b) or not a:
-        return None
-    return float(max(abs(x - y) for x, y in zip(a, b)))
-
-
 def _end_diff(a: dict, b: dict) -> float | None:
     d = [abs(x - y) for k in ("v_min", "v_max") for x, y in zip(sorted(a[k]), sorted(b[k]))]
     n = sum(len(a[k]) for k in a)
@@ -314,31 +204,6 @@ def main(argv: list[str] | None = None) -> int:
             shutil.rmtree(wd, ignore_errors=True)
 
 
-def _refine(exe: Path, wd: Path, nx: int, a) -> tuple[dict, list[dict], dict, dict]:
-    """AUTO's branch at every NTST of --ntst: (runs by NTST, table rows, reference row = the
-    last NTST, chosen row = the smallest NTST from which every finer mesh agrees with the
-    reference's folds to --tol-kmh)."""
-    runs, table = {}, []
-    for n in (int(v) for v in a.ntst.split(",")):
-        runs[n], row = auto_branch(exe, wd, nx, n, a.start_kmh, a.v_min_kmh, a.v_max_kmh, a.threads)
-        table.append(row)
-        print(
-            f"AUTO NTST {n:4d}: {row['wall_seconds']:7.2f} s (cpu {row['cpu_seconds']:6.2f} s), "
-            f"{row['steps']:4d} steps, folds {[round(v, 6) for v in row['folds_kmh']]} km/h "
-            f"{row['message']}"
-        )
-    ref = table[-1]
-    for row in table:
-        row["max_fold_diff_vs_ref_kmh"] = _max_diff(row["folds_kmh"], ref["folds_kmh"])
-    chosen = ref
-    for row in reversed(table):
-        d = row["max_fold_diff_vs_ref_kmh"]
-        if not (row["ok"] and d is not None and d <= a.tol_kmh):
-            break
-        chosen = row
-    return runs, table, ref, chosen
-
-
 def _shimmy_processes(a, wd: Path) -> dict[str, auto.ProcessTiming]:
     """The shimmy work as fresh processes: the branch and the fold curve from the pickled
     starts, and the full report as ``shimmy analyze`` (the CLI)."""
@@ -379,7 +244,7 @@ def _benchmark(a, inst, wd: Path, model, ps) -> int:
     )
     build_s = time.perf_counter() - t0
     auto.write_dat(wd / "start.dat", *auto.orbit_samples(model, ps, *_orbit_args(orbit)))
-    runs, table, ref, chosen = _refine(exe, wd, model.nx, a)
+    runs, table, ref, chosen = refine_ntst(exe, wd, model.nx, a)
     n_ch = chosen["ntst"]
     au_branch = _best(
         a.repeat,
@@ -406,7 +271,15 @@ def _benchmark(a, inst, wd: Path, model, ps) -> int:
         a.repeat,
         None,
         lambda: auto_fold_curve(
-            exe, wd, model.nx, n_ch, runs[n_ch], sh_fold["start_fold_kmh"], bounds, a.threads
+            exe,
+            wd,
+            model.nx,
+            n_ch,
+            runs[n_ch],
+            sh_fold["start_fold_kmh"],
+            bounds,
+            a.threads,
+            FOLD_PARAM,
         ),
     )
     print(f"AUTO fold curve (NTST {n_ch}): {au_fold['wall_seconds']:.2f} s; {au_fold['message']}")
@@ -495,7 +368,7 @@ def _orbit_args(orbit) -> tuple[float, np.ndarray, float]:
 
 
 def _agree(a: list[float], b: list[float], tol: float) -> bool:
-    d = _max_diff(a, b)
+    d = max_diff(a, b)
     return d is not None and d <= tol
 
 
