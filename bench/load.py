@@ -47,10 +47,10 @@ from pathlib import Path
 import httpx
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from app.service.jobs import TERMINAL_STATES  # noqa: E402
 from tests.support.server import LiveServer  # noqa: E402
 
 MODELS = ("dual_axle_9dof", "whole_vehicle_7dof")
-TERMINAL = {"done", "failed", "cancelled", "interrupted"}
 NUMERICAL_FAILURE_TYPES = {"ShimmyError", "ParameterError", "ConvergenceError", "CompileError"}
 MIX = (("sync", 0.40), ("submit", 0.15), ("poll", 0.30), ("read", 0.15))
 #: The default run (20 clients, 60 s, 1 worker) before authentication existed.
@@ -190,7 +190,7 @@ class Client(threading.Thread):
             if r.status_code != 200:
                 return self.stats.error(op, f"{r.status_code} {r.text[:200]}")
             st = r.json()
-            if st["state"] not in TERMINAL:
+            if st["state"] not in TERMINAL_STATES:
                 return
             self.open_jobs.remove(job_id)
             if st["state"] != "done":
@@ -241,7 +241,7 @@ def _drain(url: str, stats: Stats, drain_s: float, key: str | None = None) -> di
             nxt = []
             for job_id in pending:
                 r = c.get(f"/v1/jobs/{job_id}")
-                if r.status_code == 200 and r.json()["state"] not in TERMINAL:
+                if r.status_code == 200 and r.json()["state"] not in TERMINAL_STATES:
                     nxt.append(job_id)
             pending = nxt
             if pending:
@@ -254,7 +254,7 @@ def _drain(url: str, stats: Stats, drain_s: float, key: str | None = None) -> di
                 continue
             st = r.json()
             states[job_id] = st
-            if st["state"] not in TERMINAL:
+            if st["state"] not in TERMINAL_STATES:
                 unfinished.append(job_id)
             elif st["state"] == "done":
                 res = c.get(f"/v1/jobs/{job_id}/result")
