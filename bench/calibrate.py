@@ -1,4 +1,4 @@
-"""Benchmark of the calibration: recovery, coverage, multistart, speed.
+"""Benchmark of the calibration (issue 13): recovery, coverage, multistart, speed.
 
 1. **One-parameter fit** (the shipped example: M = 60 N·m, six speeds × two wheels, 1 % noise):
    ``calibrate(fit=["M"])`` with the defaults (20 Sobol starts, profiles), wall time (goal ≤ 30 s).
@@ -27,7 +27,7 @@ from dynamics import KMH, get_model
 from dynamics.orbits import find_orbit
 from optimizer.calibration import CalibrationSettings, calibrate, parse_csv, parse_rows, prepare
 from optimizer.calibration.residuals import Problem
-from optimizer.calibration.solver import run_start
+from optimizer.calibration.solver import _lsq
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEEDS = (25, 30, 35, 40, 45, 50)
@@ -63,7 +63,8 @@ def from_truth(model, ps, data, fit, truth, settings, store) -> float:
     ps2, space = prepare(model, ps, fit)
     prob = Problem(model, ps2, data, space, settings, warm_store=store)
     th0 = space.to_theta(np.array([truth[n] for n in space.names]))
-    return run_start(prob, th0, settings).chi2
+    res = _lsq(prob.residuals, prob.jacobian, th0, space.theta_lo, space.theta_hi, settings)
+    return prob.evaluate(res.x).chi2
 
 
 def main() -> None:
