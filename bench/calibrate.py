@@ -1,4 +1,4 @@
-"""Benchmark of the calibration (issue 13): recovery, coverage, multistart, speed.
+"""Benchmark of the calibration: recovery, coverage, multistart, speed.
 
 1. **One-parameter fit** (the shipped example: M = 60 N·m, six speeds × two wheels, 1 % noise):
    ``calibrate(fit=["M"])`` with the defaults (20 Sobol starts, profiles), wall time (goal ≤ 30 s).
