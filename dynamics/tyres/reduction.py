@@ -277,7 +277,20 @@ def _terms(tir: TirFile, fz: float) -> _Terms:
 
 def reduce_tyre(tir: TirFile, fz: float) -> ReducedTyre:
     """Reduce ``tir`` at the vertical load ``fz`` (N); see the module docstring for the
-    formulas. Raises TirError naming the key (and line) of a missing or unusable value."""
+    formulas. Raises TirError naming the key (and line) of a missing or unusable value, or the
+    reduced value that comes out non-finite."""
+    try:
+        red = _reduce(tir, fz)
+    except (ZeroDivisionError, OverflowError) as exc:
+        raise TirError(tir.source, None, None, f"the reduction fails: {exc}") from None
+    values = {k: getattr(red, k) for k in ("C", "D", "E", "B", "K_alpha", "sigma", "trail")}
+    for name, v in {**values, **red.coefficients}.items():
+        if v is not None and not math.isfinite(v):
+            raise TirError(tir.source, None, name, f"the reduction gives a non-finite value {v}")
+    return red
+
+
+def _reduce(tir: TirFile, fz: float) -> ReducedTyre:
     t = _terms(tir, fz)
     notes, num, coeffs = t.notes, tir.number, dict(t.coeffs)
     mu_y = _positive(tir, "PDY1", abs(t.mu), "the friction coefficient μy at Fz")

@@ -248,8 +248,6 @@ def parse_tir(text: str, source: str = "<text>") -> TirFile:
             if old is not entry:
                 tir.notes.append(f"{key} also in [{section}] (line {lineno}): the first is used")
             tir.sections[section][1].append(key)
-            if value is None:
-                tir.notes.append(f"{key} (line {lineno}) has no value: treated as absent")
             continue
         if table is not None and _is_row(line):
             table = (table[0], table[1], table[2] + 1)
@@ -258,6 +256,11 @@ def parse_tir(text: str, source: str = "<text>") -> TirFile:
             raise TirError(source, lineno, None, "not a .tir file (no [SECTION] header first)")
         raise TirError(source, lineno, section, f"cannot read line {line[:60]!r}")
     _close_table(tir, table)
+    blank = [k for k, e in tir.entries.items() if e.value is None]
+    if blank:
+        tir.notes.append(
+            f"{len(blank)} keys without a value, treated as absent: {', '.join(blank)}"
+        )
     if not tir.sections:
         raise TirError(source, None, None, "not a .tir file (no [SECTION] header)")
     ftype = tir.text_value("FILE_TYPE")
