@@ -4,12 +4,15 @@ magic-formula tyre and its application to a parameter set (:mod:`.tir`, :mod:`.r
 from .reduction import (
     FAMILIES,
     MODEL_TYRES,
+    PARAMETER_OF,
     ReducedTyre,
     TyreSlots,
     apply_tyre,
+    formulas,
     mf_lateral_force,
     model_load,
     reduce_tyre,
+    tyre_parameters,
 )
 from .tir import KEY_DIMENSIONS, TirError, TirFile, parse_tir, read_tir
 
@@ -17,14 +20,17 @@ __all__ = [
     "FAMILIES",
     "KEY_DIMENSIONS",
     "MODEL_TYRES",
+    "PARAMETER_OF",
     "ReducedTyre",
     "TirError",
     "TirFile",
     "TyreSlots",
     "apply_tyre",
+    "formulas",
     "mf_lateral_force",
     "model_load",
     "parse_tir",
     "read_tir",
     "reduce_tyre",
+    "tyre_parameters",
 ]

@@ -44,6 +44,7 @@ E's asymmetry PEY3, camber and pressure terms) is listed with its value in
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 
@@ -58,11 +59,41 @@ __all__ = [
     "MODEL_TYRES",
     "ReducedTyre",
     "TyreSlots",
+    "PARAMETER_OF",
     "apply_tyre",
+    "formulas",
     "mf_lateral_force",
     "model_load",
     "reduce_tyre",
+    "tyre_parameters",
 ]
+
+
+def formulas(family: str) -> dict[str, str]:
+    """The reduction's formula of each quantity (C, μy, D, E, Kyα, B, σ, Dt0) for a family ("6"
+    or "5.2"), as written in the module docstring with its equation number."""
+    out: dict[str, str] = {}
+    for line in (__doc__ or "").split("::")[1].splitlines():
+        m = re.match(r"^    (\S+)\s+= (.+?)\s+(\(.+\))$", line)
+        if not m or m.group(1) in ("F'z0", "dfz", "Fy"):
+            continue
+        sym, text, ref = m.groups()
+        if sym == "σ" and ("PAC2002" in ref) != (family == "5.2"):
+            continue
+        out[sym] = f"{text} {ref}"
+    return out
+
+
+#: The model parameters each reduced value becomes ({slot}: that model's slot name).
+PARAMETER_OF: dict[str, str] = {
+    "C": "mf_C",
+    "D": "mf_a1, mf_a2",
+    "E": "mf_a6, mf_a7, mf_a8",
+    "Kyα": "mf_a3, mf_a4, mf_a5",
+    "B": "(from mf_a1..mf_a5, mf_C)",
+    "σ": "{sigma}",
+    "Dt0": "{trail}",
+}
 
 #: Supported FITTYP values -> formulation family ("6" = MF 6.x, "5.2" = MF 5.2 / PAC2002).
 FAMILIES: dict[int, tuple[str, str]] = {
@@ -427,18 +458,10 @@ def apply_tyre(
     (mf_a1..mf_a8, mf_C), relaxation length and pneumatic trail (:data:`MODEL_TYRES`); every
     other parameter, and those named in ``keep`` (edge or SI names, e.g. given with ``--set``),
     keep their values. Raises TirError when a reduced value lies outside the model's range."""
-    slots = _slots(model_name)
-    red = reduce_tyre(tir, slots.load(ps.values))
+    red = reduce_tyre(tir, model_load(model_name, ps.values))
     new = ps.copy()
     kept = {new.resolve(k)[0].name for k in keep}
-    values = dict(red.coefficients)
-    if red.sigma is not None:
-        values[slots.sigma] = red.sigma
-    if red.trail is not None:
-        values[slots.trail] = red.trail
-    for follower, leader in slots.follow:
-        values[follower] = ps.values[follower] / ps.values[leader] * values[leader]
-    for name, value in values.items():
+    for name, value in tyre_parameters(model_name, ps, red).items():
         if name in kept:
             continue
         try:
@@ -448,3 +471,17 @@ def apply_tyre(
                 tir.source, None, name, f"reduced value outside the model's range: {exc.reason}"
             ) from None
     return new, red
+
+
+def tyre_parameters(model_name: str, ps: ParamSet, red: ReducedTyre) -> dict[str, float]:
+    """The SI values a reduced tyre gives a model's parameters (:data:`MODEL_TYRES`): the
+    force law, σ and Dt0 when the file gives them, the followers in their ratio in ``ps``."""
+    slots = _slots(model_name)
+    values = dict(red.coefficients)
+    if red.sigma is not None:
+        values[slots.sigma] = red.sigma
+    if red.trail is not None:
+        values[slots.trail] = red.trail
+    for follower, leader in slots.follow:
+        values[follower] = ps.values[follower] / ps.values[leader] * values[leader]
+    return values
