@@ -101,10 +101,11 @@ def cmd_models(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from app.commands.tyre import tyre_param_set
     from dynamics.sweep import run_sweep
 
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    ps = tyre_param_set(model, args)
     speeds = parse_range(args.speeds, "speeds")
     excs = parse_range(args.excitations, "excitations")
     bar = _Progress("sweep", None if args.progress is None else args.progress)
@@ -202,6 +203,7 @@ def _common(p: argparse.ArgumentParser) -> None:
         metavar="NAME=VALUE",
         help="override a parameter (edge name and unit, e.g. caster_deg=2)",
     )
+    p.add_argument("--tyre", metavar="FILE.tir", help="tyre property file (see: shimmy tyre)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     g = p.add_mutually_exclusive_group()
     g.add_argument(

@@ -13,6 +13,7 @@ from dynamics import get_model
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     from app.cli import _mu, _overrides, _Progress
+    from app.commands.tyre import tyre_param_set
     from dynamics.analysis import run_analysis
 
     if args.report:
@@ -20,7 +21,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
         report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    ps = tyre_param_set(model, args)
     speeds = parse_range(args.speeds, "speeds")
     folds = [s.strip() for s in args.fold_curves.split(",")] if args.fold_curves else []
     bar = _Progress("analyze", args.progress)

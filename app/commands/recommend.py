@@ -98,13 +98,14 @@ def _options(args: argparse.Namespace) -> dict:
 
 def cmd_recommend(args: argparse.Namespace) -> int:
     from app.cli import _overrides, _Progress
+    from app.commands.tyre import tyre_param_set
 
     if args.report:
         from app.report import report_format
 
         report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    ps = tyre_param_set(model, args)
     bounds = parse_bounds_text(args.bounds)
     speeds = parse_speed_range(args.speeds)
     robust = is_robust(args)

@@ -7,7 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from app.cli import main
+from app.cli import build_parser, main
+from app.commands.tyre import tyre_param_set
+from dynamics import get_model
+from tests.dynamics.test_tyre_reduction import table1_coefficients, write_tir
 
 PAC = str(Path(__file__).resolve().parents[2] / "examples" / "tyres" / "pac2002_185_80R14.tir")
 
@@ -39,3 +42,44 @@ def test_plot_and_a_bad_file(tmp_path, capsys):
     bad.write_text("[MODEL]\nFITTYP = 61\n[VERTICAL]\nFNOMIN = x\n")
     assert main(["tyre", str(bad)]) == 2
     assert "bad.tir, line 4: FNOMIN: not a number nor a quoted string" in capsys.readouterr().err
+
+
+CAL = str(Path(PAC).parents[1] / "calibration" / "synthetic_M.csv")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sweep"],
+        ["analyze"],
+        ["recommend"],
+        ["recommend", "--mu-range", "0.6:0.8"],
+        ["calibrate", "--data", CAL, "--fit", "M"],
+        ["map", "--x", "caster_deg=1:2:1", "--y", "mu=0.6:0.8:0.2", "--speed", "60"],
+        ["trajectory", "--speed", "60"],
+    ],
+)
+def test_every_vehicle_command_takes_tyre(argv, tmp_path, capsys):
+    missing = tmp_path / "absent.tir"
+    assert main([*argv, "--tyre", str(missing), "--no-progress"]) == 2
+    assert "absent.tir: cannot read" in capsys.readouterr().err
+
+
+def test_tyre_option_sets_the_tyre_and_set_wins(tmp_path, capsys):
+    dual = get_model("dual_axle_9dof")
+    args = build_parser().parse_args(["sweep", "--tyre", PAC, "--set", "sigma=0.9"])
+    ps = tyre_param_set(dual, args)
+    assert ps["sigma"] == 0.9 and ps["e"] == pytest.approx(0.0594759, rel=1e-6)
+    assert ps["mf_C"] == 1.4675 and ps["k_t1"] == dual.param_set()["k_t1"]
+    # Table 1 as a file: the sweep's amplitudes are the default's
+    t1 = tmp_path / "table1.tir"
+    t1.write_text(write_tir(table1_coefficients()))
+    base = ["sweep", "--speeds", "65", "--excitations", "10", "--json", "--no-progress"]
+    assert main(base) == 0
+    ref = json.loads(capsys.readouterr().out)["amplitude_deg"]
+    assert main([*base, "--tyre", str(t1)]) == 0
+    captured = capsys.readouterr()
+    assert "tyre: table1.tir (MF 6.1) at Fz = 4214 N" in captured.err
+    got = json.loads(captured.out)["amplitude_deg"]
+    for w in ref:
+        assert got[w][0][0] == pytest.approx(ref[w][0][0], abs=1e-6)
