@@ -13,7 +13,7 @@ from dynamics import get_model
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     from app.cli import _mu, _overrides, _Progress
-    from app.commands.tyre import tyre_param_set
+    from app.commands.tyre import tyre_param_set, tyre_request
     from dynamics.analysis import run_analysis
 
     if args.report:
@@ -45,6 +45,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             "model": model.name,
             "preset": None,
             "parameters": _overrides(args.set),
+            **tyre_request(args),
             "mu": _mu(args.mu),
             "fold_params": folds,
         }

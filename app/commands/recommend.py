@@ -98,7 +98,7 @@ def _options(args: argparse.Namespace) -> dict:
 
 def cmd_recommend(args: argparse.Namespace) -> int:
     from app.cli import _overrides, _Progress
-    from app.commands.tyre import tyre_param_set
+    from app.commands.tyre import tyre_param_set, tyre_request
 
     if args.report:
         from app.report import report_format
@@ -128,6 +128,7 @@ def cmd_recommend(args: argparse.Namespace) -> int:
             "model": model.name,
             "preset": args.preset,
             "parameters": _overrides(args.set),
+            **tyre_request(args),
             "mu_cases": cases,
             "speeds_kmh": {"lo": speeds[0], "hi": speeds[1]},
         }

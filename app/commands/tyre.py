@@ -94,6 +94,15 @@ def tyre_param_set(model, args: argparse.Namespace):
     return ps
 
 
+def tyre_request(args: argparse.Namespace) -> dict:
+    """The ``tyre`` entry of a report's request for ``--tyre`` (name and text), else empty."""
+    from pathlib import Path
+
+    if not getattr(args, "tyre", None):
+        return {}
+    return {"tyre": {"name": Path(args.tyre).name, "text": Path(args.tyre).read_text()}}
+
+
 def register(sub, add_common) -> None:
     p = sub.add_parser("tyre", help="reduce a TNO/Pacejka .tir tyre file to the model's tyre")
     p.add_argument("file", help="tyre property file (.tir: MF 6.1/6.2, MF 5.2, PAC2002)")

@@ -352,7 +352,10 @@ def build_report(
     model = get_model(request.get("model") or result.get("model"))
     when = (created_at or datetime.now(UTC)).astimezone(UTC)
     params = result.get("parameters") if kind == "analysis" else None
+    from .tyre import tyre_meta, tyre_section
+
     sections = [_variant(model, request, params), _model_section(model)]
+    sections += [s for s in (tyre_section(request),) if s is not None]
     if kind == "recommendation":
         _recommendation(model, request, result, sections)
         extra = _extra(result, "robust", "Robust-design audit")
@@ -370,6 +373,7 @@ def build_report(
         ("date", when.strftime("%Y-%m-%d %H:%M UTC")),
         ("model", f"{model.title} ({model.name})"),
         ("kind", kind),
+        *tyre_meta(request),
     ]
     title = "Shimmy design review" if kind == "recommendation" else "Shimmy stability report"
     return Report(title, f"{model.title}, {kind}", meta, sections)

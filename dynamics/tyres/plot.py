@@ -10,12 +10,23 @@ from ..units import DEG
 from .reduction import ReducedTyre, mf_lateral_force
 from .tir import TirFile
 
-__all__ = ["plot_tyre"]
+__all__ = ["plot_tyre", "tyre_figure"]
 
 
 def plot_tyre(tir: TirFile, red: ReducedTyre, path: str | Path, span_deg: float = 10.0) -> Path:
+    """:func:`tyre_figure` written to ``path`` (PNG or SVG by extension)."""
+    import matplotlib.pyplot as plt
+
+    fig = tyre_figure(tir, red, span_deg)
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def tyre_figure(tir: TirFile, red: ReducedTyre, span_deg: float = 10.0):
     """Lateral force (kN) vs slip (±span_deg) at the reduction's load: the file's full MF
-    (shifts, PEY3) and the reduced law the model uses (μ = 1). PNG or SVG by extension."""
+    (shifts, PEY3) and the reduced law the model uses (μ = 1); a matplotlib Figure."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -35,7 +46,4 @@ def plot_tyre(tir: TirFile, red: ReducedTyre, path: str | Path, span_deg: float 
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return fig

@@ -12,6 +12,7 @@ error is a :class:`TirError` naming the file, the line and the key or section.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 from dataclasses import dataclass, field
@@ -112,6 +113,11 @@ class TirFile:
     units: dict[str, Entry] = field(default_factory=dict)
     sections: dict[str, tuple[int, list[str]]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+
+    @property
+    def sha256(self) -> str:
+        """SHA-256 (hex) of the file's text as UTF-8: its identity in provenance records."""
+        return hashlib.sha256(self.text.encode("utf-8")).hexdigest()
 
     def has(self, key: str) -> bool:
         """True when ``key`` is given with a value (a blank value counts as absent)."""

@@ -31,6 +31,7 @@ from dynamics.sweep import EXCITATION_MAX_DEG, MAX_CASES, SPEED_MAX_KMH  # bound
 
 from ...ranges import parse_range
 from .common import DEG_UNIT, KMH_UNIT, STRICT, camel, edge_unit, unit_extra
+from .tyre import apply_request_tyre, tyre_field
 
 __all__ = [
     "MAX_CASES",
@@ -338,6 +339,7 @@ def common_fields(model: Model, with_mu: bool = True) -> dict[str, Any]:
                 examples=[{"caster_deg": 3.0}] if "caster_deg" in params.model_fields else [{}],
             ),
         ),
+        "tyre": tyre_field(),
     }
     if with_mu:
         t, desc = mu_type(model)
@@ -385,7 +387,9 @@ def resolve(req: Any) -> tuple[Model, ParamSet, float | list[float] | None]:
     """(model, parameter set, mu) of a validated request; raises ParameterError."""
     model = get_model(req.model)
     overrides = req.parameters.model_dump(exclude_unset=True)
-    ps = model.param_set(overrides, preset=req.preset)
+    ps = apply_request_tyre(
+        model, model.param_set(overrides, preset=req.preset), getattr(req, "tyre", None), overrides
+    )
     mu = getattr(req, "mu", None)
     if mu is not None:
         model.with_adhesion(ps, mu)  # validates now; the numerics apply it themselves
@@ -395,6 +399,8 @@ def resolve(req: Any) -> tuple[Model, ParamSet, float | list[float] | None]:
 def dump_request(req: BaseModel) -> dict:
     """JSON form of a validated request; parameters keep only what was given."""
     d = req.model_dump(mode="json")
+    if d.get("tyre", 0) is None:
+        del d["tyre"]
     if "parameters" in d:
         d["parameters"] = req.parameters.model_dump(mode="json", exclude_unset=True)
     return d
