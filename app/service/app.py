@@ -65,7 +65,7 @@ from .manager import JobManager
 from .openapi import TAGS, TITLE, description, install_openapi
 from .preflight import check_store
 from .quotas import SubmissionRate
-from .routes import calibrations, docs, health, jobs, models
+from .routes import calibrations, docs, health, jobs, models, tyres
 from .routes import kinds as kind_routes
 from .settings import Settings
 from .store import JobStore
@@ -169,6 +169,7 @@ def create_app(
     app.include_router(jobs.router)
     app.include_router(kind_routes.kind_router(registry, sync_limits))
     app.include_router(calibrations.csv_router(registry))
+    app.include_router(tyres.router)
     app.include_router(health.router)
     app.include_router(docs.router)
     _include_web(app)

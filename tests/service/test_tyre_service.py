@@ -73,3 +73,24 @@ def test_report_tyre_section_and_provenance():
     assert len(fig.axes[0].get_lines()) == 4  # the two curves and the two axes lines
     html = to_html(Report("t", "s", tyre_meta(request), [sec]))
     assert sha in html and "Reduced values" in html
+
+
+def test_reduction_route_gives_values_parameters_and_curve(tmp_path):
+    body = {"model": DUAL, "parameters": {"Fz": 5000.0}, "tyre": TYRE}
+    with client(tmp_path) as c:
+        r = c.post("/v1/tyres/reduction", json=body)
+        bad = c.post(
+            "/v1/tyres/reduction", json={**body, "tyre": {"text": "[MODEL]\nFITTYP = 5\n"}}
+        )
+        unknown = c.post("/v1/tyres/reduction", json={**body, "parameters": {"nope": 1.0}})
+    assert r.status_code == 200, r.text
+    d = r.json()
+    red = apply_tyre(DUAL, get_model(DUAL).param_set({"Fz": 5000.0}), parse_tir(TYRE["text"]))[1]
+    assert d["fz_n"] == 5000.0 and d["D_n"] == red.D and d["sigma_m"] == red.sigma
+    assert d["parameters"]["e"] == red.trail and d["formulation"] == "PAC2002"
+    curve = d["curve"]
+    assert len(curve["slip_deg"]) == len(curve["file_n"]) == len(curve["reduced_n"]) == 81
+    assert curve["reduced_n"][40] == 0.0 and curve["reduced_n"][-1] > 3000.0
+    assert bad.status_code == 422 and bad.json()["detail"][0]["field"] == "tyre"
+    assert "supported: 61 (MF 6.1)" in bad.json()["detail"][0]["msg"]
+    assert unknown.status_code == 422
