@@ -6,6 +6,7 @@ import {
   model, pane, presetSel, paramInputs, presetValue, setModel, casesEl, cases, addCase, caseValue, markChanged, applyPreset,
 } from "./form-model.js";
 import { robustOn, validateRobust, robustFields, fillRobust } from "./form-robust.js";
+import { fillTyre, tyreField } from "./form-tyre.js";
 
 // ------------------------------------------------------------------ validation
 export function numericIn(root) { return $$("input[data-field]", root).filter(isActive); }
@@ -70,7 +71,7 @@ export function common() {
     const v = valueOf(inp);
     if (v !== presetValue(inp)) parameters[inp.name] = v;
   });
-  return { model: state.model, preset: (presetSel() && presetSel().value) || null, parameters };
+  return { model: state.model, preset: (presetSel() && presetSel().value) || null, parameters, ...tyreField() };
 }
 export function speeds(kind) {
   const lo = valueOf($("#speed-lo")), hi = valueOf($("#speed-hi"));
@@ -164,5 +165,6 @@ export function fillForm(kind, req) {
     if (req.seed !== undefined) setInput($("#seed"), req.seed);
     fillRobust(req, setInput);
   }
+  fillTyre(req, common);
   markChanged();
 }

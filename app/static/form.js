@@ -13,7 +13,8 @@ import { $, $$, PAGE, cancelBtn, form, modelSel, state } from "./form-state.js";
 import { check } from "./form-check.js";
 import { isActive, setError, say, showErrors } from "./form-messages.js";
 import { setModel, cases, addCase, changeMode, markChanged, applyPreset } from "./form-model.js";
-import { validate, buildRequest, fieldFor } from "./form-request.js";
+import { validate, buildRequest, fieldFor, common } from "./form-request.js";
+import { initTyre, showTyre } from "./form-tyre.js";
 import { cancel, run, loadJob } from "./form-jobs.js";
 import { compare, download } from "./form-results.js";
 import { initKey } from "./form-auth.js";
@@ -27,8 +28,8 @@ form.addEventListener("submit", (ev) => {
 });
 form.addEventListener("change", (ev) => {
   const t = ev.target;
-  if (t === modelSel) { setModel(t.value); return; }
-  if (t.name === "preset") { applyPreset(); return; }
+  if (t === modelSel) { setModel(t.value); if (state.tyre) showTyre(common()); return; }
+  if (t.name === "preset") { applyPreset(); if (state.tyre) showTyre(common()); return; }
   if (t.name && t.name.startsWith("mu-mode-")) {
     const old = cases()[0] ? ($$(".case-mode", cases()[0]).find((d) => !d.hidden) || {}).dataset : null;
     changeMode(t.value, old ? old.mode : "uniform");
@@ -38,6 +39,7 @@ form.addEventListener("change", (ev) => {
     const r = check(t);
     setError(t, r.error || "");
     markChanged();
+    if (state.tyre && !r.error) showTyre(common()); // a parameter may move the load
   }
 });
 form.addEventListener("input", (ev) => {
@@ -53,6 +55,7 @@ $$(".add-case").forEach((b) => b.addEventListener("click", () => {
   if (inp) inp.focus();
 }));
 $("#reset-params").addEventListener("click", applyPreset);
+initTyre(common);
 cancelBtn.addEventListener("click", cancel);
 $("#compare-run").addEventListener("click", compare);
 $$("[data-download]").forEach((b) => b.addEventListener("click", () => download(b.dataset.download, b.dataset.format)));

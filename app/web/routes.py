@@ -76,6 +76,7 @@ def script_api(app: FastAPI, kinds: KindRegistry) -> dict[str, Any]:
             "report": job("get_job_report"),
         },
         "form": app.url_path_for("web_form"),
+        "tyre": app.url_path_for("reduce_tyre"),
         "terminal_states": [s for s in JOB_STATES if s in TERMINAL_STATES],
     }
 
