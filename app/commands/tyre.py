@@ -10,23 +10,13 @@ import sys
 from dynamics import get_model
 from dynamics.registry import DEFAULT_MODEL
 
-#: Printed quantities: symbol, attribute of ReducedTyre (SI), unit.
-_ROWS = (
-    ("C", "C", "-"),
-    ("D", "D", "N"),
-    ("E", "E", "-"),
-    ("B", "B", "1/rad"),
-    ("Kyα", "K_alpha", "N/rad"),
-    ("σ", "sigma", "m"),
-    ("Dt0", "trail", "m"),
-)
-
 
 def cmd_tyre(args: argparse.Namespace) -> int:
     from app.cli import _overrides
     from dynamics.tyres import (
         MODEL_TYRES,
         PARAMETER_OF,
+        QUANTITIES,
         formulas,
         model_load,
         read_tir,
@@ -55,7 +45,7 @@ def cmd_tyre(args: argparse.Namespace) -> int:
         f"{red.source}: {red.formulation}, FNOMIN {red.fnomin:g} N, "
         f"reduced at Fz = {red.fz:g} N ({load}); μy = {red.mu_y:.5g}"
     )
-    for sym, attr, unit in _ROWS:
+    for sym, attr, unit in QUANTITIES:
         value = getattr(red, attr)
         u = "" if unit == "-" else f" {unit}"
         text = "not given: the model keeps its value" if value is None else f"{value:.6g}{u}"

@@ -4,23 +4,12 @@ it was reduced to at the model's load, the model parameters they became and the 
 from __future__ import annotations
 
 from dynamics import get_model
-from dynamics.tyres import model_load, parse_tir, reduce_tyre, tyre_parameters
+from dynamics.tyres import QUANTITIES, model_load, parse_tir, reduce_tyre, tyre_parameters
 from dynamics.tyres.plot import tyre_figure
 
 from .content import Figure, Section, Table
 
 __all__ = ["tyre_meta", "tyre_section"]
-
-#: Rows of the reduced-values table: label, attribute of ReducedTyre (SI), unit.
-_ROWS = (
-    ("C", "C", "–"),
-    ("D", "D", "N"),
-    ("E", "E", "–"),
-    ("B", "B", "1/rad"),
-    ("Kyα", "K_alpha", "N/rad"),
-    ("σ", "sigma", "m"),
-    ("Dt0", "trail", "m"),
-)
 
 
 def tyre_meta(request: dict) -> list[tuple[str, str]]:
@@ -51,9 +40,10 @@ def tyre_section(request: dict) -> Section | None:
         "the pneumatic trail; every other parameter keeps its value."
     )
     rows = []
-    for label, attr, unit in _ROWS:
+    for label, attr, unit in QUANTITIES:
         v = getattr(red, attr)
-        rows.append([label, "not given (model value kept)" if v is None else f"{v:.6g}", unit])
+        u = "–" if unit == "-" else unit
+        rows.append([label, "not given (model value kept)" if v is None else f"{v:.6g}", u])
     sec.tables.append(Table("Reduced values", ["quantity", "value", "unit"], rows))
     given = {ps.resolve(k)[0].name for k in request.get("parameters") or {}}
     params = {k: v for k, v in tyre_parameters(model.name, ps, red).items() if k not in given}

@@ -60,6 +60,7 @@ __all__ = [
     "ReducedTyre",
     "TyreSlots",
     "PARAMETER_OF",
+    "QUANTITIES",
     "apply_tyre",
     "formulas",
     "mf_lateral_force",
@@ -83,6 +84,17 @@ def formulas(family: str) -> dict[str, str]:
         out[sym] = f"{text} {ref}"
     return out
 
+
+#: The reduced quantities: symbol, attribute of :class:`ReducedTyre` (SI), SI unit.
+QUANTITIES: tuple[tuple[str, str, str], ...] = (
+    ("C", "C", "-"),
+    ("D", "D", "N"),
+    ("E", "E", "-"),
+    ("B", "B", "1/rad"),
+    ("Kyα", "K_alpha", "N/rad"),
+    ("σ", "sigma", "m"),
+    ("Dt0", "trail", "m"),
+)
 
 #: The model parameters each reduced value becomes ({slot}: that model's slot name).
 PARAMETER_OF: dict[str, str] = {
