@@ -101,11 +101,11 @@ def cmd_models(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from app.commands.tyre import tyre_param_set
+    from app.commands.tyre_option import tyre_param_set
     from dynamics.sweep import run_sweep
 
     model = get_model(args.model)
-    ps = tyre_param_set(model, args)
+    ps = tyre_param_set(model, args, _overrides(args.set))
     speeds = parse_range(args.speeds, "speeds")
     excs = parse_range(args.excitations, "excitations")
     bar = _Progress("sweep", None if args.progress is None else args.progress)

@@ -13,7 +13,7 @@ from dynamics import get_model
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     from app.cli import _mu, _overrides, _Progress
-    from app.commands.tyre import tyre_param_set, tyre_request
+    from app.commands.tyre_option import tyre_param_set, tyre_request
     from dynamics.analysis import run_analysis
 
     if args.report:
@@ -21,7 +21,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
         report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
-    ps = tyre_param_set(model, args)
+    ps = tyre_param_set(model, args, _overrides(args.set))
     speeds = parse_range(args.speeds, "speeds")
     folds = [s.strip() for s in args.fold_curves.split(",")] if args.fold_curves else []
     bar = _Progress("analyze", args.progress)

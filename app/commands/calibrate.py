@@ -127,14 +127,14 @@ def _env_scheduler() -> str | None:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from app.cli import _mu, _Progress
-    from app.commands.tyre import tyre_param_set
+    from app.cli import _mu, _overrides, _Progress
+    from app.commands.tyre_option import tyre_param_set
     from optimizer import parse_bounds_text
     from optimizer.calibration import CalibrationSettings, calibrate, parse_csv, prepare
     from optimizer.calibration.plot import plot_calibration
 
     model = get_model(args.model)
-    ps = tyre_param_set(model, args)
+    ps = tyre_param_set(model, args, _overrides(args.set))
     path = Path(args.data)
     try:
         text = path.read_text()

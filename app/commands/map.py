@@ -20,13 +20,13 @@ def _axis(text: str, flag: str):
 
 
 def cmd_map(args: argparse.Namespace) -> int:
-    from app.cli import _mu, _Progress
-    from app.commands.tyre import tyre_param_set
+    from app.cli import _mu, _overrides, _Progress
+    from app.commands.tyre_option import tyre_param_set
     from dynamics.maps import plot_map, run_map
     from dynamics.runners import get_runner
 
     model = get_model(args.model)
-    ps = tyre_param_set(model, args)
+    ps = tyre_param_set(model, args, _overrides(args.set))
     ps = model.with_adhesion(ps, _mu(args.mu))
     x, y = _axis(args.x, "x"), _axis(args.y, "y")
     for ax in (x, y):

@@ -98,14 +98,14 @@ def _options(args: argparse.Namespace) -> dict:
 
 def cmd_recommend(args: argparse.Namespace) -> int:
     from app.cli import _overrides, _Progress
-    from app.commands.tyre import tyre_param_set, tyre_request
+    from app.commands.tyre_option import tyre_param_set, tyre_request
 
     if args.report:
         from app.report import report_format
 
         report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
-    ps = tyre_param_set(model, args)
+    ps = tyre_param_set(model, args, _overrides(args.set))
     bounds = parse_bounds_text(args.bounds)
     speeds = parse_speed_range(args.speeds)
     robust = is_robust(args)

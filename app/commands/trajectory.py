@@ -14,13 +14,13 @@ from dynamics import KMH, ParameterError, get_model
 
 
 def cmd_trajectory(args: argparse.Namespace) -> int:
-    from app.cli import _mu
-    from app.commands.tyre import tyre_param_set
+    from app.cli import _mu, _overrides
+    from app.commands.tyre_option import tyre_param_set
     from dynamics.simulate import trajectory
     from dynamics.vehicle_path import plot_serpentine, serpentine_path
 
     model = get_model(args.model)
-    ps = tyre_param_set(model, args)
+    ps = tyre_param_set(model, args, _overrides(args.set))
     ps = model.with_adhesion(ps, _mu(args.mu))
     if not (0 <= args.speed <= 400):
         raise ParameterError("speed", f"{args.speed} km/h outside [0, 400] km/h")

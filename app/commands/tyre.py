@@ -67,32 +67,6 @@ def cmd_tyre(args: argparse.Namespace) -> int:
     return 0
 
 
-def tyre_param_set(model, args: argparse.Namespace):
-    """A command's parameter set: defaults, ``--preset``, ``--set``, then the tyre of ``--tyre``
-    reduced at the resulting load (its force law, σ and trail; a parameter also given with
-    ``--set`` keeps that value). The reduction's warnings go to stderr."""
-    from app.cli import _overrides
-    from dynamics.tyres import apply_tyre, read_tir
-
-    overrides = _overrides(args.set)
-    ps = model.param_set(overrides, preset=args.preset)
-    if getattr(args, "tyre", None):
-        ps, red = apply_tyre(model.name, ps, read_tir(args.tyre), keep=overrides)
-        print(f"tyre: {red.source} ({red.formulation}) at Fz = {red.fz:g} N", file=sys.stderr)
-        for w in red.warnings:
-            print(f"warning: {w}", file=sys.stderr)
-    return ps
-
-
-def tyre_request(args: argparse.Namespace) -> dict:
-    """The ``tyre`` entry of a report's request for ``--tyre`` (name and text), else empty."""
-    from pathlib import Path
-
-    if not getattr(args, "tyre", None):
-        return {}
-    return {"tyre": {"name": Path(args.tyre).name, "text": Path(args.tyre).read_text()}}
-
-
 def register(sub, add_common) -> None:
     p = sub.add_parser("tyre", help="reduce a TNO/Pacejka .tir tyre file to the model's tyre")
     p.add_argument("file", help="tyre property file (.tir: MF 6.1/6.2, MF 5.2, PAC2002)")

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from app.cli import build_parser, main
-from app.commands.tyre import tyre_param_set
+from app.commands.tyre_option import tyre_param_set
 from dynamics import get_model
 from tests.dynamics.test_tyre_reduction import table1_coefficients, write_tir
 
@@ -68,7 +68,7 @@ def test_every_vehicle_command_takes_tyre(argv, tmp_path, capsys):
 def test_tyre_option_sets_the_tyre_and_set_wins(tmp_path, capsys):
     dual = get_model("dual_axle_9dof")
     args = build_parser().parse_args(["sweep", "--tyre", PAC, "--set", "sigma=0.9"])
-    ps = tyre_param_set(dual, args)
+    ps = tyre_param_set(dual, args, {"sigma": 0.9})
     assert ps["sigma"] == 0.9 and ps["e"] == pytest.approx(0.0594759, rel=1e-6)
     assert ps["mf_C"] == 1.4675 and ps["k_t1"] == dual.param_set()["k_t1"]
     # Table 1 as a file: the sweep's amplitudes are the default's
