@@ -205,6 +205,8 @@ class ReducedTyre:
 def _family(tir: TirFile) -> tuple[int | None, str, str]:
     if tir.has("FITTYP"):
         v = tir.raw("FITTYP")
+        if isinstance(v, str) and v.strip().isdigit():  # a quoted number: FITTYP = '61'
+            v = float(v)
         code = int(v) if isinstance(v, float) and v == int(v) else None
         if code not in FAMILIES:
             raise tir.error("FITTYP", f"unsupported value {v!r}; supported: {_SUPPORTED}")

@@ -94,6 +94,8 @@ def test_unsupported_fittyp_names_the_supported_ones():
     msg = str(_error(GOOD.replace("FITTYP = 61", "FITTYP = 99")))
     for name in ("61 (MF 6.1)", "62 (MF 6.2)", "52 (MF 5.2)", "PAC2002"):
         assert name in msg
+    quoted = GOOD.replace("FITTYP = 61", "FITTYP = '62'")
+    assert reduce_tyre(parse_tir(quoted), 4000.0).formulation == "MF 6.2"
     pac = GOOD.replace("FITTYP = 61", "PROPERTY_FILE_FORMAT = 'PAC2002'")
     assert reduce_tyre(parse_tir(pac), 4000.0).formulation == "PAC2002"
 
