@@ -13,6 +13,7 @@ from dynamics import get_model
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     from app.cli import _mu, _overrides, _Progress
+    from app.commands.tyre_option import tyre_param_set, tyre_request
     from dynamics.analysis import run_analysis
 
     if args.report:
@@ -20,7 +21,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
         report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    ps = tyre_param_set(model, args, _overrides(args.set))
     speeds = parse_range(args.speeds, "speeds")
     folds = [s.strip() for s in args.fold_curves.split(",")] if args.fold_curves else []
     bar = _Progress("analyze", args.progress)
@@ -44,6 +45,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             "model": model.name,
             "preset": None,
             "parameters": _overrides(args.set),
+            **tyre_request(args),
             "mu": _mu(args.mu),
             "fold_params": folds,
         }

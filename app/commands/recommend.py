@@ -98,13 +98,14 @@ def _options(args: argparse.Namespace) -> dict:
 
 def cmd_recommend(args: argparse.Namespace) -> int:
     from app.cli import _overrides, _Progress
+    from app.commands.tyre_option import tyre_param_set, tyre_request
 
     if args.report:
         from app.report import report_format
 
         report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    ps = tyre_param_set(model, args, _overrides(args.set))
     bounds = parse_bounds_text(args.bounds)
     speeds = parse_speed_range(args.speeds)
     robust = is_robust(args)
@@ -127,6 +128,7 @@ def cmd_recommend(args: argparse.Namespace) -> int:
             "model": model.name,
             "preset": args.preset,
             "parameters": _overrides(args.set),
+            **tyre_request(args),
             "mu_cases": cases,
             "speeds_kmh": {"lo": speeds[0], "hi": speeds[1]},
         }
