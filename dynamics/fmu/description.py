@@ -69,7 +69,7 @@ def model_description(
     ET.SubElement(
         root,
         "DefaultExperiment",
-        {"startTime": "0.0", "stopTime": _g(STOP_TIME_S), "stepSize": _g(DT), "tolerance": "1e-08"},
+        {"startTime": "0.0", "stopTime": _g(STOP_TIME_S), "stepSize": _g(DT), "tolerance": "1e-06"},
     )
     mv = ET.SubElement(root, "ModelVariables")
     for vr, v in enumerate(table.variables):
