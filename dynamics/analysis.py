@@ -228,6 +228,7 @@ def run_analysis(
     progress: Callable[..., None] | None = None,
     n_probe: int = 12,
     refine_tip: TipRefiner | None = newton_tip,
+    on_continuation: Callable[[cont.StabilityReport], None] | None = None,
 ) -> AnalysisReport:
     """Stability report over [min(speeds_kmh), max(speeds_kmh)]; the speed list also sets the
     grid of the equilibrium curves. fold_params: parameters (edge names, or "mu") whose
@@ -235,7 +236,9 @@ def run_analysis(
     (``refine_tip``: by default Newton on the fold-of-the-fold system,
     :func:`dynamics.continuation.tips.refine_tip`; None: estimated from the computed curve; see
     :mod:`dynamics.fold_tips`).
-    progress(fraction, phase) is called with a phase text as the work proceeds."""
+    progress(fraction, phase) is called with a phase text as the work proceeds.
+    on_continuation(report) receives the continuation's report the branches come from (states,
+    multipliers and scales for :mod:`dynamics.result_files`)."""
     t0 = time.perf_counter()
     speeds = np.asarray(sorted(float(v) for v in speeds_kmh))
     if speeds.size < 2 or not np.all(np.isfinite(speeds)) or speeds[0] < 0 or speeds[-1] > 400:
@@ -265,6 +268,8 @@ def run_analysis(
         model, ps, max(lo, linear.HOPF_V_MIN), hi, equilibrium=eqs["included"], n_probe=n_probe
     )
     step(0.7 if fold_names else 1.0, "limit-cycle branches done")
+    if on_continuation is not None:
+        on_continuation(rep)
     branches: list[CycleBranchReport] = []
     for k, br in enumerate(rep.branches):
         branches += _split(model, br, k)

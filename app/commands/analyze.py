@@ -15,6 +15,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from app.cli import _mu, _overrides, _Progress
     from dynamics.analysis import run_analysis
 
+    if args.from_:
+        from app.commands.analyze_files import cmd_restart
+
+        return cmd_restart(args)
+    if args.export:
+        from app.commands.analyze_files import check_export
+
+        check_export(args.export)  # an unusable directory fails before the work
     if args.report:
         from app.report import report_format
 
@@ -24,10 +32,23 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     speeds = parse_range(args.speeds, "speeds")
     folds = [s.strip() for s in args.fold_curves.split(",")] if args.fold_curves else []
     bar = _Progress("analyze", args.progress)
+    kept = []  # the continuation's report, for --export
     try:
-        rep = run_analysis(model, ps, speeds, mu=_mu(args.mu), fold_params=folds, progress=bar)
+        rep = run_analysis(
+            model,
+            ps,
+            speeds,
+            mu=_mu(args.mu),
+            fold_params=folds,
+            progress=bar,
+            on_continuation=kept.append,
+        )
     finally:
         bar.close()
+    if args.export:
+        from app.commands.analyze_files import export_files
+
+        export_files(args.export, model, model.with_adhesion(ps, _mu(args.mu)), rep, kept[0])
     if args.plot:
         from pathlib import Path
 
@@ -107,5 +128,14 @@ def register(sub, add_common) -> None:
     )
     p.add_argument(
         "--report", metavar="FILE", help="write the stability report to FILE.pdf or FILE.html"
+    )
+    p.add_argument(
+        "--export", metavar="DIR", help="write branches and special points as CSV and JSON to DIR"
+    )
+    p.add_argument(
+        "--from",
+        dest="from_",
+        metavar="DIR:LABEL",
+        help="continue the branch through an exported special point (e.g. results:LPC1)",
     )
     p.set_defaults(func=cmd_analyze)
