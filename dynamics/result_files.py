@@ -20,7 +20,6 @@ import io
 import json
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -297,13 +296,12 @@ def write_results(
     }
     written = []
     for name, text in texts.items():
-        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=d)
+        tmp = d / f".{name}.{os.getpid()}.part"
         try:
-            with os.fdopen(fd, "w") as fh:
-                fh.write(text)
+            tmp.write_text(text)
             os.replace(tmp, d / name)
         except BaseException:
-            Path(tmp).unlink(missing_ok=True)
+            tmp.unlink(missing_ok=True)
             raise
         written.append(d / name)
     return written

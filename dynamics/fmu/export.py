@@ -163,8 +163,7 @@ def export_fmu(
             raise CompilerNotFoundError(f"cannot run the C compiler {cc}: {exc}") from None
         if proc.returncode != 0:
             raise FmuExportError(f"compiling the FMU's binary failed:\n{proc.stderr[-2000:]}")
-        fd, part = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent)
-        os.close(fd)
+        part = out.with_name(f".{out.name}.{os.getpid()}.part")
         try:
             with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zf:
                 zf.writestr("modelDescription.xml", xml)
@@ -176,7 +175,7 @@ def export_fmu(
                 )
             os.replace(part, out)
         except BaseException:
-            Path(part).unlink(missing_ok=True)
+            part.unlink(missing_ok=True)
             raise
     return FmuInfo(
         out, out.stat().st_size, kind, guid, len(table.variables), time.perf_counter() - t0
