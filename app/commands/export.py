@@ -17,10 +17,10 @@ import json
 import sys
 from pathlib import Path
 
-from dynamics import ParameterError, get_model
+from dynamics import ParameterError, ParamSet, get_model
 from dynamics.registry import DEFAULT_MODEL
 
-__all__ = ["register", "cmd_export_fmu", "read_calibration"]
+__all__ = ["register", "cmd_export_fmu", "parameter_set", "read_calibration"]
 
 
 def read_calibration(path: str, model_name: str) -> dict:
@@ -48,17 +48,26 @@ def read_calibration(path: str, model_name: str) -> dict:
     return {"source": Path(path).name, "values": values}
 
 
+def parameter_set(model, args: argparse.Namespace) -> tuple[ParamSet, dict | None]:
+    """The exported parameter set: the preset, then a calibration's fitted values, then --set;
+    and the calibration read (None without ``--calibration``)."""
+    from app.cli import _overrides
+
+    calibration = read_calibration(args.calibration, model.name) if args.calibration else None
+    ps = model.param_set(preset=args.preset)
+    if calibration:
+        ps.update(calibration["values"])
+    ps.update(_overrides(args.set))
+    return ps, calibration
+
+
 def cmd_export_fmu(args: argparse.Namespace) -> int:
     from app.cli import _overrides
     from dynamics.fmu import export_fmu
 
     model = get_model(args.model)
     overrides = _overrides(args.set)
-    calibration = read_calibration(args.calibration, model.name) if args.calibration else None
-    ps = model.param_set(preset=args.preset)
-    if calibration:
-        ps.update(calibration["values"])
-    ps.update(overrides)
+    ps, calibration = parameter_set(model, args)
     info = export_fmu(
         model,
         ps,

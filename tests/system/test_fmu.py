@@ -58,6 +58,12 @@ def _amplitudes(res, lo: float, hi: float) -> np.ndarray:
     return np.array([np.abs(res[w][sel]).max() for w in WHEELS])
 
 
+def _run(fmu: Path, excitation_deg: float, **kw):
+    """FMPy's simulation of 50 s at 65 km/h, mu 0.8, recorded every 1 ms."""
+    start = {**CASE, "excitation_deg": excitation_deg}
+    return simulate_fmu(str(fmu), stop_time=50.0, output_interval=1e-3, start_values=start, **kw)
+
+
 def _sweep(excitation_deg: float, t_s: float):
     model = get_model("dual_axle_9dof")
     rep = run_sweep(model, model.param_set(), [65.0], [excitation_deg], mu=0.8, t_min=t_s)
@@ -101,12 +107,7 @@ def test_variables_are_the_edge_names_and_units(fmus):
 
 
 def test_cs_gives_the_sweeps_settled_amplitudes(fmus):
-    res = simulate_fmu(
-        str(fmus["dual_axle_9dof", "cs"]),
-        stop_time=50.0,
-        output_interval=1e-3,
-        start_values={**CASE, "excitation_deg": 10.0},
-    )
+    res = _run(fmus["dual_axle_9dof", "cs"], 10.0)
     rep, want = _sweep(10.0, 48.0)
     assert rep.converged[0][0] and rep.simulated_s[0][0] == 48.0
     got = _amplitudes(res, 45.0, 48.0)
@@ -115,12 +116,7 @@ def test_cs_gives_the_sweeps_settled_amplitudes(fmus):
 
 
 def test_cs_small_excitation_decays_as_the_sweep_does(fmus):
-    res = simulate_fmu(
-        str(fmus["dual_axle_9dof", "cs"]),
-        stop_time=50.0,
-        output_interval=1e-3,
-        start_values={**CASE, "excitation_deg": 2.0},
-    )
+    res = _run(fmus["dual_axle_9dof", "cs"], 2.0)
     rep, want = _sweep(2.0, 30.0)
     assert np.all(want < AMPLITUDE_RESOLUTION_DEG)
     assert np.all(_amplitudes(res, 0.0, 3.0) > 1.0)
@@ -128,13 +124,7 @@ def test_cs_small_excitation_decays_as_the_sweep_does(fmus):
 
 
 def test_me_with_cvode_gives_the_sweeps_amplitudes(fmus):
-    res = simulate_fmu(
-        str(fmus["dual_axle_9dof", "me"]),
-        stop_time=50.0,
-        output_interval=1e-3,
-        solver="CVode",
-        start_values={**CASE, "excitation_deg": 10.0},
-    )
+    res = _run(fmus["dual_axle_9dof", "me"], 10.0, solver="CVode")
     _, want = _sweep(10.0, 48.0)
     np.testing.assert_allclose(_amplitudes(res, 45.0, 48.0), want, rtol=0, atol=1e-3)
 
@@ -166,6 +156,7 @@ def test_whole_vehicle_cs_follows_the_simulators_trajectory(fmus):
         np.testing.assert_allclose(res[name], want, rtol=0, atol=1e-9 * np.abs(want).max())
 
 
+@pytest.mark.slow  # pip installs fmpy and its dependencies into a new venv
 def test_the_fmu_runs_in_a_fresh_venv_with_only_fmpy(fmus, tmp_path):
     """Copied to another directory, simulated by a venv with fmpy and nothing of this project
     (the install reaches PyPI); its shared library needs only the C library and libm."""
