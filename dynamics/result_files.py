@@ -173,7 +173,8 @@ def _special_rows(
                 **{f"floquet_{k + 1}_abs": None for k in range(N_MULTIPLIERS)},
                 "friction": h.friction,
                 "refined": bool(h.converged),
-                "message": h.kind or h.message,
+                "message": h.message,
+                "first_lyapunov": _f(h.first_lyapunov),
             }
         )
     for b, br in enumerate(rep.branches):

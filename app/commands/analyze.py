@@ -136,6 +136,8 @@ def register(sub, add_common) -> None:
         "--from",
         dest="from_",
         metavar="DIR:LABEL",
-        help="continue the branch through an exported special point (e.g. results:LPC1)",
+        help="continue the branch through a special point of analyze --export files (e.g. "
+        "results:LPC1), over their speed range and with their parameters (--set, --mu change "
+        "them)",
     )
     p.set_defaults(func=cmd_analyze)
