@@ -123,6 +123,18 @@ def test_cs_small_excitation_decays_as_the_sweep_does(fmus):
     assert np.all(_amplitudes(res, 45.0, 50.0) < AMPLITUDE_RESOLUTION_DEG)
 
 
+def test_a_long_communication_step_is_sub_stepped_at_1_ms(fmus):
+    """A 10 ms communication step is ten RK4 steps of 1 ms: the same trajectory as 1 ms steps
+    at the common instants (round-off apart), not one RK4 step of 10 ms."""
+    fmu = str(fmus["dual_axle_9dof", "cs"])
+    start = {**CASE, "excitation_deg": 10.0}
+    fine = simulate_fmu(fmu, stop_time=10.0, output_interval=1e-3, start_values=start)
+    coarse = simulate_fmu(fmu, stop_time=10.0, output_interval=1e-2, start_values=start)
+    assert len(coarse) == 1001
+    for w in WHEELS:
+        np.testing.assert_allclose(coarse[w], fine[w][::10], rtol=0, atol=1e-9)
+
+
 def test_me_with_cvode_gives_the_sweeps_amplitudes(fmus):
     res = _run(fmus["dual_axle_9dof", "me"], 10.0, solver="CVode")
     _, want = _sweep(10.0, 48.0)
