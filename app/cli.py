@@ -227,6 +227,7 @@ PLUGINS = (
     "app.commands.db",
     "app.commands.calibrate",
     "app.commands.tyre",
+    "app.commands.export",
 )
 
 
