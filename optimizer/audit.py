@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from scipy.stats import qmc
@@ -25,7 +25,7 @@ from dynamics.params import ParamSet
 from dynamics.runners import ChunkRunner, chunk_size, get_runner, make_chunks, merge, run_chunk
 from dynamics.units import KMH
 
-from .result import _Dict
+from .result import clean
 from .uncertainty import UncertainBox
 
 __all__ = ["AuditResult", "run_audit", "audit_points", "AUDIT_SAMPLES", "CORNER_STEP_KMH"]
@@ -39,7 +39,7 @@ MAX_FLAGGED = 400
 
 
 @dataclass
-class AuditResult(_Dict):
+class AuditResult:
     """Audit counts of one design (edge units).
 
     design: the design audited; samples: Sobol samples; corner_points: box corners × corner
@@ -67,6 +67,9 @@ class AuditResult(_Dict):
     runner: str
     wall_seconds: float
     flagged_scaled: list[list[float]] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return clean(asdict(self))
 
 
 def audit_points(
