@@ -20,7 +20,7 @@ import sqlite3
 import tempfile
 import time
 from dataclasses import dataclass
-from datetime import UTC, datetime
+from datetime import datetime
 from pathlib import Path
 
 import sqlalchemy as sa
@@ -29,6 +29,7 @@ from .migrate import current_revision, target_metadata, upgrade
 from .preflight import sqlite_path
 from .settings import ConfigError
 from .store import JobStore
+from .tables import as_utc
 
 __all__ = ["BackupInfo", "backup", "restore", "counts"]
 
@@ -81,10 +82,7 @@ def _check_file(path: Path) -> None:
 
 def _aware(row: dict) -> dict:
     """Naive datetimes (SQLite keeps no zone) as UTC, so PostgreSQL stores the same instant."""
-    return {
-        k: v.replace(tzinfo=UTC) if isinstance(v, datetime) and v.tzinfo is None else v
-        for k, v in row.items()
-    }
+    return {k: as_utc(v) if isinstance(v, datetime) else v for k, v in row.items()}
 
 
 def _copy_rows(src: sa.Connection, dst: sa.Connection, tables: list[sa.Table]) -> dict[str, int]:

@@ -28,6 +28,7 @@ from alembic.runtime.migration import MigrationContext
 from alembic.script import ScriptDirectory
 
 from .settings import ConfigError
+from .tables import metadata
 
 __all__ = [
     "SchemaTooNew",
@@ -123,10 +124,7 @@ def current_revision(connection: sa.Connection) -> str | None:
 
 
 def target_metadata() -> sa.MetaData:
-    """The tables the code uses (jobs, results, events, users, keys): the schema at head."""
-    from . import users  # noqa: F401  (registers the users tables on the metadata)
-    from .store import metadata
-
+    """The tables the code uses (:mod:`app.service.tables`): the schema at head."""
     return metadata
 
 

@@ -14,8 +14,8 @@ One service instance per database: at start-up the instance marks every ``runnin
 ``interrupted`` (their worker processes died with the previous instance).
 
 Each job has an ``owner`` (the name of the user who submitted it; None in single-user mode and
-for jobs made before users existed). The schema is made and upgraded by the Alembic migrations
-(:mod:`app.service.migrate`); a change of these tables needs a new revision there.
+for jobs made before users existed). The tables are in :mod:`app.service.tables`; the schema is
+made and upgraded by the Alembic migrations (:mod:`app.service.migrate`).
 """
 
 from __future__ import annotations
@@ -32,6 +32,8 @@ from typing import Any
 import sqlalchemy as sa
 from sqlalchemy.engine import Engine
 
+from .tables import as_utc, events, jobs, results
+
 __all__ = [
     "JobStore",
     "JobRecord",
@@ -40,49 +42,6 @@ __all__ = [
     "NonFiniteResult",
     "AlreadyResubmitted",
 ]
-
-metadata = sa.MetaData()
-
-jobs = sa.Table(
-    "shimmy_jobs",
-    metadata,
-    sa.Column("id", sa.String(32), primary_key=True),
-    sa.Column("kind", sa.String(64), nullable=False),
-    sa.Column("state", sa.String(16), nullable=False, index=True),
-    sa.Column("progress", sa.Float, nullable=False, default=0.0),
-    sa.Column("request", sa.Text, nullable=False),
-    sa.Column("created_at", sa.DateTime(timezone=True), nullable=False, index=True),
-    sa.Column("started_at", sa.DateTime(timezone=True)),
-    sa.Column("finished_at", sa.DateTime(timezone=True)),
-    sa.Column("updated_at", sa.DateTime(timezone=True), nullable=False),
-    sa.Column("cancel_requested", sa.Boolean, nullable=False, default=False),
-    sa.Column("error_reason", sa.Text),
-    sa.Column("error_type", sa.String(128)),
-    sa.Column("resubmitted_from", sa.String(32)),
-    sa.Column("resubmitted_as", sa.String(32)),
-    sa.Column("event_seq", sa.Integer, nullable=False, default=0),
-    sa.Column("owner", sa.String(64), index=True),
-)
-
-results = sa.Table(
-    "shimmy_job_results",
-    metadata,
-    sa.Column("job_id", sa.String(32), sa.ForeignKey("shimmy_jobs.id"), primary_key=True),
-    sa.Column("result", sa.Text, nullable=False),
-    sa.Column("created_at", sa.DateTime(timezone=True), nullable=False),
-)
-
-events = sa.Table(
-    "shimmy_job_events",
-    metadata,
-    sa.Column("job_id", sa.String(32), sa.ForeignKey("shimmy_jobs.id"), primary_key=True),
-    sa.Column("seq", sa.Integer, primary_key=True),
-    sa.Column("type", sa.String(16), nullable=False),
-    sa.Column("state", sa.String(16), nullable=False),
-    sa.Column("progress", sa.Float, nullable=False),
-    sa.Column("message", sa.Text),
-    sa.Column("at", sa.DateTime(timezone=True), nullable=False),
-)
 
 
 class AlreadyResubmitted(Exception):  # noqa: N818
@@ -103,12 +62,6 @@ def encode_json(obj: Any) -> str:
 
 def _now() -> datetime:
     return datetime.now(UTC)
-
-
-def _aware(t: datetime | None) -> datetime | None:
-    if t is None:
-        return None
-    return t if t.tzinfo is not None else t.replace(tzinfo=UTC)
 
 
 @dataclass(frozen=True)
@@ -139,10 +92,10 @@ class JobRecord:
             state=m["state"],
             progress=float(m["progress"]),
             request=json.loads(m["request"]),
-            created_at=_aware(m["created_at"]),
-            started_at=_aware(m["started_at"]),
-            finished_at=_aware(m["finished_at"]),
-            updated_at=_aware(m["updated_at"]),
+            created_at=as_utc(m["created_at"]),
+            started_at=as_utc(m["started_at"]),
+            finished_at=as_utc(m["finished_at"]),
+            updated_at=as_utc(m["updated_at"]),
             cancel_requested=bool(m["cancel_requested"]),
             error_reason=m["error_reason"],
             error_type=m["error_type"],
@@ -443,7 +396,7 @@ class JobStore:
             ).all()
         return [
             EventRecord(
-                r.job_id, int(r.seq), r.type, r.state, float(r.progress), r.message, _aware(r.at)
+                r.job_id, int(r.seq), r.type, r.state, float(r.progress), r.message, as_utc(r.at)
             )
             for r in rows
         ]

@@ -22,7 +22,7 @@ from sqlalchemy.engine import Engine
 
 from dynamics.errors import ShimmyError
 
-from .store import _aware, metadata
+from .tables import api_keys, as_utc, users
 
 __all__ = [
     "ROLES",
@@ -34,8 +34,6 @@ __all__ = [
     "split_key",
     "hash_secret",
     "verify_secret",
-    "users",
-    "api_keys",
 ]
 
 ROLES = ("engineer", "admin")
@@ -44,27 +42,6 @@ KEY_RE = re.compile(r"^shimmy_([0-9a-f]{12})_([A-Za-z0-9_-]{43})$")
 # scrypt cost: 16 MiB and about 0.05-0.2 s per hash here; verified keys are cached by the
 # authenticator, so this is paid once per key and server process (and on every wrong secret).
 SCRYPT_N, SCRYPT_R, SCRYPT_P = 2**14, 8, 1
-
-TZ = sa.DateTime(timezone=True)
-users = sa.Table(
-    "shimmy_users",
-    metadata,
-    sa.Column("name", sa.String(64), primary_key=True),
-    sa.Column("role", sa.String(16), nullable=False),
-    sa.Column("created_at", TZ, nullable=False),
-    sa.Column("revoked_at", TZ),
-)
-api_keys = sa.Table(
-    "shimmy_api_keys",
-    metadata,
-    sa.Column("id", sa.String(16), primary_key=True),
-    sa.Column(
-        "user_name", sa.String(64), sa.ForeignKey("shimmy_users.name"), nullable=False, index=True
-    ),
-    sa.Column("hash", sa.Text, nullable=False),
-    sa.Column("created_at", TZ, nullable=False),
-    sa.Column("revoked_at", TZ),
-)
 
 
 class UserError(ShimmyError):
@@ -225,8 +202,8 @@ class Users:
             UserRecord(
                 r.name,
                 r.role,
-                _aware(r.created_at),
-                _aware(r.revoked_at),
+                as_utc(r.created_at),
+                as_utc(r.revoked_at),
                 tuple(by_user.get(r.name, ())),
             )
             for r in rows
