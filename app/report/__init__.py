@@ -9,8 +9,9 @@ from pathlib import Path
 
 from dynamics.errors import ParameterError
 
-from .content import REPORT_KINDS, Report, build_report
+from .content import REPORT_KINDS, build_report
 from .html import to_html
+from .model import Report
 from .pdf import to_pdf
 
 __all__ = [

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .content import Section, Table, _n
+from .model import Section, Table, cell
 
 __all__ = ["calibration_section"]
 
@@ -16,7 +16,7 @@ def _iv(iv: Any, unit: str = "") -> str:
     if not iv:
         return "–"
     lo, hi = (None, None) if len(iv) != 2 else iv
-    txt = f"[{_n(lo)}, {_n(hi)}]"
+    txt = f"[{cell(lo)}, {cell(hi)}]"
     return f"{txt} {unit}".strip()
 
 
@@ -39,10 +39,10 @@ def calibration_section(request: dict, calibration: dict | None) -> Section | No
             rows.append(
                 [
                     name,
-                    f"{_n(p.get('value'))} {unit}".strip(),
+                    f"{cell(p.get('value'))} {unit}".strip(),
                     _iv(p.get("ci95"), unit),
                     _iv(p.get("ci95_profile"), unit),
-                    _n(bool(p.get("identifiable"))),
+                    cell(bool(p.get("identifiable"))),
                 ]
             )
         sec.tables.append(
@@ -55,8 +55,8 @@ def calibration_section(request: dict, calibration: dict | None) -> Section | No
         rows_n = len(calibration.get("residuals") or [])
         src = calibration.get("source") or "the upload"
         sec.paragraphs.append(
-            f"χ² = {_n(calibration.get('chi2'))} with {calibration.get('dof')} degrees of "
-            f"freedom (p = {_n(calibration.get('p_value'), 3)}); {rows_n} data rows from "
+            f"χ² = {cell(calibration.get('chi2'))} with {calibration.get('dof')} degrees of "
+            f"freedom (p = {cell(calibration.get('p_value'), 3)}); {rows_n} data rows from "
             f"{src}. {calibration.get('message') or ''}".strip()
         )
     else:

@@ -1,5 +1,5 @@
-"""What a design-review report holds, independent of its format: a title, provenance rows and
-sections of paragraphs, warnings, tables and figures (matplotlib, built when rendered).
+"""The content of a design-review report (a :class:`~app.report.model.Report`, figures built
+when rendered).
 
 :func:`build_report` makes it from a job's kind, request and result (the JSON the service
 stores and the CLI prints): the vehicle variant with every parameter that differs from its
@@ -13,8 +13,6 @@ departures from the papers; the software version, job id and date.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any
 
@@ -26,58 +24,13 @@ from dynamics.units import AMPLITUDE_RESOLUTION_DEG, fmt_amplitude, fmt_interval
 from dynamics.variant import changes
 
 from . import figures
+from .calibration import calibration_section
+from .model import Figure, Report, Section, Table, cell
 
-__all__ = ["Table", "Figure", "Section", "Report", "build_report", "REPORT_KINDS"]
+__all__ = ["build_report", "REPORT_KINDS"]
 
 #: Job kinds that have a design-review report.
 REPORT_KINDS = ("analysis", "recommendation")
-
-
-@dataclass
-class Table:
-    caption: str
-    columns: list[str]
-    rows: list[list[str]]
-
-
-@dataclass
-class Figure:
-    """A figure of the report: title and a builder of its matplotlib Figure."""
-
-    title: str
-    make: Callable[[], Any]
-
-
-@dataclass
-class Section:
-    title: str
-    paragraphs: list[str] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
-    tables: list[Table] = field(default_factory=list)
-    figures: list[Figure] = field(default_factory=list)
-    bullets: list[str] = field(default_factory=list)
-
-
-@dataclass
-class Report:
-    title: str
-    subtitle: str
-    meta: list[tuple[str, str]]
-    sections: list[Section]
-
-    @property
-    def figures(self) -> list[Figure]:
-        return [f for s in self.sections for f in s.figures]
-
-
-def _n(x: Any, digits: int = 4) -> str:
-    if x is None:
-        return "–"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if isinstance(x, (int, float)):
-        return f"{x:.{digits}g}"
-    return str(x)
 
 
 def _mu_text(mu: Any) -> str:
@@ -90,7 +43,7 @@ def _variant(model, request: dict, parameters: dict[str, float] | None) -> Secti
     given = dict(request.get("parameters") or {})
     values = {**model.param_set({}, preset=preset).edge_dict(), **(parameters or {}), **given}
     rows = [
-        [c.name, _n(c.value, 6), _n(c.preset, 6), c.unit if c.unit not in ("", "-") else "–"]
+        [c.name, cell(c.value, 6), cell(c.preset, 6), c.unit if c.unit not in ("", "-") else "–"]
         for c in changes(model, values, preset)
     ]
     sec = Section("Vehicle variant")
@@ -149,7 +102,7 @@ def _extra(result: dict, key: str, title: str) -> Section | None:
             title,
             ["item", "value"],
             [
-                [str(k), _n(v) if not isinstance(v, (dict, list)) else str(v)[:200]]
+                [str(k), cell(v) if not isinstance(v, (dict, list)) else str(v)[:200]]
                 for k, v in items
             ],
         )
@@ -166,8 +119,8 @@ def _hopf_row(first: str, h: dict) -> list[str]:
     kind = h.get("kind") or "–"
     return [
         first,
-        _n(h["speed_kmh"], 4),
-        _n(h["frequency_hz"], 3),
+        cell(h["speed_kmh"], 4),
+        cell(h["frequency_hz"], 3),
         h["direction"].replace("_", " "),
         kind,
     ]
@@ -176,7 +129,7 @@ def _hopf_row(first: str, h: dict) -> list[str]:
 def _case_tables(r: dict) -> list[Table]:
     b, a = r["before"], r["after"]
     rows = [
-        [k, _n(r["nominal"][k], 6), _n(v, 6), _n(r["change"][k], 4)]
+        [k, cell(r["nominal"][k], 6), cell(v, 6), cell(r["change"][k], 4)]
         for k, v in r["recommended"].items()
     ]
     values = Table(
@@ -197,9 +150,9 @@ def _case_tables(r: dict) -> list[Table]:
 
     metrics = [
         [
-            "Hopf margin (1/s), required ≥ " + _n(hm["required"], 3),
-            _n(hm.get("nominal"), 3),
-            _n(hm["achieved"], 3),
+            "Hopf margin (1/s), required ≥ " + cell(hm["required"], 3),
+            cell(hm.get("nominal"), 3),
+            cell(hm["achieved"], 3),
         ],
         [
             "unstable without friction (km/h)",
@@ -221,7 +174,7 @@ def _case_tables(r: dict) -> list[Table]:
     metrics.append(
         [
             "smallest trigger amplitude (deg)",
-            *[_n(t.get("min_deg"), 3) if t else "none" for t in thr],
+            *[cell(t.get("min_deg"), 3) if t else "none" for t in thr],
         ]
     )
     stab = [(rep.get("stability_report") or {}).get("status", "not run") for rep in (b, a)]
@@ -236,8 +189,8 @@ def _case_tables(r: dict) -> list[Table]:
         out.append(Table("Hopf points, friction excluded", ["design", *HOPF_COLUMNS[1:]], hopf))
     mf = r.get("margin_first")
     if mf:
-        rows = [[k, _n(v, 6)] for k, v in mf["design"].items()]
-        rows.append(["Hopf margin (1/s)", _n(mf["achieved"], 3)])
+        rows = [[k, cell(v, 6)] for k, v in mf["design"].items()]
+        rows.append(["Hopf margin (1/s)", cell(mf["achieved"], 3)])
         rows.append(["max swing (deg)", fmt_amplitude(mf["report"]["max_amplitude_deg"], res)])
         out.append(Table("Margin-first alternative: " + mf["message"], ["", "value"], rows))
     return out
@@ -311,9 +264,9 @@ def _analysis(model, request: dict, result: dict, sections: list[Section]) -> No
     tips = [
         [
             fc.param,
-            _n(t.value, 6),
+            cell(t.value, 6),
             fc.unit,
-            _n(t.speed_kmh, 4),
+            cell(t.speed_kmh, 4),
             "refined" if t.refined else "estimated",
         ]
         for fc in rep.fold_curves
@@ -343,8 +296,6 @@ def build_report(
 ) -> Report:
     """The design-review report of a finished job (see the module docstring); calibration:
     the result of the calibration job a recommendation names (calibration_job_id)."""
-    from .calibration import calibration_section
-
     if kind not in REPORT_KINDS:
         raise ValueError(
             f"no design-review report for {kind} jobs; kinds: {', '.join(REPORT_KINDS)}"

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 
 from dynamics.plots import DPI
 
-from .content import Report
+from .model import Report
 
 __all__ = ["to_html", "png_bytes"]
 

@@ -13,8 +13,8 @@ import matplotlib.image as mpimg  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
 
-from .content import Report, Table  # noqa: E402
 from .html import png_bytes  # noqa: E402
+from .model import Report, Table  # noqa: E402
 
 __all__ = ["to_pdf"]
 
