@@ -6,7 +6,7 @@ Safe default: with no users (``shimmy users add NAME``) the server runs in singl
 without keys, and then binds loopback addresses only; a non-loopback ``--host`` needs users or
 ``--allow-unauthenticated`` (else: ``shimmy: error: ...``, exit 2). The start-up log says which
 mode is in force. uvicorn's limits (connections, keep-alive, the request-read timeout) come from
-the settings (:mod:`app.service.edge`)."""
+the settings (:mod:`app.service.http_server`)."""
 
 from __future__ import annotations
 
@@ -71,7 +71,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from app.service import Settings, create_app
-    from app.service.edge import is_loopback, uvicorn_options
+    from app.service.http_server import is_loopback, uvicorn_options
     from app.service.settings import ConfigError
 
     logging.basicConfig(level=args.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
@@ -92,11 +92,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
             "--allow-unauthenticated (SHIMMY_ALLOW_UNAUTHENTICATED=1) to run open on purpose"
         )
     log.warning(auth_mode_line(mode, users, args.host, args.port, loopback))
-    edge = uvicorn_options(settings)
+    server = uvicorn_options(settings)
     log.info(
-        "edge: limit_concurrency %s, keep-alive %g s, request-read timeout %g s, CORS %s",
-        edge["limit_concurrency"],
-        edge["timeout_keep_alive"],
+        "http: limit_concurrency %s, keep-alive %g s, request-read timeout %g s, CORS %s",
+        server["limit_concurrency"],
+        server["timeout_keep_alive"],
         settings.header_timeout_s,
         ", ".join(settings.cors_origins) or "closed",
     )
@@ -106,6 +106,6 @@ def cmd_serve(args: argparse.Namespace) -> int:
         port=args.port,
         log_level=args.log_level,
         timeout_graceful_shutdown=5,
-        **edge,
+        **server,
     )
     return 0

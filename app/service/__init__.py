@@ -2,17 +2,19 @@
 
 Entry points: :func:`create_app` (``create_app(settings=None, executor=None, kinds=None)``),
 :class:`Settings`, the executor interface in :mod:`app.service.executors` and the job kind
-registry in :mod:`app.service.jobs`. ``shimmy serve`` (app/commands/serve.py) runs it with uvicorn.
+registry in :mod:`app.service.kind_registry`. ``shimmy serve`` (app/commands/serve.py) runs it
+with uvicorn.
 HTTP and pydantic live here only; :mod:`dynamics` and :mod:`optimizer` know nothing of them.
 
 Layout: :mod:`.app` (create_app), :mod:`.routes` (one router per resource), :mod:`.deps` (what
 the handlers share, through ``Depends``), :mod:`.handlers` (exception handlers),
 :mod:`.responses` (documented error answers, job status bodies), :mod:`.openapi` (the
 document), :mod:`.schemas` (pydantic models), :mod:`.field_docs` (descriptions and units of the
-result dataclasses), :mod:`.settings`, and the job machinery (:mod:`.jobs`, :mod:`.kinds`,
-:mod:`.manager`, :mod:`.executors`, :mod:`.worker`, :mod:`.store`, :mod:`.limits`,
-:mod:`.preflight`), access and limits (:mod:`.auth`, :mod:`.users`, :mod:`.quotas`,
-:mod:`.edge`) and the schema's life (:mod:`.migrate` with ``migrations/``, :mod:`.backup`).
+result dataclasses), :mod:`.settings`, :mod:`.validation_errors` (422 messages), the job
+machinery (:mod:`.kind_registry`, :mod:`.kinds`, :mod:`.manager`, :mod:`.executors`,
+:mod:`.worker`, :mod:`.store`, :mod:`.limits`, :mod:`.preflight`), access and limits
+(:mod:`.auth`, :mod:`.users`, :mod:`.quotas`, :mod:`.http_server`) and the schema
+(:mod:`.tables`, :mod:`.migrate` with ``migrations/``, :mod:`.backup`).
 The names below are imported on first use, so that
 ``python -m app.service.settings`` does not load the app.
 """

@@ -59,7 +59,7 @@ from .auth import Authenticator
 from .deps import Service
 from .executors import Executor, LocalProcessExecutor
 from .handlers import FieldProblem, install_exception_handlers
-from .jobs import KindRegistry
+from .kind_registry import KindRegistry
 from .limits import BodyLimit, SyncRunner
 from .manager import JobManager
 from .openapi import TAGS, TITLE, description, install_openapi

@@ -21,7 +21,7 @@ from fastapi import Depends, Path, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from .auth import Authenticator, User
-from .jobs import KindRegistry
+from .kind_registry import KindRegistry
 from .limits import SyncRunner
 from .manager import JobManager, NotFound
 from .quotas import SubmissionRate

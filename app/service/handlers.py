@@ -1,9 +1,9 @@
 """Exception handlers: every error answers JSON ``{"detail": ...}`` with its status, never a
 bare 500.
 
-* 422: pydantic's validation errors in edge terms (each names its field as sent, ranges carry
-  units, unknown names get "did you mean", :mod:`.edge_errors`) and :class:`FieldProblem` (the
-  service's own semantic checks);
+* 422: pydantic's validation errors in the user's terms (each names its field as sent, ranges
+  carry units, unknown names get "did you mean", :mod:`.validation_errors`) and
+  :class:`FieldProblem` (the service's own semantic checks);
 * 401 + ``WWW-Authenticate`` :class:`Unauthorized` (no, a wrong or a revoked key);
 * 404 :class:`NotFound`, 409 :class:`Conflict`, 503 + Retry-After :class:`Busy` (job queue
   full) and :class:`SyncBusy` (synchronous slots full), 504 :class:`SyncTimeout`;
@@ -28,10 +28,10 @@ from starlette.routing import compile_path
 from dynamics import ParameterError
 
 from .auth import Unauthorized
-from .edge_errors import edge_errors, json_error, request_schema
 from .limits import SyncBusy, SyncTimeout
 from .manager import Busy, Conflict, NotFound
 from .quotas import RateLimited
+from .validation_errors import explain_errors, json_error, request_schema
 
 __all__ = ["FieldProblem", "param_problem", "install_exception_handlers"]
 
@@ -95,7 +95,7 @@ async def _validation(request: Request, exc: RequestValidationError) -> JSONResp
     doc = request.app.openapi()
     root = request_schema(doc, path, request.method)
     body = getattr(exc, "body", None)
-    detail = edge_errors(errors, doc, root, body)
+    detail = explain_errors(errors, doc, root, body)
     return JSONResponse(status_code=422, content={"detail": detail})
 
 

@@ -1,4 +1,4 @@
-"""Limits of the HTTP edge: request body size, bounded synchronous computations, run options.
+"""Limits of the HTTP API: request body size, bounded synchronous computations, run options.
 
 * :class:`BodyLimit` (ASGI middleware): bodies larger than ``max_bytes`` are answered 413 with a
   JSON error, at once when ``Content-Length`` says so, else as soon as the streamed body passes

@@ -9,10 +9,10 @@ import time
 from typing import Any
 
 from .executors import Executor, Task
-from .jobs import TERMINAL_STATES, KindRegistry
+from .kind_registry import KindRegistry
 from .limits import bind_options
 from .quotas import TooManyJobs
-from .store import AlreadyResubmitted, JobRecord, JobStore, NonFiniteResult
+from .store import TERMINAL_STATES, AlreadyResubmitted, JobRecord, JobStore, NonFiniteResult
 
 __all__ = ["JobManager", "Notifier", "Busy", "Conflict", "NotFound"]
 

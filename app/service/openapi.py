@@ -8,7 +8,7 @@ from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
 from .field_docs import apply_field_docs
-from .jobs import KindRegistry
+from .kind_registry import KindRegistry
 from .schemas import MAX_CASES
 
 __all__ = ["TITLE", "TAGS", "description", "install_openapi"]

@@ -41,7 +41,14 @@ __all__ = [
     "encode_json",
     "NonFiniteResult",
     "AlreadyResubmitted",
+    "JOB_STATES",
+    "TERMINAL_STATES",
 ]
+
+#: Every state a job can be in, in the order of its life.
+JOB_STATES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
+#: The states a job never leaves.
+TERMINAL_STATES = frozenset({"done", "failed", "cancelled", "interrupted"})
 
 
 class AlreadyResubmitted(Exception):  # noqa: N818

@@ -3,7 +3,7 @@
 The page is rendered from the body of the service's own ``GET /v1/models`` (requested
 in-process through the ASGI app, so the form shows exactly what the API publishes), from the
 request schemas of ``app.openapi()``, and from the app's routes (the paths the browser script
-calls) and :data:`app.service.jobs.TERMINAL_STATES`. Everything the page loads is served here:
+calls) and :data:`app.service.store.TERMINAL_STATES`. Everything the page loads is served here:
 no CDN.
 """
 
@@ -21,7 +21,8 @@ from fastapi.templating import Jinja2Templates
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.service.deps import ServiceDep
-from app.service.jobs import JOB_STATES, TERMINAL_STATES, KindRegistry
+from app.service.kind_registry import KindRegistry
+from app.service.store import JOB_STATES, TERMINAL_STATES
 
 from .forms import build_page
 

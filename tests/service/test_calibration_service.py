@@ -12,7 +12,7 @@ from fastapi.testclient import TestClient
 
 from app.service import Settings, create_app
 from app.service.executors import ThreadExecutor
-from app.service.jobs import KindRegistry
+from app.service.kind_registry import KindRegistry
 from app.service.kinds import calibration as cal_kind
 from app.service.kinds import recommendation as rec_kind
 from tests.service.test_service import wait_state

@@ -29,10 +29,10 @@ from hypothesis import strategies as st
 from pydantic import BaseModel, ConfigDict
 
 from app.service import Settings, create_app
-from app.service.edge_errors import UNION_TAGS
 from app.service.executors import LocalProcessExecutor, ThreadExecutor
-from app.service.jobs import JobKind, KindRegistry
+from app.service.kind_registry import JobKind, KindRegistry
 from app.service.kinds import sweep as sweep_kind
+from app.service.validation_errors import UNION_TAGS
 from dynamics import get_model, list_models
 from tests.support.jobs import FakeResult, options_job
 

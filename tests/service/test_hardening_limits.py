@@ -27,7 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from app.service import Settings, create_app
 from app.service.executors import LocalProcessExecutor, ThreadExecutor
-from app.service.jobs import JobKind, KindRegistry
+from app.service.kind_registry import JobKind, KindRegistry
 from app.service.kinds import sweep as sweep_kind
 from app.service.settings import ConfigError
 from dynamics.sweep import MAX_CASES

@@ -10,7 +10,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from app.service.jobs import KindRegistry
+from app.service.kind_registry import KindRegistry
 from app.service.kinds import recommendation as rec_kind
 from app.service.kinds import sweep as sweep_kind
 from tests.service.test_service import DUAL, client, wait_state

@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from app.service import Settings, create_app
 from app.service.executors import LocalProcessExecutor, ThreadExecutor
 from app.service.field_docs import FIELD_DOCS, field_docs
-from app.service.jobs import REGISTRY, JobKind, KindRegistry
+from app.service.kind_registry import REGISTRY, JobKind, KindRegistry
 from app.service.kinds import recommendation as rec_kind
 from app.service.kinds import sweep as sweep_kind
 from dynamics import get_model, list_models

@@ -7,7 +7,7 @@ import os
 import time
 from dataclasses import dataclass
 
-from app.service.jobs import cancellable
+from app.service.kind_registry import cancellable
 from dynamics.errors import ShimmyError
 
 

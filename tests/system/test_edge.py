@@ -11,7 +11,7 @@ import time
 import httpx
 import pytest
 
-from app.service.edge import is_loopback
+from app.service.http_server import is_loopback
 from tests.support.server import LiveServer, free_port
 
 TIMEOUT_S = 1.0

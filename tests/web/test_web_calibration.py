@@ -12,7 +12,7 @@ from fastapi.testclient import TestClient
 
 from app.service import create_app
 from app.service.executors import ThreadExecutor
-from app.service.jobs import KindRegistry
+from app.service.kind_registry import KindRegistry
 from app.service.kinds import calibration, sweep
 from app.service.settings import Settings
 

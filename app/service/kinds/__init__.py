@@ -1,4 +1,4 @@
-"""Built-in job kinds. Each module registers its kind in :data:`app.service.jobs.REGISTRY`
+"""Built-in job kinds. Each module registers its kind in :data:`app.service.kind_registry.REGISTRY`
 when imported:
 
 * :mod:`.sweep` — ``dynamics.sweep.run_sweep``,
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import importlib
 
-from ..jobs import REGISTRY, KindRegistry
+from ..kind_registry import REGISTRY, KindRegistry
 
 __all__ = ["BUILTIN", "load"]
 

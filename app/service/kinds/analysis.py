@@ -13,7 +13,7 @@ from pydantic import Field, TypeAdapter, field_validator
 
 from dynamics.analysis import AnalysisReport, run_analysis
 
-from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
+from ..kind_registry import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
 from ..schemas import (
     count_speeds,
     name_choice,

@@ -1,6 +1,6 @@
 """A recommendation on calibrated parameters: ``calibration_job_id`` in the request.
 
-At submission (:attr:`app.service.jobs.JobKind.prepare`) the named job must be a finished
+At submission (:attr:`app.service.kind_registry.JobKind.prepare`) the named job must be a finished
 calibration of the same model; its fitted values become the nominal parameters (parameters
 given explicitly in the request win), and its 95 % intervals
 (:func:`optimizer.calibration.uncertainty_box`: profile, else Wald, a flat side replaced by the

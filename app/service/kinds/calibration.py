@@ -25,7 +25,7 @@ from optimizer.calibration import (
     prepare,
 )
 
-from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
+from ..kind_registry import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
 from ..schemas import OUT, STRICT, name_choice, param_names, request_union, resolve
 from .calibration_out import CorrelationOut, CurveOut, ProfileOut, ResidualRowOut, StartRunOut
 

@@ -18,7 +18,7 @@ from pydantic import BaseModel, Field, TypeAdapter, create_model, field_validato
 from app.ranges import parse_range
 from dynamics.sweep import MAX_CASES, SPEED_MAX_KMH
 
-from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
+from ..kind_registry import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
 from ..schemas import (
     KMH_UNIT,
     STRICT,

@@ -22,7 +22,7 @@ from optimizer.options import OPERATING_RANGE_KMH, RecommendOptions, make_option
 from optimizer.robust_recommend import recommend_robust
 from optimizer.space import build_space, mu_case
 
-from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
+from ..kind_registry import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
 from ..schemas import (
     DEG_UNIT,
     KMH_UNIT,

@@ -17,7 +17,7 @@ from pydantic import TypeAdapter
 
 from dynamics.sweep import MAX_CASES, SweepReport, run_sweep
 
-from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
+from ..kind_registry import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
 from ..schemas import (
     cases_cap,
     count_speeds,

@@ -21,7 +21,7 @@ from optimizer import parse_bounds_text
 
 from ..deps import ManagerDep, SubmitterDep
 from ..handlers import FieldProblem
-from ..jobs import KindRegistry
+from ..kind_registry import KindRegistry
 from ..responses import E401, JOB_ACCEPTED, V1
 from ..schemas import ErrorResponse, JobStatus
 from .kinds import submit_job

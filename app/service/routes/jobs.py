@@ -23,7 +23,7 @@ from fastapi.responses import JSONResponse
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from ..deps import JobDep, KindsDep, ManagerDep, StoreDep, SubmitterDep, UserDep, current_user
-from ..jobs import JOB_STATES, TERMINAL_STATES, KindRegistry
+from ..kind_registry import KindRegistry
 from ..manager import Conflict
 from ..responses import (
     E401,
@@ -44,7 +44,7 @@ from ..responses import (
     job_status,
 )
 from ..schemas import JobEvent, JobPage, JobStatus, job_result_type
-from ..store import EventRecord, JobRecord, JobStore
+from ..store import JOB_STATES, TERMINAL_STATES, EventRecord, JobRecord, JobStore
 
 __all__ = ["router", "registry_router"]
 

@@ -26,7 +26,7 @@ from dynamics.errors import Cancelled
 from ..auth import User
 from ..deps import ManagerDep, Service, ServiceDep, SubmitterDep, submitter
 from ..handlers import FieldProblem, param_problem
-from ..jobs import JobKind, KindRegistry
+from ..kind_registry import JobKind, KindRegistry
 from ..limits import bind_options
 from ..manager import JobManager
 from ..responses import (

@@ -8,7 +8,8 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, Field, create_model
 
-from ..jobs import JOB_STATES, KindRegistry
+from ..kind_registry import KindRegistry
+from ..store import JOB_STATES
 from .common import OUT, camel, unit_extra
 
 __all__ = [
@@ -21,7 +22,7 @@ __all__ = [
     "job_result_type",
 ]
 
-JobStateLit = Literal[JOB_STATES]  # type: ignore[valid-type]  # the one list, in jobs.py
+JobStateLit = Literal[JOB_STATES]  # type: ignore[valid-type]  # the one list, in store.py
 
 
 class JobError(BaseModel):

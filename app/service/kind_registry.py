@@ -2,7 +2,7 @@
 
 A :class:`JobKind` bundles everything the service needs to offer one computation over HTTP:
 
-* ``request_model``: the pydantic type of the POST body (validated strictly at the edge),
+* ``request_model``: the pydantic type of the POST body (validated strictly on arrival),
 * ``run(request_dict, progress_cb, cancel_check) -> result_dict``: the computation, a
   module-level (picklable) function run by an executor, possibly in another process or host,
 * ``result_schema``: the type of the result dict (a stdlib dataclass such as
@@ -31,8 +31,6 @@ __all__ = [
     "register_kind",
     "ProgressCallback",
     "CancelCheck",
-    "JOB_STATES",
-    "TERMINAL_STATES",
     "cancellable",
 ]
 
@@ -41,9 +39,6 @@ __all__ = [
 ProgressCallback = Callable[..., None]
 #: Cancel check given to a job function: True once cancellation was requested.
 CancelCheck = Callable[[], bool]
-
-JOB_STATES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
-TERMINAL_STATES = frozenset({"done", "failed", "cancelled", "interrupted"})
 
 
 @dataclass(frozen=True)

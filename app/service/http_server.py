@@ -1,4 +1,5 @@
-"""The HTTP edge under uvicorn: connection limits, a request-read timeout, the bind policy.
+"""The HTTP server (uvicorn) of ``shimmy serve``: connection limits, a request-read timeout and
+the bind policy.
 
 uvicorn has ``limit_concurrency`` (beyond it: 503 at once) and ``timeout_keep_alive`` (idle
 connections between requests), but no bound on the time a client may take to *send* a request:
@@ -29,7 +30,7 @@ from .settings import Settings
 
 __all__ = ["RequestTimeoutProtocol", "protocol_class", "uvicorn_options", "is_loopback"]
 
-log = logging.getLogger("shimmy.edge")
+log = logging.getLogger("shimmy.http")
 
 _408 = (
     b"HTTP/1.1 408 Request Timeout\r\ncontent-type: text/plain; charset=utf-8\r\n"
@@ -105,7 +106,7 @@ def protocol_class(request_timeout_s: float) -> type[asyncio.Protocol]:
 
 
 def uvicorn_options(settings: Settings) -> dict[str, Any]:
-    """``uvicorn.run`` keywords of the edge limits in ``settings``."""
+    """``uvicorn.run`` keywords of the connection limits in ``settings``."""
     return {
         "http": protocol_class(settings.header_timeout_s),
         "limit_concurrency": settings.limit_concurrency or None,

@@ -1,9 +1,9 @@
-"""422 messages in edge terms: field names as the user sent them, units on ranges, "did you
+"""422 messages in the user's terms: field names as the user sent them, units on ranges, "did you
 mean ...?" for unknown names, and a hint for decimal commas.
 
 pydantic reports errors with internal locations (the tags of tagged unions such as
 ``mu.value`` or ``speeds_kmh.range``), bounds without units and "Extra inputs are not
-permitted" for a misspelt name. :func:`edge_errors` rewrites them with the request's published
+permitted" for a misspelt name. :func:`explain_errors` rewrites them with the request's published
 JSON schema (the OpenAPI document: ``x-unit`` of each field, the names an object accepts), and
 :func:`json_error` explains a body that is not JSON.
 """
@@ -19,7 +19,7 @@ from dynamics import get_model, list_models
 
 from .schemas import X_UNIT
 
-__all__ = ["UNION_TAGS", "edge_errors", "json_error", "request_schema"]
+__all__ = ["UNION_TAGS", "explain_errors", "json_error", "request_schema"]
 
 #: Tags of the request schemas' tagged unions (``mu``: value | per_wheel, ``speeds_kmh``:
 #: list | range): pydantic puts them in error locations; the user never wrote them.
@@ -141,8 +141,8 @@ def _message(e: dict, loc: list, doc: dict, root: dict | None, body: Any) -> str
     return msg + _comma_hint(e.get("input"))
 
 
-def edge_errors(errors: list[dict], doc: dict, root: dict | None, body: Any) -> list[dict]:
-    """pydantic errors -> entries {loc, field, msg, type} in edge terms (see the module)."""
+def explain_errors(errors: list[dict], doc: dict, root: dict | None, body: Any) -> list[dict]:
+    """pydantic errors -> entries {loc, field, msg, type} in the user's terms (see the module)."""
     out = []
     models = set(list_models())
     for e in errors:
