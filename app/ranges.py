@@ -1,4 +1,4 @@
-"""Parsing of edge ranges typed by a user: "lo:hi:step", "lo:hi" or "a,b,c"."""
+"""Parsing of ranges a user types, in edge units: "lo:hi:step", "lo:hi" or "a,b,c"."""
 
 from __future__ import annotations
 

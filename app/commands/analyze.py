@@ -10,9 +10,10 @@ import sys
 from app.ranges import parse_range
 from dynamics import get_model
 
+from .common import Progress, parse_mu, parse_overrides
+
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from app.cli import _mu, _overrides, _Progress
     from dynamics.analysis import run_analysis
 
     if args.report:
@@ -20,12 +21,12 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
         report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    ps = model.param_set(parse_overrides(args.set), preset=args.preset)
     speeds = parse_range(args.speeds, "speeds")
     folds = [s.strip() for s in args.fold_curves.split(",")] if args.fold_curves else []
-    bar = _Progress("analyze", args.progress)
+    bar = Progress("analyze", args.progress)
     try:
-        rep = run_analysis(model, ps, speeds, mu=_mu(args.mu), fold_params=folds, progress=bar)
+        rep = run_analysis(model, ps, speeds, mu=parse_mu(args.mu), fold_params=folds, progress=bar)
     finally:
         bar.close()
     if args.plot:
@@ -43,8 +44,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         request = {
             "model": model.name,
             "preset": None,
-            "parameters": _overrides(args.set),
-            "mu": _mu(args.mu),
+            "parameters": parse_overrides(args.set),
+            "mu": parse_mu(args.mu),
             "fold_params": folds,
         }
         path = write_report(args.report, "analysis", request, rep.to_dict())

@@ -22,6 +22,8 @@ from pathlib import Path
 from dynamics import ParameterError, get_model
 from dynamics.runners import get_runner
 
+from .common import Progress, parse_mu, parse_overrides
+
 __all__ = ["register", "cmd_calibrate"]
 
 
@@ -127,13 +129,12 @@ def _env_scheduler() -> str | None:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from app.cli import _mu, _overrides, _Progress
     from optimizer import parse_bounds_text
     from optimizer.calibration import CalibrationSettings, calibrate, parse_csv, prepare
     from optimizer.calibration.plot import plot_calibration
 
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    ps = model.param_set(parse_overrides(args.set), preset=args.preset)
     path = Path(args.data)
     try:
         text = path.read_text()
@@ -142,7 +143,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     data = parse_csv(text, model, source=str(path))
     fit = [f.strip() for f in args.fit.split(",") if f.strip()]
     bounds = parse_bounds_text(args.bounds)
-    mu = _mu(args.mu)
+    mu = parse_mu(args.mu)
     prepare(model, ps, fit, bounds, mu)  # rejected before any work
     settings = CalibrationSettings().with_(
         n_starts=args.starts,
@@ -155,7 +156,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     )
     # a Dask scheduler (--scheduler or DASK_SCHEDULER_ADDRESS) runs the starts as its tasks
     runner = get_runner("inline", args.scheduler) if args.scheduler or _env_scheduler() else None
-    bar = _Progress("calibrate", args.progress)
+    bar = Progress("calibrate", args.progress)
     try:
         res = calibrate(
             model,

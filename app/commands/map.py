@@ -9,6 +9,8 @@ import sys
 from app.ranges import parse_range
 from dynamics import ParameterError, get_model
 
+from .common import Progress, parse_mu, parse_overrides
+
 
 def _axis(text: str, flag: str):
     from dynamics.maps import MapAxis
@@ -20,13 +22,12 @@ def _axis(text: str, flag: str):
 
 
 def cmd_map(args: argparse.Namespace) -> int:
-    from app.cli import _mu, _overrides, _Progress
     from dynamics.maps import plot_map, run_map
     from dynamics.runners import get_runner
 
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set), preset=args.preset)
-    ps = model.with_adhesion(ps, _mu(args.mu))
+    ps = model.param_set(parse_overrides(args.set), preset=args.preset)
+    ps = model.with_adhesion(ps, parse_mu(args.mu))
     x, y = _axis(args.x, "x"), _axis(args.y, "y")
     for ax in (x, y):
         if ax.name not in ("mu", "speed_kmh"):
@@ -34,7 +35,7 @@ def cmd_map(args: argparse.Namespace) -> int:
     speeds = parse_range(args.speed, "speed") if args.speed else []
     excs = parse_range(args.excitations, "excitations")
     runner = get_runner(args.executor, args.scheduler)
-    bar = _Progress("map", args.progress)
+    bar = Progress("map", args.progress)
     try:
         rep = run_map(model, ps, x, y, speeds, excs, runner=runner, progress=bar)
     finally:

@@ -22,6 +22,7 @@ from dynamics import ParameterError, get_model
 from optimizer import parse_bounds_text, recommend
 from optimizer.options import OPERATING_RANGE_KMH, RecommendOptions
 
+from .common import Progress, parse_overrides
 from .robust import add_robust_arguments, is_robust, print_robust, run_robust
 
 __all__ = ["register", "cmd_recommend", "parse_mu_cases", "parse_speed_range"]
@@ -97,20 +98,18 @@ def _options(args: argparse.Namespace) -> dict:
 
 
 def cmd_recommend(args: argparse.Namespace) -> int:
-    from app.cli import _overrides, _Progress
-
     if args.report:
         from app.report import report_format
 
         report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set), preset=args.preset)
+    ps = model.param_set(parse_overrides(args.set), preset=args.preset)
     bounds = parse_bounds_text(args.bounds)
     speeds = parse_speed_range(args.speeds)
     robust = is_robust(args)
     cases = None if robust else parse_mu_cases(args.mu)
     cases = cases or (None if robust else [[ps.values[n] for n in model.adhesion_params]])
-    bar = _Progress("robust" if robust else "recommend", args.progress)
+    bar = Progress("robust" if robust else "recommend", args.progress)
     try:
         if robust:
             res = [run_robust(args, model, ps, bounds, speeds, _options(args), bar)]
@@ -126,7 +125,7 @@ def cmd_recommend(args: argparse.Namespace) -> int:
         request = {
             "model": model.name,
             "preset": args.preset,
-            "parameters": _overrides(args.set),
+            "parameters": parse_overrides(args.set),
             "mu_cases": cases,
             "speeds_kmh": {"lo": speeds[0], "hi": speeds[1]},
         }

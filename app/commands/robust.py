@@ -10,7 +10,7 @@ NAME=LO:HI`` in the parameter's edge unit (repeatable); ``--calibration FILE.jso
 95 % intervals of what ``shimmy calibrate --json`` wrote (``parameters.NAME.ci95_profile``, an
 end it lacks from ``ci95``, a flat side from the fit's ``bounds``: the calibration's own
 ``uncertainty_box``).
-``--json`` prints a list with one object: today's recommendation keys plus ``robust``.
+``--json`` prints a list with one object: the per-adhesion recommendation's keys plus ``robust``.
 """
 
 from __future__ import annotations

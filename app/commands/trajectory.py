@@ -12,15 +12,16 @@ import numpy as np
 
 from dynamics import KMH, ParameterError, get_model
 
+from .common import parse_mu, parse_overrides
+
 
 def cmd_trajectory(args: argparse.Namespace) -> int:
-    from app.cli import _mu, _overrides
     from dynamics.simulate import trajectory
     from dynamics.vehicle_path import plot_serpentine, serpentine_path
 
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set), preset=args.preset)
-    ps = model.with_adhesion(ps, _mu(args.mu))
+    ps = model.param_set(parse_overrides(args.set), preset=args.preset)
+    ps = model.with_adhesion(ps, parse_mu(args.mu))
     if not (0 <= args.speed <= 400):
         raise ParameterError("speed", f"{args.speed} km/h outside [0, 400] km/h")
     if not (0 < args.t_end <= 600):
