@@ -1,27 +1,5 @@
-"""Executors: where job functions run. Injectable, like httpx transports.
-
-``create_app(executor=...)`` takes any :class:`Executor`. The service hands it :class:`Task`
-objects and learns what happens through the :class:`JobSink` it was started with. Contract:
-
-* ``submit(task)`` queues the task; the executor later calls, from any thread,
-  ``sink.job_started(id)``, any number of ``sink.job_progress(id, fraction, phase)`` (phase:
-  what is being done, or None), and exactly one of ``job_succeeded(id, result)`` /
-  ``job_failed(id, reason, error_type)`` / ``job_cancelled(id)`` — unless it is shut down first.
-* ``cancel(id)`` must reach the running function: its ``cancel_check()`` turns True, and an
-  executor may stop a function that ignores it (the local pool kills the worker process after a
-  grace period). A task still queued is dropped and reported cancelled.
-* a job time limit (``job_timeout_s`` > 0): a task running longer is stopped and reported
-  ``job_failed(id, reason, "JobTimeout")`` (the local pool kills its worker process; threads
-  are stopped cooperatively through ``cancel_check()``).
-* ``shutdown()`` stops everything and returns the ids of the tasks that were running; the
-  service marks them ``interrupted`` (tasks never started stay ``queued`` in the store and are
-  queued again at the next start-up).
-
-Provided: :class:`LocalProcessExecutor` (default; a pool of spawned worker processes talking to
-the server over pipes) and :class:`ThreadExecutor` (in-process threads; for tests and tiny
-deployments). A Dask executor implements the same four methods on a ``distributed.Client``
-(progress through a ``distributed.Queue``/pub-sub, cancellation through a ``Variable``).
-"""
+"""The default executor: a pool of spawned worker processes talking to the server over pipes
+(:class:`LocalProcessExecutor`)."""
 
 from __future__ import annotations
 
@@ -30,17 +8,15 @@ import multiprocessing as mp
 import os
 import threading
 import time
-from abc import ABC, abstractmethod
 from collections import deque
-from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
-from typing import Any, Protocol
+from typing import Any
 
-from .worker import run_task, worker_main
+from ..worker import worker_main
+from .base import Executor, JobSink, Task, report_outcome, timeout_reason
 
-__all__ = ["Task", "JobSink", "Executor", "LocalProcessExecutor", "ThreadExecutor"]
+__all__ = ["LocalProcessExecutor"]
 
 log = logging.getLogger("shimmy.executor")
 
@@ -48,174 +24,6 @@ log = logging.getLogger("shimmy.executor")
 BOOT_ALLOWANCE_S = 120.0
 
 
-@dataclass(frozen=True)
-class Task:
-    """One job to run: ``fn(request, progress_cb, cancel_check) -> result dict``.
-
-    fn must be a module-level function (pickled by reference for worker processes).
-    """
-
-    job_id: str
-    kind: str
-    fn: Callable[..., dict]
-    request: dict = field(hash=False)
-
-
-class JobSink(Protocol):
-    """What an executor reports to (the service's job manager). Thread-safe."""
-
-    def job_started(self, job_id: str) -> None: ...
-
-    def job_progress(self, job_id: str, fraction: float, phase: str | None = None) -> None: ...
-
-    def job_succeeded(self, job_id: str, result: dict | str) -> None: ...
-
-    def job_failed(self, job_id: str, reason: str, error_type: str) -> None: ...
-
-    def job_cancelled(self, job_id: str) -> None: ...
-
-
-class Executor(ABC):
-    """Interface of an executor; see the module docstring for the contract."""
-
-    name = "executor"
-
-    @abstractmethod
-    def start(self, sink: JobSink) -> None: ...
-
-    @abstractmethod
-    def submit(self, task: Task) -> None: ...
-
-    @abstractmethod
-    def cancel(self, job_id: str) -> None: ...
-
-    @abstractmethod
-    def shutdown(self) -> list[str]: ...
-
-    def info(self) -> dict[str, Any]:
-        """Plain description for /healthz: name, workers, running, pending."""
-        return {"name": self.name}
-
-
-def timeout_reason(limit_s: float) -> str:
-    return (
-        f"the job ran longer than its time limit of {limit_s:g} s (SHIMMY_JOB_TIMEOUT_S) "
-        "and was stopped"
-    )
-
-
-def _report(sink: JobSink, job_id: str, outcome: tuple) -> None:
-    kind = outcome[0]
-    if kind == "done":
-        sink.job_succeeded(job_id, outcome[1])
-    elif kind == "failed":
-        sink.job_failed(job_id, outcome[1], outcome[2])
-    else:
-        sink.job_cancelled(job_id)
-
-
-# --------------------------------------------------------------------------- threads
-class ThreadExecutor(Executor):
-    """Runs job functions in threads of this process (cooperative cancellation only)."""
-
-    name = "threads"
-
-    def __init__(self, workers: int = 1, job_timeout_s: float = 0.0) -> None:
-        self.workers = workers
-        self.job_timeout_s = float(job_timeout_s)
-        self._sink: JobSink | None = None
-        self._pool: ThreadPoolExecutor | None = None
-        self._flags: dict[str, threading.Event] = {}
-        self._futures: dict[str, Future] = {}
-        self._running: set[str] = set()
-        self._stopping = False
-        self._lock = threading.Lock()
-
-    def start(self, sink: JobSink) -> None:
-        self._sink = sink
-        self._stopping = False
-        self._pool = ThreadPoolExecutor(self.workers, thread_name_prefix="shimmy-job")
-
-    def submit(self, task: Task) -> None:
-        assert self._pool is not None, "executor not started"
-        flag = threading.Event()
-        with self._lock:
-            self._flags[task.job_id] = flag
-            self._futures[task.job_id] = self._pool.submit(self._run, task, flag)
-
-    def _run(self, task: Task, flag: threading.Event) -> None:
-        sink = self._sink
-        assert sink is not None
-        try:
-            if flag.is_set():
-                sink.job_cancelled(task.job_id)
-                return
-            with self._lock:
-                self._running.add(task.job_id)
-            sink.job_started(task.job_id)
-
-            def progress(f: float, phase: str | None = None) -> None:
-                sink.job_progress(task.job_id, f, phase)
-
-            limit = self.job_timeout_s
-            deadline = time.monotonic() + limit if limit > 0 else None
-
-            def late() -> bool:
-                return deadline is not None and time.monotonic() > deadline
-
-            def cancel_check() -> bool:
-                return flag.is_set() or late()
-
-            outcome = run_task(task.fn, task.request, progress, cancel_check)
-            if outcome[0] == "cancelled" and not flag.is_set() and late():
-                outcome = ("failed", timeout_reason(limit), "JobTimeout")
-            if not self._stopping:
-                _report(sink, task.job_id, outcome)
-        except Exception:  # a sink failure must not kill the pool thread silently
-            log.exception("job %s: reporting failed", task.job_id)
-        finally:
-            with self._lock:
-                self._running.discard(task.job_id)
-                self._flags.pop(task.job_id, None)
-                self._futures.pop(task.job_id, None)
-
-    def cancel(self, job_id: str) -> None:
-        with self._lock:
-            flag = self._flags.get(job_id)
-            fut = self._futures.get(job_id)
-        if flag is not None:
-            flag.set()
-        if fut is not None and fut.cancel():
-            with self._lock:
-                self._flags.pop(job_id, None)
-                self._futures.pop(job_id, None)
-            assert self._sink is not None
-            self._sink.job_cancelled(job_id)
-
-    def shutdown(self) -> list[str]:
-        self._stopping = True
-        with self._lock:
-            running = sorted(self._running)
-            for flag in self._flags.values():
-                flag.set()
-        if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
-            deadline = time.monotonic() + 10.0
-            for t in list(getattr(self._pool, "_threads", ())):
-                t.join(max(0.0, deadline - time.monotonic()))
-        return running
-
-    def info(self) -> dict[str, Any]:
-        with self._lock:
-            return {
-                "name": self.name,
-                "workers": self.workers,
-                "running": len(self._running),
-                "pending": len(self._futures) - len(self._running),
-            }
-
-
-# --------------------------------------------------------------------------- processes
 @dataclass
 class _Worker:
     proc: Any
@@ -441,7 +249,7 @@ class LocalProcessExecutor(Executor):
             sink.job_progress(job_id, msg[2], msg[3] if len(msg) > 3 else None)
         else:
             w.task, w.cancel_deadline, w.run_deadline = None, None, None
-            _report(sink, job_id, (op, *msg[2:]))
+            report_outcome(sink, job_id, (op, *msg[2:]))
 
     def _loop(self) -> None:
         try:
