@@ -47,7 +47,7 @@ from pathlib import Path
 import httpx
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from app.service.jobs import TERMINAL_STATES  # noqa: E402
+from app.service.store import TERMINAL_STATES  # noqa: E402
 from tests.support.server import LiveServer  # noqa: E402
 
 MODELS = ("dual_axle_9dof", "whole_vehicle_7dof")

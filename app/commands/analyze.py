@@ -10,10 +10,11 @@ import sys
 from app.ranges import parse_range
 from dynamics import get_model
 
+from .common import Progress, parse_mu, parse_overrides
+from .tyre_option import tyre_param_set, tyre_request
+
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from app.cli import _mu, _overrides, _Progress
-    from app.commands.tyre_option import tyre_param_set, tyre_request
     from dynamics.analysis import run_analysis
 
     if args.from_:
@@ -29,17 +30,17 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
         report_format(args.report)  # a wrong file name fails before the work
     model = get_model(args.model)
-    ps = tyre_param_set(model, args, _overrides(args.set))
+    ps = tyre_param_set(model, args, parse_overrides(args.set))
     speeds = parse_range(args.speeds, "speeds")
     folds = [s.strip() for s in args.fold_curves.split(",")] if args.fold_curves else []
-    bar = _Progress("analyze", args.progress)
+    bar = Progress("analyze", args.progress)
     kept = []  # the continuation's report, for --export
     try:
         rep = run_analysis(
             model,
             ps,
             speeds,
-            mu=_mu(args.mu),
+            mu=parse_mu(args.mu),
             fold_params=folds,
             progress=bar,
             on_continuation=kept.append,
@@ -49,7 +50,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     if args.export:
         from app.commands.analyze_files import export_files
 
-        export_files(args.export, model, model.with_adhesion(ps, _mu(args.mu)), rep, kept[0])
+        export_files(args.export, model, model.with_adhesion(ps, parse_mu(args.mu)), rep, kept[0])
     if args.plot:
         from pathlib import Path
 
@@ -65,9 +66,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         request = {
             "model": model.name,
             "preset": None,
-            "parameters": _overrides(args.set),
+            "parameters": parse_overrides(args.set),
             **tyre_request(args),
-            "mu": _mu(args.mu),
+            "mu": parse_mu(args.mu),
             "fold_params": folds,
         }
         path = write_report(args.report, "analysis", request, rep.to_dict())

@@ -9,6 +9,8 @@ import sys
 
 from dynamics import ParameterError, get_model
 
+from .common import parse_mu, parse_overrides
+
 __all__ = ["parse_from", "cmd_restart", "check_export", "export_files"]
 
 
@@ -38,7 +40,6 @@ def export_files(directory: str, model, ps, report, continuation) -> None:
 def cmd_restart(args: argparse.Namespace) -> int:
     """Continue the cycle branch through an exported special point and print its folds (each
     polished by Newton on the fold system, as the exported ones are)."""
-    from app.cli import _mu, _overrides
     from dynamics.result_files import folds_kmh, read_point, restart, start_row
 
     for flag, given in (
@@ -53,8 +54,8 @@ def cmd_restart(args: argparse.Namespace) -> int:
     point = read_point(directory, label)
     model = get_model(point.model)
     ps = model.param_set(point.parameters)
-    ps.update(_overrides(args.set))
-    ps = model.with_adhesion(ps, _mu(args.mu))
+    ps.update(parse_overrides(args.set))
+    ps = model.with_adhesion(ps, parse_mu(args.mu))
     br = restart(model, ps, point)
     first = start_row(point)
     folds = folds_kmh(model, ps, br)

@@ -22,6 +22,9 @@ from pathlib import Path
 from dynamics import ParameterError, get_model
 from dynamics.runners import get_runner
 
+from .common import Progress, parse_mu, parse_overrides
+from .tyre_option import tyre_param_set
+
 __all__ = ["register", "cmd_calibrate"]
 
 
@@ -127,14 +130,12 @@ def _env_scheduler() -> str | None:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from app.cli import _mu, _overrides, _Progress
-    from app.commands.tyre_option import tyre_param_set
     from optimizer import parse_bounds_text
     from optimizer.calibration import CalibrationSettings, calibrate, parse_csv, prepare
     from optimizer.calibration.plot import plot_calibration
 
     model = get_model(args.model)
-    ps = tyre_param_set(model, args, _overrides(args.set))
+    ps = tyre_param_set(model, args, parse_overrides(args.set))
     path = Path(args.data)
     try:
         text = path.read_text()
@@ -143,7 +144,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     data = parse_csv(text, model, source=str(path))
     fit = [f.strip() for f in args.fit.split(",") if f.strip()]
     bounds = parse_bounds_text(args.bounds)
-    mu = _mu(args.mu)
+    mu = parse_mu(args.mu)
     prepare(model, ps, fit, bounds, mu)  # rejected before any work
     settings = CalibrationSettings().with_(
         n_starts=args.starts,
@@ -156,7 +157,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     )
     # a Dask scheduler (--scheduler or DASK_SCHEDULER_ADDRESS) runs the starts as its tasks
     runner = get_runner("inline", args.scheduler) if args.scheduler or _env_scheduler() else None
-    bar = _Progress("calibrate", args.progress)
+    bar = Progress("calibrate", args.progress)
     try:
         res = calibrate(
             model,

@@ -20,6 +20,8 @@ from pathlib import Path
 from dynamics import ParameterError, ParamSet, get_model
 from dynamics.registry import DEFAULT_MODEL
 
+from .common import parse_overrides
+
 __all__ = ["register", "cmd_export_fmu", "parameter_set", "read_calibration"]
 
 
@@ -51,22 +53,20 @@ def read_calibration(path: str, model_name: str) -> dict:
 def parameter_set(model, args: argparse.Namespace) -> tuple[ParamSet, dict | None]:
     """The exported parameter set: the preset, then a calibration's fitted values, then --set;
     and the calibration read (None without ``--calibration``)."""
-    from app.cli import _overrides
 
     calibration = read_calibration(args.calibration, model.name) if args.calibration else None
     ps = model.param_set(preset=args.preset)
     if calibration:
         ps.update(calibration["values"])
-    ps.update(_overrides(args.set))
+    ps.update(parse_overrides(args.set))
     return ps, calibration
 
 
 def cmd_export_fmu(args: argparse.Namespace) -> int:
-    from app.cli import _overrides
     from dynamics.fmu import export_fmu
 
     model = get_model(args.model)
-    overrides = _overrides(args.set)
+    overrides = parse_overrides(args.set)
     ps, calibration = parameter_set(model, args)
     info = export_fmu(
         model,

@@ -10,9 +10,10 @@ import sys
 from dynamics import get_model
 from dynamics.registry import DEFAULT_MODEL
 
+from .common import parse_overrides
+
 
 def cmd_tyre(args: argparse.Namespace) -> int:
-    from app.cli import _overrides
     from dynamics.tyres import (
         MODEL_TYRES,
         PARAMETER_OF,
@@ -25,7 +26,7 @@ def cmd_tyre(args: argparse.Namespace) -> int:
     )
 
     model = get_model(args.model)
-    ps = model.param_set(_overrides(args.set))
+    ps = model.param_set(parse_overrides(args.set))
     tir = read_tir(args.file)
     slots = MODEL_TYRES.get(model.name)
     fz = args.fz if args.fz is not None else model_load(model.name, ps.values)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from app.service.jobs import KindRegistry
+from app.service.kind_registry import KindRegistry
 from app.service.kinds import calibration as cal_kind
 from tests.support.polling import wait_state
 from tests.support.service import client, fake_recommendation, registry

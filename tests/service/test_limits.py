@@ -24,7 +24,7 @@ import sqlalchemy as sa
 
 from app.service import Settings
 from app.service.executors import LocalProcessExecutor, ThreadExecutor
-from app.service.jobs import KindRegistry
+from app.service.kind_registry import KindRegistry
 from app.service.settings import ConfigError
 from dynamics.sweep import MAX_CASES
 from tests.support.jobs import slow_job, stubborn_job

@@ -10,7 +10,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from app.service.jobs import KindRegistry
+from app.service.kind_registry import KindRegistry
 from app.service.kinds import recommendation as rec_kind
 from tests.support.polling import wait_state
 from tests.support.service import client, registry

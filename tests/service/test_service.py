@@ -12,7 +12,7 @@ import pytest
 
 from app.service.executors import LocalProcessExecutor
 from app.service.field_docs import FIELD_DOCS, field_docs
-from app.service.jobs import REGISTRY, KindRegistry
+from app.service.kind_registry import REGISTRY, KindRegistry
 from dynamics import get_model, list_models
 from dynamics.sweep import MAX_CASES, SweepReport, run_sweep
 from tests.support.jobs import fake_analysis_job

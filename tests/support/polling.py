@@ -9,7 +9,7 @@ import time
 from collections.abc import Callable, Collection
 from typing import Any, TypeVar
 
-from app.service.jobs import TERMINAL_STATES
+from app.service.store import TERMINAL_STATES
 
 __all__ = ["TERMINAL_STATES", "finished", "poll", "started", "wait_state"]
 

@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from app.service import Settings, create_app
 from app.service import kinds as builtin_kinds
 from app.service.executors import Executor, ThreadExecutor
-from app.service.jobs import JobKind, KindRegistry
+from app.service.kind_registry import JobKind, KindRegistry
 from app.service.kinds import recommendation as rec_kind
 from app.service.kinds import sweep as sweep_kind
 from tests.support.jobs import (

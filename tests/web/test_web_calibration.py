@@ -9,7 +9,7 @@ import re
 
 import pytest
 
-from app.service.jobs import KindRegistry
+from app.service.kind_registry import KindRegistry
 from app.service.kinds import calibration, sweep
 from tests.support import service
 
