@@ -12,13 +12,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from . import continuation as cont
 from . import linear
 from .continuation.tips import refine_tip as newton_tip
+from .described import described
 from .errors import ParameterError
 from .explain import explain_analysis
 from .fold_tips import TipRefiner, fold_curve_tips
@@ -47,15 +48,35 @@ class HopfPointReport:
     ("excluded": M = 0 in the linearisation; "included": smoothed law as is), direction as speed
     increases, first Lyapunov coefficient (1/rad², sign decides: < 0 supercritical) and kind."""
 
-    speed_kmh: float
-    frequency_hz: float
-    friction: str
-    direction: str
-    first_lyapunov: float | None
-    kind: str | None
-    converged: bool
-    message: str
-    other_unstable: int | None = None
+    speed_kmh: float = described("Speed of the Hopf point.", unit="km/h", example=7.47)
+    frequency_hz: float = described(
+        "Frequency of the critical eigenvalue pair.", unit="Hz", example=1.35
+    )
+    friction: str = described(
+        "'excluded' (M = 0 in the linearisation) or 'included'.", example="excluded"
+    )
+    direction: str = described(
+        "'stability_lost' or 'stability_regained' as speed increases.", example="stability_lost"
+    )
+    first_lyapunov: float | None = described(
+        "First Lyapunov coefficient l1 (over the SI state; < 0 supercritical); null if not "
+        "computed.",
+        unit="1/rad²",
+        example=-0.0087,
+    )
+    kind: str | None = described(
+        "'supercritical', 'subcritical', 'degenerate' or null.", example="supercritical"
+    )
+    converged: bool = described("Newton refinement converged (bool).", example=True)
+    message: str = described(
+        "Status of the refinement.", example="converged in 3 Newton iterations"
+    )
+    other_unstable: int | None = described(
+        "Other eigenvalues with positive real part there (count); 0 means straight running "
+        "itself changes stability.",
+        example=0,
+        default=None,
+    )
 
 
 @dataclass
@@ -64,11 +85,19 @@ class CyclePointReport:
     cycle), largest non-trivial Floquet multiplier modulus, other outputs' amplitudes (units in
     ``AnalysisReport.output_units``)."""
 
-    speed_kmh: float
-    period_s: float
-    amplitude_deg: dict[str, float]
-    floquet_max_abs: float
-    output_amplitude: dict[str, float] = field(default_factory=dict)
+    speed_kmh: float = described("Speed of the cycle.", unit="km/h", example=65.0)
+    period_s: float = described("Period of the cycle.", unit="s", example=0.498)
+    amplitude_deg: dict[str, float] = described(
+        "Wheel -> max |θ| on the cycle.", unit="deg", example={"theta1": 1.74}
+    )
+    floquet_max_abs: float = described(
+        "Largest modulus of the non-trivial Floquet multipliers (> 1: unstable).", example=0.853
+    )
+    output_amplitude: dict[str, float] = described(
+        "Other output -> amplitude on the cycle, unit in output_units.",
+        example={"r": 3.6},
+        default_factory=dict,
+    )
 
 
 @dataclass
@@ -76,31 +105,47 @@ class CycleBranchReport:
     """A run of cycles of one stability along a continued branch (stable: every non-trivial
     Floquet multiplier inside the unit circle)."""
 
-    stable: bool
-    points: list[CyclePointReport]
-    branch: int = 0
+    stable: bool = described(
+        "All non-trivial Floquet multipliers inside the unit circle (bool).", example=True
+    )
+    points: list[CyclePointReport] = described("Cycles along the run, in branch order.")
+    branch: int = described(
+        "Index of the continued branch this run belongs to (count).", example=0, default=0
+    )
 
 
 @dataclass
 class EquilibriumCurve:
     """Straight running: largest real part of the Jacobian eigenvalues (1/s) vs speed (km/h)."""
 
-    friction: str
-    speeds_kmh: list[float]
-    max_real_per_s: list[float]
-    stable_kmh: list[list[float]]
+    friction: str = described("'included' or 'excluded' (M = 0).", example="included")
+    speeds_kmh: list[float] = described("Speed grid.", unit="km/h", example=[1.0, 2.0])
+    max_real_per_s: list[float] = described(
+        "Largest real part of the Jacobian eigenvalues at x = 0.", unit="1/s", example=[-0.5, -0.4]
+    )
+    stable_kmh: list[list[float]] = described(
+        "Speed intervals [lo, hi] where x = 0 is linearly stable.",
+        unit="km/h",
+        example=[[1.0, 120.0]],
+    )
 
 
 @dataclass
 class SpecialPointReport:
     """Bifurcation of cycles on a branch: LPC (fold), PD (period doubling), NS (torus)."""
 
-    kind: str
-    speed_kmh: float
-    period_s: float
-    floquet_max_abs: float
-    refined: bool
-    message: str
+    kind: str = described(
+        "'LPC' (fold of cycles), 'PD' (period doubling) or 'NS' (torus).", example="LPC"
+    )
+    speed_kmh: float = described("Speed of the bifurcation.", unit="km/h", example=71.87)
+    period_s: float = described("Period of the cycle there.", unit="s", example=0.47)
+    floquet_max_abs: float = described(
+        "Largest non-trivial multiplier modulus (≈ 1 at a fold).", example=1.0
+    )
+    refined: bool = described(
+        "Located by Newton on the bifurcation condition (bool).", example=True
+    )
+    message: str = described("Refinement note, empty when refined.", example="")
 
 
 @dataclass
@@ -110,12 +155,23 @@ class FoldTipReport:
     period (s) of the cycle there; refined: located by Newton on the fold-of-the-fold system
     (False: estimated from the computed points, see message)."""
 
-    kind: str
-    value: float
-    speed_kmh: float
-    period_s: float
-    refined: bool
-    message: str
+    kind: str = described("'tip': the curve turns back in the parameter.", example="tip")
+    value: float = described(
+        "Parameter value at the tip, edge unit of the curve's param.", example=0.74
+    )
+    speed_kmh: float = described("Speed of the tip.", unit="km/h", example=29.27)
+    period_s: float = described("Period of the cycle there.", unit="s", example=0.42)
+    refined: bool = described(
+        "Located by Newton on the fold-of-the-fold system (bool); false: estimated from the "
+        "computed points (see message).",
+        example=False,
+    )
+    message: str = described(
+        "How it was located.",
+        example=(
+            "estimated from the computed curve (parabola through 3 points); not refined by Newton"
+        ),
+    )
 
 
 @dataclass
@@ -123,37 +179,107 @@ class FoldCurveReport:
     """Fold-of-cycles curve in (speed, parameter): boundary of the coexistence region, with its
     turning points as special points."""
 
-    param: str
-    unit: str
-    speed_kmh: list[float]
-    value: list[float]
-    status: int  # 0 complete, 1 incomplete, 2 failed (continuation.STATUS_CODES)
-    message: str
-    special_points: list[FoldTipReport] = field(default_factory=list)
+    param: str = described(
+        "Second parameter of the curve (edge name, or 'mu').", example="caster_deg"
+    )
+    unit: str = described("Edge unit of param.", example="deg")
+    speed_kmh: list[float] = described(
+        "Speeds along the curve.", unit="km/h", example=[11.0, 29.0, 71.9]
+    )
+    value: list[float] = described(
+        "Parameter values along the curve, edge unit.", example=[2.5, 0.74, 2.5]
+    )
+    status: int = described("0 when both ends ended normally, else 1 (count).", example=0)
+    message: str = described(
+        "How the curve ended, in edge units.",
+        example="towards larger caster_deg: reached speed boundary at caster_deg = 6.616 deg",
+    )
+    special_points: list[FoldTipReport] = described(
+        "Turning points of the curve with respect to the parameter (kind 'tip'), e.g. the "
+        "smallest caster with coexisting cycles, with their speed.",
+        default_factory=list,
+    )
 
 
 @dataclass
 class AnalysisReport:
     """Stability report for one vehicle and adhesion set over a speed range (edge units)."""
 
-    model: str
-    mu: list[float]
-    speed_range_kmh: list[float]
-    hopf_points: list[HopfPointReport]
-    equilibrium: list[EquilibriumCurve]
-    cycle_branches: list[CycleBranchReport]
-    folds_kmh: list[float]
-    coexistence_kmh: list[list[float]]
-    trigger_threshold_deg: list[dict[str, float]]
-    special_points: list[SpecialPointReport]
-    fold_curves: list[FoldCurveReport] = field(default_factory=list)
-    output_units: dict[str, str] = field(default_factory=dict)
-    branch_messages: list[str] = field(default_factory=list)
-    status: str = "ok"
-    message: str = ""
-    parameters: dict[str, float] = field(default_factory=dict)
-    wall_seconds: float = 0.0
-    explanation: list[str] = field(default_factory=list)
+    model: str = described("Model analysed.", example="dual_axle_9dof")
+    mu: list[float] = described(
+        "Road adhesion used, one value per adhesion parameter (dimensionless).",
+        example=[0.8, 0.8, 0.8, 0.8],
+    )
+    speed_range_kmh: list[float] = described(
+        "[lo, hi] of the analysis.", unit="km/h", example=[1.0, 120.0]
+    )
+    hopf_points: list[HopfPointReport] = described(
+        "Hopf points of straight running, friction excluded and included."
+    )
+    equilibrium: list[EquilibriumCurve] = described(
+        "Largest real part of the eigenvalues at x = 0 vs speed, per friction treatment."
+    )
+    cycle_branches: list[CycleBranchReport] = described(
+        "Runs of limit cycles of one stability along the continued branches (stable solid, "
+        "unstable = trigger threshold)."
+    )
+    folds_kmh: list[float] = described(
+        "Speeds of the folds of cycles (LPC).", unit="km/h", example=[10.95, 71.87]
+    )
+    coexistence_kmh: list[list[float]] = described(
+        "Speed intervals [lo, hi] where more than one attractor exists, from the branches "
+        "(independent of any excitation).",
+        unit="km/h",
+        example=[[10.95, 71.87]],
+    )
+    trigger_threshold_deg: list[dict[str, float]] = described(
+        "Unstable-cycle amplitude per wheel vs speed: the smallest disturbance that triggers "
+        "shimmy. Keys speed_kmh (km/h) and <wheel>_deg (deg).",
+        example=[{"speed_kmh": 65.0, "theta1_deg": 0.94}],
+    )
+    special_points: list[SpecialPointReport] = described(
+        "Bifurcations of cycles on the branches (LPC fold, PD, NS)."
+    )
+    fold_curves: list[FoldCurveReport] = described(
+        "Two-parameter fold curves (speed, parameter): boundary of the coexistence region.",
+        default_factory=list,
+    )
+    output_units: dict[str, str] = described(
+        "Edge unit of each non-wheel output in output_amplitude.",
+        example={"r": "deg/s", "a_y": "m/s^2"},
+        default_factory=dict,
+    )
+    branch_messages: list[str] = described(
+        "How each continued branch ended.", example=["closed loop (isola)"], default_factory=list
+    )
+    status: str = described(
+        "'ok', or 'partial' when a branch or a probe's cycle was lost, so a cycle may be missing "
+        "(see message).",
+        example="ok",
+        default="ok",
+    )
+    message: str = described(
+        "Summary of the branch search.",
+        example="branch seeded at 13.8 km/h: closed loop",
+        default="",
+    )
+    parameters: dict[str, float] = described(
+        "All parameter values used, by edge name in edge units.",
+        example={"caster_deg": 2.5},
+        default_factory=dict,
+    )
+    wall_seconds: float = described(
+        "Wall-clock time of the analysis.", unit="s", example=2.3, default=0.0
+    )
+    explanation: list[str] = described(
+        "The report in plain sentences for engineers (stability of straight running with and "
+        "without friction, the cycles, coexistence, trigger).",
+        example=[
+            "Straight running (kingpin friction included) is stable at every speed from 1 to "
+            "120 km/h."
+        ],
+        default_factory=list,
+    )
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -12,10 +12,11 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .described import described
 from .errors import ParameterError
 from .metrics import intervals_from_mask, protocol_coexistence
 from .model import Model
@@ -41,17 +42,22 @@ EXCITATION_MAX_DEG = 45.0
 class CaseFailure:
     """A case that did not give an amplitude: where and why."""
 
-    speed_kmh: float
-    excitation_deg: float
-    reason: str
+    speed_kmh: float = described("Speed of the failed case.", unit="km/h", example=95.0)
+    excitation_deg: float = described(
+        "Initial excitation of the failed case.", unit="deg", example=10.0
+    )
+    reason: str = described("Why it failed.", example="diverged: non-finite state at t = 12.00 s")
 
 
 @dataclass
 class OutputAmplitude:
     """Amplitudes of a non-wheel recorded signal: values[i][j] per speed and excitation."""
 
-    unit: str
-    values: list[list[float | None]]
+    unit: str = described("Edge unit of the signal (deg, deg/s, m/s, m/s^2, ...).", example="deg/s")
+    values: list[list[float | None]] = described(
+        "[speed index][excitation index] amplitude in that unit, null where the case failed.",
+        example=[[0.1, 0.4]],
+    )
 
 
 @dataclass
@@ -69,22 +75,73 @@ class SweepReport:
     shorter where the case decayed onto straight running and stopped early.
     """
 
-    model: str
-    mu: list[float]
-    speeds_kmh: list[float]
-    excitations_deg: list[float]
-    amplitude_measure: str
-    amplitude_deg: dict[str, list[list[float | None]]]
-    converged: list[list[bool]]
-    status: list[list[str]]
-    protocol_coexistence_kmh: dict[str, list[list[float]]]
-    max_swing_deg: dict[str, float]
-    output_amplitudes: dict[str, OutputAmplitude] = field(default_factory=dict)
-    failures: list[CaseFailure] = field(default_factory=list)
-    parameters: dict[str, float] = field(default_factory=dict)
-    simulated_s: list[list[float]] = field(default_factory=list)
-    cases: int = 0
-    wall_seconds: float = 0.0
+    model: str = described("Model that was run.", example="dual_axle_9dof")
+    mu: list[float] = described(
+        "Road adhesion used, one value per adhesion parameter of the model (dimensionless).",
+        example=[0.8, 0.8, 0.8, 0.8],
+    )
+    speeds_kmh: list[float] = described("The speed grid.", unit="km/h", example=[20.0, 40.0, 60.0])
+    excitations_deg: list[float] = described(
+        "The initial kingpin excitations.", unit="deg", example=[2.0, 10.0]
+    )
+    amplitude_measure: str = described(
+        "How amplitudes are measured: 'max_abs' (max |θ| over the final 3 s window) or "
+        "'half_p2p' (half peak-to-peak).",
+        example="max_abs",
+    )
+    amplitude_deg: dict[str, list[list[float | None]]] = described(
+        "Wheel -> [speed index][excitation index] steady kingpin amplitude; null where the case "
+        "failed (see failures).",
+        unit="deg",
+        example={"theta1": [[0.0, 0.0], [1.9, 4.2]]},
+    )
+    converged: list[list[bool]] = described(
+        "[speed index][excitation index]: the last two windows agreed (bool).",
+        example=[[True, True], [True, False]],
+    )
+    status: list[list[str]] = described(
+        "[speed index][excitation index] case status: 'converged', 'not converged after T s' or "
+        "'diverged: ...'.",
+        example=[["converged", "converged"]],
+    )
+    protocol_coexistence_kmh: dict[str, list[list[float]]] = described(
+        "Axle -> speed intervals [lo, hi] where the excitations end on different attractors "
+        "(coexisting limit cycles).",
+        unit="km/h",
+        example={"axle1": [[45.0, 62.5]]},
+    )
+    max_swing_deg: dict[str, float] = described(
+        "Axle -> largest amplitude of its wheels over the sweep.",
+        unit="deg",
+        example={"axle1": 4.2, "axle2": 3.9},
+    )
+    output_amplitudes: dict[str, OutputAmplitude] = described(
+        "Other recorded signal -> its edge unit and amplitudes per [speed index][excitation "
+        "index] (deg, deg/s, m/s², ...).",
+        example={"a_y": {"unit": "m/s^2", "values": [[0.1, 0.4]]}},
+        default_factory=dict,
+    )
+    failures: list[CaseFailure] = described(
+        "Cases without an amplitude, with speed (km/h), excitation (deg) and reason.",
+        default_factory=list,
+    )
+    parameters: dict[str, float] = described(
+        "All parameter values used, by edge name in edge units (caster_deg in deg, SI otherwise).",
+        example={"caster_deg": 2.5, "k_t1": 560000.0},
+        default_factory=dict,
+    )
+    simulated_s: list[list[float]] = described(
+        "[speed index][excitation index] simulated time; longer where convergence was slow.",
+        unit="s",
+        example=[[30.0, 45.0]],
+        default_factory=list,
+    )
+    cases: int = described(
+        "Number of cases simulated (speeds × excitations, count).", example=6, default=0
+    )
+    wall_seconds: float = described(
+        "Wall-clock time of the sweep.", unit="s", example=0.42, default=0.0
+    )
 
     def to_dict(self) -> dict:
         return asdict(self)

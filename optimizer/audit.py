@@ -14,18 +14,19 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.stats import qmc
 
+from dynamics.described import described
 from dynamics.metrics import protocol_coexistence
 from dynamics.model import Model
 from dynamics.params import ParamSet
 from dynamics.runners import ChunkRunner, chunk_size, get_runner, make_chunks, merge, run_chunk
 from dynamics.units import KMH
 
-from .result import _Dict
+from .design_report import JsonResult
 from .uncertainty import UncertainBox
 
 __all__ = ["AuditResult", "run_audit", "audit_points", "AUDIT_SAMPLES", "CORNER_STEP_KMH"]
@@ -39,7 +40,7 @@ MAX_FLAGGED = 400
 
 
 @dataclass
-class AuditResult(_Dict):
+class AuditResult(JsonResult):
     """Audit counts of one design (edge units).
 
     design: the design audited; samples: Sobol samples; corner_points: box corners × corner
@@ -51,22 +52,37 @@ class AuditResult(_Dict):
     chunk runner's class; wall_seconds.
     """
 
-    design: dict[str, float]
-    samples: int
-    corner_points: int
-    cases: int
-    excitations_deg: list[float]
-    amplitude_limit_deg: float
-    shimmy: int
-    coexistence: int
-    worst_amplitude_deg: float
-    worst_at: dict[str, float]
-    failed: int
-    unconverged: int
-    seed: int
-    runner: str
-    wall_seconds: float
-    flagged_scaled: list[list[float]] = field(default_factory=list)
+    design: dict[str, float] = described(
+        "The design audited by edge name (each in its edge unit).", example={"caster_deg": 1.2}
+    )
+    samples: int = described("Sobol samples over box × speeds (count).", example=2048)
+    corner_points: int = described("Box corners × corner speeds (count).", example=80)
+    cases: int = described("Simulations: points × excitations (count).", example=4256)
+    excitations_deg: list[float] = described(
+        "Initial excitations of each point.", unit="deg", example=[2, 10]
+    )
+    amplitude_limit_deg: float = described("Shimmy limit.", unit="deg", example=1)
+    shimmy: int = described("Points where an excitation ends above the limit (count).", example=0)
+    coexistence: int = described(
+        "Points where the excitations end on different attractors (count)."
+    )
+    worst_amplitude_deg: float | None = described(
+        "Largest settled amplitude found.", unit="deg", example=0
+    )
+    worst_at: dict[str, float] = described(
+        "Where: uncertain labels (edge units) and speed_kmh.", example={"mu": 0.8, "speed_kmh": 40}
+    )
+    failed: int = described("Cases the simulator could not finish (count).", example=0)
+    unconverged: int = described("Cases that did not settle (count).", example=0)
+    seed: int = described("Sobol seed.", example=0)
+    runner: str = described("Chunk runner that ran the cases.", example="ProcessPoolRunner")
+    wall_seconds: float = described("Wall time.", unit="s", example=95)
+    flagged_scaled: list[list[float | bool]] = described(
+        "Up to 400 (MAX_FLAGGED) flagged points [s_1..s_n (box-scaled), speed_kmh, shimmy, "
+        "coexistence] (the last two true/false).",
+        example=[[0.98, -0.96, 29.7, True, True]],
+        default_factory=list,
+    )
 
 
 def audit_points(

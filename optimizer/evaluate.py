@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from dynamics.described import described
 from dynamics.metrics import intervals_from_mask, protocol_coexistence
 from dynamics.model import Model
 from dynamics.params import ParamSet
@@ -42,16 +43,24 @@ class Fidelity:
     between windows) as in :func:`dynamics.simulate.steady_state`.
     """
 
-    name: str
-    speed_step_kmh: float
-    excitations_deg: tuple[float, ...] = (2.0, 10.0)
-    dt: float = 1e-3
-    t_min: float = 30.0
-    window: float = 3.0
-    t_extend: float = 15.0
-    t_max: float = 120.0
-    rtol: float = 5e-4
-    atol_deg: float = 1e-3
+    name: str = described("Fidelity name.", example="verify")
+    speed_step_kmh: float = described("Speed grid step.", unit="km/h", example=0.5)
+    excitations_deg: tuple[float, ...] = described(
+        "Initial excitations.", unit="deg", example=[2, 10], default=(2.0, 10.0)
+    )
+    dt: float = described("Integrator step.", unit="s", example=0.001, default=1e-3)
+    t_min: float = described("Minimum simulated time.", unit="s", example=30, default=30.0)
+    window: float = described("Amplitude window.", unit="s", example=3, default=3.0)
+    t_extend: float = described("Extension until converged.", unit="s", example=15, default=15.0)
+    t_max: float = described("Simulated time cap.", unit="s", example=120, default=120.0)
+    rtol: float = described(
+        "Relative amplitude tolerance between windows (dimensionless).",
+        example=0.0005,
+        default=5e-4,
+    )
+    atol_deg: float = described(
+        "Absolute amplitude tolerance.", unit="deg", example=0.001, default=1e-3
+    )
 
     def with_(self, **kw) -> Fidelity:
         return replace(self, **kw)

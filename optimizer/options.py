@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
+
+from dynamics.described import described
 
 from .errors import OptionError
 from .evaluate import REFINE, SAMPLING, VERIFY, Fidelity
@@ -44,29 +46,69 @@ class RecommendOptions:
     threads (None: SHIMMY_THREADS or all cores).
     """
 
-    amplitude_limit_deg: float = 1.0
-    min_caster_deg: float = 0.75
-    margin_required: float = 0.05
-    margin_extend_kmh: float = 5.0
-    priorities: tuple[str, ...] = PRIORITY_NAMES
-    weights: dict[str, float] = field(default_factory=dict)
-    n_samples: int = 32
-    margin_path: int = 3
-    line_endpoints: int = 3
-    line_rounds: int = 2
-    polish_rounds: int = 4
-    polish_fractions: tuple[float, ...] = (1.0, 0.5, 0.25, 0.1)
-    local_check: bool = True
-    local_step: float = 0.1
-    verify_rounds: int = 3
-    margin_nlp_step_kmh: float = 5.0
-    margin_check_step_kmh: float = 1.0
-    hopf_scan_max_kmh: float = 200.0
-    stability_report: bool | str = "auto"
-    sampling: Fidelity = SAMPLING
-    refine: Fidelity = REFINE
-    verify: Fidelity = VERIFY
-    nthreads: int | None = None
+    amplitude_limit_deg: float = described(
+        "Largest amplitude allowed.", unit="deg", example=1, default=1.0
+    )
+    min_caster_deg: float = described(
+        "Smallest caster accepted (binds nothing when the model has no caster_param).",
+        unit="deg",
+        example=0.75,
+        default=0.75,
+    )
+    margin_required: float = described(
+        "Required Hopf margin ε.", unit="1/s", example=0.05, default=0.05
+    )
+    margin_extend_kmh: float = described(
+        "Operating range extension on both sides for the margin.",
+        unit="km/h",
+        example=5,
+        default=5.0,
+    )
+    priorities: tuple[str, ...] = described(
+        "Order of the goals.", example=["shimmy", "margin", "closeness"], default=PRIORITY_NAMES
+    )
+    weights: dict[str, float] = described(
+        "Edge name -> weight of its relative change (dimensionless).",
+        example={},
+        default_factory=dict,
+    )
+    n_samples: int = described("Sobol designs sampled (count).", example=32, default=32)
+    margin_path: int = described(
+        "IPOPT closest designs at intermediate margins (count).", example=3, default=3
+    )
+    line_endpoints: int = described("Segments of the line search (count).", example=3, default=3)
+    line_rounds: int = described("Line-search rounds (count).", example=2, default=2)
+    polish_rounds: int = described("Polishing rounds (count).", example=4, default=4)
+    polish_fractions: tuple[float, ...] = described(
+        "Step fractions of the polishing (dimensionless).",
+        example=[1, 0.5],
+        default=(1.0, 0.5, 0.25, 0.1),
+    )
+    local_check: bool = described("The closeness check ran (bool).", example=True, default=True)
+    local_step: float = described(
+        "Fraction moved toward nominal in the local check.", example=0.1, default=0.1
+    )
+    verify_rounds: int = described("Re-verification rounds at most (count).", example=3, default=3)
+    margin_nlp_step_kmh: float = described(
+        "Speed step of the modes IPOPT tracks.", unit="km/h", example=5, default=5.0
+    )
+    margin_check_step_kmh: float = described(
+        "Speed step of the numpy check of every margin.", unit="km/h", example=1, default=1.0
+    )
+    hopf_scan_max_kmh: float = described(
+        "Hopf points reported up to.", unit="km/h", example=200, default=200.0
+    )
+    stability_report: bool | str = described(
+        "Run the stability report: true, false or 'auto'.", example="auto", default="auto"
+    )
+    sampling: Fidelity = described("Simulation fidelity of the sampling stage.", default=SAMPLING)
+    refine: Fidelity = described("Simulation fidelity of the refinement stage.", default=REFINE)
+    verify: Fidelity = described(
+        "Simulation fidelity of the re-verification (the sweep protocol).", default=VERIFY
+    )
+    nthreads: int | None = described(
+        "Simulator threads (count); null: all cores.", example=None, default=None
+    )
 
     def validate(self) -> RecommendOptions:
         def pos(name: str, strict: bool = True) -> None:

@@ -2,20 +2,29 @@
 
 Plain stdlib dataclasses with type hints, edge units (degrees in names ending ``_deg``, km/h in
 names ending ``_kmh``, stiffness in N/m, margins in 1/s). ``to_dict()`` gives JSON-ready data:
-no NaN or infinity anywhere (None where there is no number).
+no NaN or infinity anywhere (None where there is no number). The report of one design is in
+:mod:`.design_report` (its names are re-exported here).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass, field
-from typing import Any
+from dataclasses import dataclass
 
-import numpy as np
+from dynamics.described import described
 
-from dynamics.analysis import AnalysisReport
-
+from .design_report import (
+    AmplitudeCurves,
+    DesignReport,
+    HopfInfo,
+    JsonResult,
+    MarginInfo,
+    StabilitySummary,
+    SweepGrid,
+    ThresholdSummary,
+    clean,
+)
 from .options import RecommendOptions
+from .robust_result import RobustResult
 
 __all__ = [
     "HopfInfo",
@@ -39,191 +48,73 @@ __all__ = [
 ]
 
 
-def clean(obj: Any) -> Any:
-    """Recursively convert numpy scalars/arrays and tuples; NaN/inf -> None."""
-    if isinstance(obj, dict):
-        return {str(k): clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return clean(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    return obj
-
-
-class _Dict:
-    def to_dict(self) -> dict:
-        return clean(asdict(self))
-
-
 @dataclass
-class HopfInfo(_Dict):
-    """A friction-excluded Hopf point of straight running and its design sensitivities.
-
-    dspeed_kmh: d(speed_kmh)/d(design variable) per edge unit (per deg for ``caster_deg``, per
-    N/m for a stiffness), from the implicit-function theorem; None where not computable.
-    """
-
-    speed_kmh: float
-    frequency_hz: float
-    direction: str
-    kind: str | None
-    first_lyapunov: float | None
-    dspeed_kmh: dict[str, float | None] = field(default_factory=dict)
-
-
-@dataclass
-class MarginInfo(_Dict):
-    """Friction-excluded Hopf margin of one design: −max Re λ of the shimmy modes over
-    speeds_kmh = [lo, hi] (1/s); worst speed and frequency; ``met``: achieved >= required.
-    unstable_kmh: speed intervals [lo, hi] (km/h) of that range where straight running is
-    unstable with friction excluded (max Re λ > 0): there the design relies on kingpin friction.
-    """
-
-    achieved: float
-    required: float
-    met: bool
-    worst_speed_kmh: float
-    worst_frequency_hz: float
-    speeds_kmh: list[float]
-    unstable_kmh: list[list[float]] = field(default_factory=list)
-
-
-@dataclass
-class SweepGrid(_Dict):
-    """The sweep that verified a design: speed grid [lo, hi, step] (km/h), excitations (deg),
-    number of cases and the fidelity's name."""
-
-    speeds_kmh: list[float]
-    excitations_deg: list[float]
-    cases: int
-    fidelity: str
-
-
-@dataclass
-class AmplitudeCurves(_Dict):
-    """Steady amplitude vs speed of the verification sweep: speeds (km/h), excitations (deg),
-    axle -> [speed index][excitation index] max amplitude of the axle's wheels (deg; None where
-    the case failed)."""
-
-    speeds_kmh: list[float]
-    excitations_deg: list[float]
-    axles: dict[str, list[list[float | None]]]
-
-
-@dataclass
-class ThresholdSummary(_Dict):
-    """Smallest trigger amplitude (deg, max over the wheels) of the unstable cycle, the speed
-    (km/h) where it is smallest and the speed span [lo, hi] (km/h) of the threshold curve."""
-
-    min_deg: float
-    at_speed_kmh: float
-    speeds_kmh: list[float]
-
-
-@dataclass
-class StabilitySummary(_Dict):
-    """The stability report of one design (folds of cycles) summarised.
-
-    status: "ok", "partial" (a branch or a probe was lost: the report may miss a cycle; see
-    message) or "failed"; ok: status == "ok". coexistence_kmh: [[lo, hi]] km/h with more than
-    one attractor (None when failed); folds_kmh: folds of cycles (km/h); threshold: see
-    :class:`ThresholdSummary`; elapsed_s: its wall time (s); source: the function that made it;
-    report: the full stability report (branches, Hopf points, fold curves) for the plots.
-    """
-
-    ok: bool
-    message: str
-    coexistence_kmh: list[list[float]] | None
-    folds_kmh: list[float]
-    threshold: ThresholdSummary | None
-    elapsed_s: float | None
-    source: str | None
-    status: str = "ok"
-    report: AnalysisReport | None = None
-
-
-@dataclass
-class DesignReport(_Dict):
-    """Re-verified metrics of one design (a fresh full-model sweep, never a surrogate value).
-
-    design: edge names and units. max_swing_deg per axle and max_amplitude_deg overall;
-    protocol_coexistence_kmh per axle and its total length; over_limit_length_kmh: speeds with
-    amplitude above the limit. sweep: speed grid [lo, hi, step] (km/h), excitations (deg), cases.
-    hopf_points: friction-excluded Hopf points (with sensitivities); hopf_points_friction_included
-    likewise with the friction law linearised. margin: see :class:`MarginInfo`.
-    fold_coexistence_kmh / trigger_threshold_deg / stability_report: from the stability report
-    (folds of cycles) when it ran, else None. goals: each goal met or not.
-    """
-
-    design: dict[str, float]
-    max_swing_deg: dict[str, float]
-    max_amplitude_deg: float
-    protocol_coexistence_kmh: dict[str, list[list[float]]]
-    coexistence_length_kmh: float
-    over_limit_length_kmh: float
-    failed_cases: list[str]
-    unconverged_cases: int
-    sweep: SweepGrid
-    hopf_points: list[HopfInfo]
-    hopf_points_friction_included: list[HopfInfo]
-    margin: MarginInfo
-    fold_coexistence_kmh: list[list[float]] | None
-    trigger_threshold_deg: ThresholdSummary | None
-    stability_report: StabilitySummary | None
-    goals: dict[str, bool]
-    distance: float
-    amplitude_curves: AmplitudeCurves | None = None
-
-
-@dataclass
-class HopfSpeedSensitivity(_Dict):
+class HopfSpeedSensitivity(JsonResult):
     """How one friction-excluded Hopf speed (km/h) moves with the design: per_unit = d(speed
     km/h)/d(variable) per edge unit of each variable (None where not computable)."""
 
-    speed_kmh: float
-    direction: str
-    per_unit: dict[str, float | None]
+    speed_kmh: float = described("The Hopf speed.", unit="km/h", example=11.63)
+    direction: str = described(
+        "'stability_lost' or 'stability_regained'.", example="stability_lost"
+    )
+    per_unit: dict[str, float | None] = described(
+        "Edge name -> d(Hopf speed km/h)/d(variable) per edge unit; null where not computable.",
+        example={"caster_deg": -2.45},
+    )
 
 
 @dataclass
-class Sensitivities(_Dict):
+class Sensitivities(JsonResult):
     """Design sensitivities at the recommendation: margin_per_unit (d margin/d variable, 1/s per
     edge unit) at margin_worst_speed_kmh; the Hopf speeds' gradients; units: the unit of each
     variable's sensitivity ("per deg", "per N/m"); method: how they were computed."""
 
-    margin_per_unit: dict[str, float | None]
-    margin_worst_speed_kmh: float
-    hopf_speed_kmh_per_unit: list[HopfSpeedSensitivity]
-    units: dict[str, str]
-    method: str
+    margin_per_unit: dict[str, float | None] = described(
+        "Edge name -> d(margin, 1/s)/d(variable) per edge unit of the variable (1/s per deg, 1/s "
+        "per N/m).",
+        example={"caster_deg": -0.28},
+    )
+    margin_worst_speed_kmh: float = described(
+        "Speed where the margin is evaluated.", unit="km/h", example=39
+    )
+    hopf_speed_kmh_per_unit: list[HopfSpeedSensitivity] = described(
+        "Per Hopf point, its speed's gradient."
+    )
+    units: dict[str, str] = described(
+        "Edge name -> unit of its sensitivity.", example={"caster_deg": "per deg"}
+    )
+    method: str = described("How they were computed.", example="implicit-function theorem ...")
 
 
 @dataclass
-class EvaluationCounts(_Dict):
+class EvaluationCounts(JsonResult):
     """The work of one recommendation: simulated cases and designs, simulated time (s),
     linearisations (Jacobian evaluations), evaluated samples and the wall time per stage (s);
     a robust recommendation adds its distance evaluations, closest-point seeks and NLP solves."""
 
-    simulated_cases: int
-    simulated_designs: int
-    simulated_seconds: float
-    linearisations: int
-    samples: int
-    stage_seconds: dict[str, float]
-    distance_evaluations: int | None = None
-    seeks: int | None = None
-    nlp_solves: int | None = None
+    simulated_cases: int = described("Simulated cases (count).", example=2680)
+    simulated_designs: int = described("Simulated designs (count).", example=48)
+    simulated_seconds: float = described("Simulated model time.", unit="s", example=47052)
+    linearisations: int = described("Jacobian evaluations (count).", example=10833)
+    samples: int = described("Evaluated designs (count).", example=77)
+    stage_seconds: dict[str, float] = described(
+        "Stage -> wall time.", unit="s", example={"linear": 5.0, "sampling": 5.6}
+    )
+    distance_evaluations: int | None = described(
+        "Robust design only: distance evaluations of the search (count; null otherwise).",
+        example=12,
+        default=None,
+    )
+    seeks: int | None = described(
+        "Robust design only: closest-point seeks (count; null otherwise).", example=3, default=None
+    )
+    nlp_solves: int | None = described(
+        "Robust design only: IPOPT solves (count; null otherwise).", example=9, default=None
+    )
 
 
 @dataclass
-class LocalCheck(_Dict):
+class LocalCheck(JsonResult):
     """One move of the recommendation toward the nominal design along one variable.
 
     moved_to: the moved value (edge unit); step_fraction of the change from nominal; broken:
@@ -232,41 +123,63 @@ class LocalCheck(_Dict):
     subset of the verification grid where the break was looked for); evidence: a short reason.
     """
 
-    variable: str
-    moved_from: float
-    moved_to: float
-    step_fraction: float
-    broken: list[str]
-    speeds_kmh: list[float] | str
-    evidence: str
+    variable: str = described("Edge name of the variable moved.", example="caster_deg")
+    moved_from: float = described(
+        "Value before the move, in the variable's edge unit.", example=0.75
+    )
+    moved_to: float = described("Value after the move, in the variable's edge unit.", example=0.925)
+    step_fraction: float = described(
+        "Fraction of the change from nominal moved back (dimensionless).", example=0.1
+    )
+    broken: list[str] = described(
+        "Goals the moved design breaks (empty: it meets all).", example=["margin"]
+    )
+    speeds_kmh: list[float] | str = described(
+        "Speeds checked, or 'all' for the whole grid.", unit="km/h", example=[35, 40]
+    )
+    evidence: str = described(
+        "Why, with units.", example="friction-excluded margin 0.00088 < 0.05 1/s"
+    )
 
 
 @dataclass
-class MarginFirst(_Dict):
+class MarginFirst(JsonResult):
     """Second design that gets closest to the Hopf margin (when the recommendation cannot
     meet it): its values, achieved margin (1/s) and re-verified metrics."""
 
-    design: dict[str, float]
-    achieved: float
-    report: DesignReport
-    message: str
+    design: dict[str, float] = described(
+        "Design values by edge name, each in its parameter's edge unit (caster_deg in deg, "
+        "stiffnesses in N/m; see GET /v1/models): the margin-first design.",
+        example={"caster_deg": 0.75},
+    )
+    achieved: float = described("Its Hopf margin.", unit="1/s", example=0.031)
+    report: DesignReport = described("Its re-verified metrics (full-model sweep).")
+    message: str = described(
+        "How it was found.",
+        example=(
+            "largest friction-excluded margin in the box: 0.031 1/s (required 0.05); "
+            "IPOPT Solve_Succeeded"
+        ),
+    )
 
 
 @dataclass
-class SolverRun(_Dict):
+class SolverRun(JsonResult):
     """One solver call: which solver, what for, status, iterations and time."""
 
-    solver: str
-    purpose: str
-    status: str
-    success: bool
-    iterations: int
-    wall_seconds: float
-    message: str = ""
+    solver: str = described("Solver name.", example="ipopt")
+    purpose: str = described(
+        "What it solved.", example="maximise the friction-excluded margin over the box"
+    )
+    status: str = described("Solver status.", example="Solve_Succeeded")
+    success: bool = described("It succeeded (bool).", example=True)
+    iterations: int = described("Iterations (count).", example=41)
+    wall_seconds: float = described("Wall time.", unit="s", example=1.03)
+    message: str = described("Notes.", example="numpy check on 105 speeds passed", default="")
 
 
 @dataclass
-class SampleRecord(_Dict):
+class SampleRecord(JsonResult):
     """Every evaluated design: values (edge), stage, fidelity, objectives and constraints.
 
     speeds: "grid" (the fidelity's whole speed grid) or "focus" (a subset of the verification grid,
@@ -275,50 +188,83 @@ class SampleRecord(_Dict):
     margin: friction-excluded margin (1/s); distance: weighted relative change from nominal.
     """
 
-    design: dict[str, float]
-    stage: str
-    fidelity: str | None
-    speeds: str
-    amplitude_deg: float | None
-    coexistence_length_kmh: float | None
-    over_limit_length_kmh: float | None
-    violation_kmh: float | None
-    shimmy_ok: bool | None
-    margin: float
-    margin_ok: bool
-    distance: float
+    design: dict[str, float] = described(
+        "Design values by edge name, each in its parameter's edge unit (caster_deg in deg, "
+        "stiffnesses in N/m; see GET /v1/models).",
+        example={"caster_deg": 2.5},
+    )
+    stage: str = described("Search stage that evaluated it.", example="sobol")
+    fidelity: str | None = described(
+        "Simulation fidelity, null if not simulated.", example="sampling"
+    )
+    speeds: str = described("'grid' (whole grid) or 'focus' (subset, local check).", example="grid")
+    amplitude_deg: float | None = described(
+        "Largest steady amplitude; null if not simulated.", unit="deg", example=3.1
+    )
+    coexistence_length_kmh: float | None = described(
+        "Protocol-coexistence length; null if not simulated.", unit="km/h", example=12.5
+    )
+    over_limit_length_kmh: float | None = described(
+        "Length above the amplitude limit; null if not simulated.", unit="km/h", example=0
+    )
+    violation_kmh: float | None = described(
+        "Length of the speeds violating a shimmy goal; null if not simulated.",
+        unit="km/h",
+        example=0,
+    )
+    shimmy_ok: bool | None = described(
+        "Shimmy goals met (bool); null if not simulated.", example=True
+    )
+    margin: float = described("Friction-excluded Hopf margin.", unit="1/s", example=-0.64)
+    margin_ok: bool = described("Margin met (bool).", example=False)
+    distance: float = described("Weighted relative change from nominal (dimensionless).", example=0)
 
 
 @dataclass
-class ParetoPoint(_Dict):
+class ParetoPoint(JsonResult):
     """Non-dominated sample in (distance, amplitude_deg, coexistence_length_kmh)."""
 
-    design: dict[str, float]
-    distance: float
-    amplitude_deg: float
-    coexistence_length_kmh: float
-    sample: int
+    design: dict[str, float] = described(
+        "Design values by edge name, each in its parameter's edge unit (caster_deg in deg, "
+        "stiffnesses in N/m; see GET /v1/models).",
+        example={"caster_deg": 2.5},
+    )
+    distance: float = described("Weighted relative change from nominal (dimensionless).", example=0)
+    amplitude_deg: float = described("Largest steady amplitude.", unit="deg", example=0)
+    coexistence_length_kmh: float = described(
+        "Protocol-coexistence length.", unit="km/h", example=0
+    )
+    sample: int = described("Index in samples (count).", example=76)
 
 
 @dataclass
-class HopfMarginResult(_Dict):
+class HopfMarginResult(JsonResult):
     """The margin of the recommendation: achieved and required (1/s), met; reachable: the box
     admits a design meeting it; best_achievable: the largest margin found in the box; nominal:
     the nominal design's margin (1/s); definition: what the margin is, in words."""
 
-    achieved: float
-    required: float
-    met: bool
-    reachable: bool
-    best_achievable: float
-    speeds_kmh: list[float]
-    hard: bool
-    nominal: float | None = None
-    definition: str = ""
+    achieved: float = described("Hopf margin of the recommendation.", unit="1/s", example=0.05)
+    required: float = described("Required margin ε.", unit="1/s", example=0.05)
+    met: bool = described("achieved >= required (bool).", example=True)
+    reachable: bool = described("Some design of the box meets it (bool).", example=True)
+    best_achievable: float = described("Largest margin in the box.", unit="1/s", example=0.083)
+    speeds_kmh: list[float] = described("Speeds [lo, hi] it covers.", unit="km/h", example=[1, 105])
+    hard: bool = described("It was a hard goal (bool).", example=True)
+    nominal: float | None = described(
+        "Hopf margin of the nominal design.", unit="1/s", example=-0.64, default=None
+    )
+    definition: str = described(
+        "What the margin is, in words.",
+        example=(
+            "Hopf margin = −max Re λ (1/s) of the shimmy modes of straight running with "
+            "kingpin friction excluded, over 1–105 km/h."
+        ),
+        default="",
+    )
 
 
 @dataclass
-class Recommendation(_Dict):
+class Recommendation(JsonResult):
     """Recommendation for one adhesion case; see the module docstring for units.
 
     status: "ok" (every goal of the priorities met), "nominal_ok" (the nominal design already
@@ -332,36 +278,105 @@ class Recommendation(_Dict):
     the box, the distance to the critical manifold, its closest point and normal, and the audits.
     """
 
-    model: str
-    mu: list[float]
-    speeds_kmh: list[float]
-    design_variables: list[str]
-    bounds: dict[str, list[float]]
-    nominal: dict[str, float]
-    recommended: dict[str, float]
-    change: dict[str, float]
-    distance: float
-    before: DesignReport
-    after: DesignReport
-    hopf_margin: HopfMarginResult
-    margin_first: MarginFirst | None
-    sensitivities: Sensitivities
-    local_check: list[LocalCheck]
-    samples: list[SampleRecord]
-    pareto: list[ParetoPoint]
-    goals: dict[str, bool]
-    priorities: list[str]
-    status: str
-    message: str
-    solvers: list[SolverRun]
-    model_evaluations: int
-    evaluation_counts: EvaluationCounts
-    options: RecommendOptions
-    seed: int
-    wall_seconds: float
-    warnings: list[str] = field(default_factory=list)
-    amplitude_resolution_deg: float = 0.0
-    robust: dict[str, Any] | None = None
+    model: str = described("Model the design is for.", example="dual_axle_9dof")
+    mu: list[float] = described(
+        "Road adhesion of this case, one value per adhesion parameter (dimensionless).",
+        example=[0.6, 0.6, 0.6, 0.6],
+    )
+    speeds_kmh: list[float] = described(
+        "Operating speed range [lo, hi].", unit="km/h", example=[5, 100]
+    )
+    design_variables: list[str] = described(
+        "Edge names of the designed parameters.", example=["caster_deg"]
+    )
+    bounds: dict[str, list[float]] = described(
+        "Design box searched: edge name -> [lo, hi] in the parameter's edge unit.",
+        example={"caster_deg": [0.75, 4.0], "k_t1": [100000.0, 1500000.0]},
+    )
+    nominal: dict[str, float] = described(
+        "Design values by edge name, each in its parameter's edge unit (caster_deg in deg, "
+        "stiffnesses in N/m; see GET /v1/models): the design as given.",
+        example={"caster_deg": 2.5},
+    )
+    recommended: dict[str, float] = described(
+        "Design values by edge name, each in its parameter's edge unit (caster_deg in deg, "
+        "stiffnesses in N/m; see GET /v1/models): the recommendation.",
+        example={"caster_deg": 0.75},
+    )
+    change: dict[str, float] = described(
+        "Design values by edge name, each in its parameter's edge unit (caster_deg in deg, "
+        "stiffnesses in N/m; see GET /v1/models): recommended − nominal.",
+        example={"caster_deg": -1.75},
+    )
+    distance: float = described(
+        "Weighted relative change from nominal (dimensionless, 0 = unchanged).", example=2.96
+    )
+    before: DesignReport = described(
+        "Re-verified metrics of the nominal design (full-model sweep)."
+    )
+    after: DesignReport = described(
+        "Re-verified metrics of the recommended design (full-model sweep)."
+    )
+    hopf_margin: HopfMarginResult = described(
+        "The Hopf margin of the recommendation, with its definition."
+    )
+    margin_first: MarginFirst | None = described(
+        "The alternative design that comes closest to the Hopf margin when the recommendation "
+        "does not meet it; null when it does."
+    )
+    sensitivities: Sensitivities = described(
+        "How the margin and the Hopf speeds move with each design variable."
+    )
+    local_check: list[LocalCheck] = described(
+        "Moves of the recommendation toward nominal, one per variable, checked."
+    )
+    samples: list[SampleRecord] = described("Every evaluated design, in evaluation order.")
+    pareto: list[ParetoPoint] = described(
+        "Non-dominated samples in (distance, amplitude, coexistence length)."
+    )
+    goals: dict[str, bool] = described(
+        "Goal -> met (bool) for the recommendation: no_coexistence, amplitude_under_limit, "
+        "margin, min_caster, in_bounds.",
+        example={"margin": True},
+    )
+    priorities: list[str] = described(
+        "Order of the goals used.", example=["shimmy", "margin", "closeness"]
+    )
+    status: str = described(
+        "'ok', 'nominal_ok', 'margin_unreachable', 'shimmy_goal_unreachable' or "
+        "'verification_failed' (see message).",
+        example="ok",
+    )
+    message: str = described(
+        "Why, in words, with units.", example="Every hard goal met closest to nominal."
+    )
+    solvers: list[SolverRun] = described("Every solver call (IPOPT, ...) with its status and time.")
+    model_evaluations: int = described("Simulated cases in all (count).", example=2680)
+    evaluation_counts: EvaluationCounts = described("The work done, by kind and by stage.")
+    options: RecommendOptions = described(
+        "The optimizer options used (the request's goals and the defaults)."
+    )
+    seed: int = described("Sobol scrambling seed (integer).", example=0)
+    wall_seconds: float = described("Wall time of this case.", unit="s", example=19.3)
+    warnings: list[str] = described(
+        "What an engineer must know before using the design, in words.",
+        example=[
+            "The recommended design relies on kingpin friction between 10.1 and 95.9 km/h: ..."
+        ],
+        default_factory=list,
+    )
+    amplitude_resolution_deg: float = described(
+        "Amplitudes below this are numerically zero (print them as 0).",
+        unit="deg",
+        example=0.001,
+        default=0.0,
+    )
+    robust: RobustResult | None = described(
+        "Only in a robust recommendation (mu_range, uncertain or calibration in the request): "
+        "the uncertain box, the scaled distance to the critical manifold, its closest point and "
+        "normal, and brute-force audits of the design and of the per-μ design.",
+        default=None,
+    )
 
     def to_dict(self) -> dict:
         """JSON-ready data; ``robust`` only for a robust recommendation."""

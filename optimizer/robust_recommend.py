@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
 
 import numpy as np
 
@@ -34,8 +33,21 @@ from .linear import LinearDesign
 from .normal_vector import critical_system
 from .options import RecommendOptions, make_options
 from .recommend import _check_speeds, _margin_definition, _report, recommend_case
-from .result import EvaluationCounts, HopfMarginResult, Recommendation, SolverRun, clean
+from .result import EvaluationCounts, HopfMarginResult, Recommendation, SolverRun
 from .robust import DistanceEval, RobustSearch
+from .robust_result import (
+    BoxParameter,
+    ClosestCritical,
+    DesignStep,
+    FrictionIncludedCheck,
+    HopfInBox,
+    ManifoldNormal,
+    ManifoldTrace,
+    NlpInfo,
+    NominalAudit,
+    PerMu,
+    RobustResult,
+)
 from .search import CaseSearch
 from .space import build_space
 from .stages import StageClock
@@ -67,38 +79,38 @@ def _top_mu(model: Model, ps_c: ParamSet, box: UncertainBox) -> list[float]:
     return [float(out[n]) for n in model.adhesion_params]
 
 
-def _closest_dict(box: UncertainBox, ev: DistanceEval) -> dict[str, Any] | None:
+def _closest(box: UncertainBox, ev: DistanceEval) -> ClosestCritical | None:
     cp = ev.closest
     if cp is None:
         return None
-    return {
-        "kind": cp.kind,
-        "parameters": box.edge(cp.alpha),
-        "scaled": dict(zip(box.labels, cp.s)),
-        "speed_kmh": cp.speed / KMH,
-        "period_s": cp.period_s,
-        "frequency_hz": 1.0 / cp.period_s if cp.period_s > 0 else None,
-        "critical": cp.critical,
-        "side_known": cp.side_known,
-        "kkt_angle_deg": cp.kkt_angle_deg,
-        "nlp": {"solver": "ipopt", "status": cp.nlp_status, "iterations": cp.iterations},
-        "message": cp.message,
-    }
+    return ClosestCritical(
+        kind=cp.kind,
+        parameters=box.edge(cp.alpha),
+        scaled={k: float(v) for k, v in zip(box.labels, cp.s)},
+        speed_kmh=cp.speed / KMH,
+        period_s=cp.period_s,
+        frequency_hz=1.0 / cp.period_s if cp.period_s > 0 else None,
+        critical=cp.critical,
+        side_known=cp.side_known,
+        kkt_angle_deg=cp.kkt_angle_deg,
+        nlp=NlpInfo(solver="ipopt", status=cp.nlp_status, iterations=cp.iterations),
+        message=cp.message,
+    )
 
 
-def _normal_dict(box: UncertainBox, ev: DistanceEval) -> dict[str, Any] | None:
+def _normal(box: UncertainBox, ev: DistanceEval) -> ManifoldNormal | None:
     cp = ev.closest
     if cp is None:
         return None
     # unscaled: the normal's components per edge unit of each parameter, normalised
     per_edge = np.array([n * p.factor for n, p in zip(cp.normal, box.params)])
     per_edge = per_edge / np.linalg.norm(per_edge)
-    return {
-        "scaled": dict(zip(box.labels, cp.normal_scaled)),
-        "unscaled": dict(zip(box.labels, per_edge)),
-        "units": {p.label: f"per {p.unit}" if p.unit != "-" else "-" for p in box.params},
-        "points_to": "coexistence",
-    }
+    return ManifoldNormal(
+        scaled={k: float(v) for k, v in zip(box.labels, cp.normal_scaled)},
+        unscaled={k: float(v) for k, v in zip(box.labels, per_edge)},
+        units={p.label: f"per {p.unit}" if p.unit != "-" else "-" for p in box.params},
+        points_to="coexistence",
+    )
 
 
 def _gradient_dict(space, ev: DistanceEval) -> dict[str, float] | None:
@@ -110,7 +122,7 @@ def _gradient_dict(space, ev: DistanceEval) -> dict[str, float] | None:
 
 def _trace(
     model: Model, ps_d: ParamSet, box: UncertainBox, ev: DistanceEval, speeds, settings
-) -> dict[str, Any] | None:
+) -> ManifoldTrace | None:
     """The critical curve through the closest point (two uncertain parameters), scaled."""
     cp = ev.closest
     if cp is None or box.n != 2:
@@ -133,10 +145,10 @@ def _trace(
     pts, msg = trace_manifold(sys_, y0, bounds, box.half / 10.0, settings, TRACE_POINTS)
     s = box.to_s(pts[:, ia : ia + 2])
     sp = pts[:, nx + 1] / KMH if cp.kind == TIP else np.full(len(pts), cp.speed / KMH)
-    return {"kind": cp.kind, "scaled": s.tolist(), "speed_kmh": sp.tolist(), "message": msg}
+    return ManifoldTrace(kind=cp.kind, scaled=s.tolist(), speed_kmh=sp.tolist(), message=msg)
 
 
-def _hopf_in_box(model: Model, ps_d: ParamSet, box: UncertainBox, lo_kmh, hi_kmh) -> dict:
+def _hopf_in_box(model: Model, ps_d: ParamSet, box: UncertainBox, lo_kmh, hi_kmh) -> HopfInBox:
     """Friction-included straight-running stability at the centre and corners of the box."""
     vs = np.linspace(lo_kmh, hi_kmh, 40) * KMH
     worst = -math.inf
@@ -146,15 +158,15 @@ def _hopf_in_box(model: Model, ps_d: ParamSet, box: UncertainBox, lo_kmh, hi_kmh
         worst = max(worst, float(np.max(ab)))
         if np.max(ab) > 0:
             unstable.append(box.edge(a))
-    return {
-        "friction_included": {
-            "max_real_per_s": worst,
-            "unstable_points": unstable,
-            "checked": "box centre and corners, 40 speeds",
-            "exists": bool(unstable),
-        },
-        "friction_excluded": "see after.hopf_points (reported as today)",
-    }
+    return HopfInBox(
+        friction_included=FrictionIncludedCheck(
+            max_real_per_s=worst,
+            unstable_points=unstable,
+            checked="box centre and corners, 40 speeds",
+            exists=bool(unstable),
+        ),
+        friction_excluded="see after.hopf_points (reported as today)",
+    )
 
 
 def recommend_robust(
@@ -209,9 +221,9 @@ def recommend_robust(
         top = _top_mu(model, ps_c, box)
         rec_mu = recommend_case(model, ps_c, top, bounds, (lo, hi), opts, None, seed)
         nominal_design = rec_mu.recommended
-        nominal_src = {"mu": top, "status": rec_mu.status, "source": "optimizer.recommend"}
+        nominal_src = PerMu(mu=top, status=rec_mu.status, source="optimizer.recommend")
     else:
-        nominal_src = {"mu": None, "status": None, "source": "given"}
+        nominal_src = PerMu(mu=None, status=None, source="given")
     d_nom = space.from_edge(nominal_design)
     lap("nominal_per_mu", 0.55)
     S = CaseSearch(model, ps_c, space, opts, (lo, hi), seed)
@@ -244,33 +256,33 @@ def recommend_robust(
     lap("nominal_audit", 0.99)
     hopf = _hopf_in_box(model, ps_d, box, lo, hi)
     status, message = _status(R, ev, reached, limiting, audit, nom_audit, need, opts)
-    robust = {
-        "box": box.to_dict(),
-        "required_distance": need,
-        "distance": ev.distance if math.isfinite(ev.distance) else None,
-        "met": bool(reached),
-        "closest_critical": _closest_dict(box, ev),
-        "normal": _normal_dict(box, ev),
-        "distance_gradient": _gradient_dict(space, ev),
-        "limiting": limiting,
-        "manifold": trace,
-        "audit": audit.to_dict(),
-        "nominal_audit": {**nom_audit.to_dict(), "per_mu": nominal_src},
-        "hopf": hopf,
-        "design_path": [
-            {
-                "design": space.edge(e.d),
-                "distance": e.distance if math.isfinite(e.distance) else None,
-            }
+    robust = RobustResult(
+        box={k: BoxParameter(**v) for k, v in box.to_dict().items()},
+        required_distance=need,
+        distance=ev.distance if math.isfinite(ev.distance) else None,
+        met=bool(reached),
+        closest_critical=_closest(box, ev),
+        normal=_normal(box, ev),
+        distance_gradient=_gradient_dict(space, ev),
+        limiting=limiting,
+        manifold=trace,
+        audit=audit,
+        nominal_audit=NominalAudit(**vars(nom_audit), per_mu=nominal_src),
+        hopf=hopf,
+        design_path=[
+            DesignStep(
+                design=space.edge(e.d),
+                distance=e.distance if math.isfinite(e.distance) else None,
+            )
             for e in R.evals
         ],
-        "method": (
+        method=(
             "closest critical point: IPOPT (CasADi) on the tip / edge-fold augmented system; "
             "design: SLSQP on the weighted L1 change, l >= sqrt(n) (+buffer)"
         ),
-        "status": status,
-        "message": message,
-    }
+        status=status,
+        message=message,
+    )
     sens = sensitivities(S.lin, space, d, S.check_v, rep_after.hopf_points)
     rec, nom = space.edge(d), space.edge(space.nominal)
     goals = dict(rep_after.goals)
@@ -343,7 +355,7 @@ def recommend_robust(
         options=opts,
         seed=int(seed),
         wall_seconds=time.perf_counter() - t0,
-        robust=clean(robust),
+        robust=robust,
     )
 
 

@@ -1,9 +1,11 @@
 """Differences between a saved OpenAPI document and the app's own.
 
-Usage: ``python scripts/openapi_diff.py BASELINE.json [--all]``. Prints one line per difference
-(JSON path, what changed) and a count per kind; exits 1 when anything differs other than an
-added ``description`` or an added ``x-unit`` (``--all`` lists those too, else only counts them).
-The app is built with default settings in a temporary data directory.
+Usage: ``python scripts/openapi_diff.py BASELINE.json [--all | --structure]``. Prints one line
+per difference (JSON path, what changed) and a count per kind; exits 1 when anything differs
+other than an added ``description`` or an added ``x-unit`` (``--all`` lists those too, else only
+counts them). ``--structure`` compares only the shape a client relies on: the paths and their
+methods, the component names and each component's property names (wording, units and examples
+may differ). The app is built with default settings in a temporary data directory.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import tempfile
 from collections import Counter
 from typing import Any
 
-__all__ = ["diff", "main"]
+__all__ = ["diff", "structure", "main"]
 
 ALLOWED = {"added description", "added x-unit"}
 
@@ -38,10 +40,40 @@ def diff(old: Any, new: Any, path: str = "") -> list[tuple[str, str]]:
     return [] if old == new else [(path, "changed")]
 
 
+def structure(doc: dict) -> dict[str, set[str]]:
+    """The shape of a document: ``paths`` -> {"METHOD /path"}, ``components`` -> names, and
+    ``properties of NAME`` -> that component's property names."""
+    comps = doc.get("components", {}).get("schemas", {})
+    out = {
+        "paths": {f"{m.upper()} {p}" for p, ops in doc.get("paths", {}).items() for m in ops},
+        "components": set(comps),
+    }
+    for name, schema in comps.items():
+        out[f"properties of {name}"] = set(schema.get("properties", {}))
+    return out
+
+
+def structure_diff(old: dict, new: dict) -> list[str]:
+    """One line per path, component or property that is only in one of the documents."""
+    a, b = structure(old), structure(new)
+    lines = []
+    for key in sorted(set(a) | set(b)):
+        if key.startswith("properties of ") and (key not in a or key not in b):
+            continue  # the component itself is reported missing or added
+        for name in sorted(a.get(key, set()) - b.get(key, set())):
+            lines.append(f"removed {key}: {name}")
+        for name in sorted(b.get(key, set()) - a.get(key, set())):
+            lines.append(f"added   {key}: {name}")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("baseline")
     p.add_argument("--all", action="store_true", help="list the allowed differences too")
+    p.add_argument(
+        "--structure", action="store_true", help="compare paths, components and properties only"
+    )
     args = p.parse_args(argv)
 
     from app.service import Settings, create_app
@@ -50,6 +82,15 @@ def main(argv: list[str] | None = None) -> int:
         old = json.load(f)
     with tempfile.TemporaryDirectory() as d:
         new = json.loads(json.dumps(create_app(Settings(data_dir=d)).openapi()))
+    if args.structure:
+        lines = structure_diff(old, new)
+        print("\n".join(lines) if lines else "same paths, components and properties")
+        shape = structure(new)
+        print(
+            f"{len(shape['paths'])} operations, {len(shape['components'])} components, "
+            f"{sum(len(v) for k, v in shape.items() if k.startswith('properties'))} properties"
+        )
+        return 1 if lines else 0
     found = diff(old, new)
     for path, kind in found:
         if args.all or kind not in ALLOWED:

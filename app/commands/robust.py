@@ -68,24 +68,23 @@ def run_robust(args: argparse.Namespace, model, ps, bounds, speeds, options: dic
 def print_robust(rec) -> None:
     """A robust recommendation for people."""
     rb = rec.robust
-    print(f"robust over {', '.join(rb['box'])}: {rec.status}")
+    print(f"robust over {', '.join(rb.box)}: {rec.status}")
     for k, v in rec.recommended.items():
         print(f"  {k:<12} {rec.nominal[k]:>12.6g} -> {v:<12.6g}")
-    dist = rb["distance"]
+    dist = rb.distance
     print(
         f"  distance {'none' if dist is None else f'{dist:.4g}'} "
-        f"(required {rb['required_distance']:.4g})"
+        f"(required {rb.required_distance:.4g})"
     )
-    cc = rb["closest_critical"]
+    cc = rb.closest_critical
     if cc:
-        pts = ", ".join(f"{k} = {v:.4g}" for k, v in cc["parameters"].items())
-        print(f"  closest critical point ({cc['kind']}): {pts} at {cc['speed_kmh']:.3g} km/h")
-        print(f"  normal (scaled): {rb['normal']['scaled']}")
-    for name in ("audit", "nominal_audit"):
-        a = rb[name]
+        pts = ", ".join(f"{k} = {v:.4g}" for k, v in cc.parameters.items())
+        print(f"  closest critical point ({cc.kind}): {pts} at {cc.speed_kmh:.3g} km/h")
+        print(f"  normal (scaled): {rb.normal.scaled}")
+    for name, a in (("audit", rb.audit), ("nominal_audit", rb.nominal_audit)):
         print(
-            f"  {name}: {a['shimmy']} shimmy / {a['coexistence']} coexistence of "
-            f"{a['samples'] + a['corner_points']} points, worst {a['worst_amplitude_deg']:.3g} deg"
+            f"  {name}: {a.shimmy} shimmy / {a.coexistence} coexistence of "
+            f"{a.samples + a.corner_points} points, worst {a.worst_amplitude_deg:.3g} deg"
         )
     print(f"  {rec.message}")
     print(f"  {rec.wall_seconds:.1f} s")

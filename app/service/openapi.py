@@ -1,15 +1,15 @@
 """The OpenAPI document of the service: title, description, tags, and what is added after
-FastAPI generated it (the result dataclasses' field docs and units, JSON error bodies on the
-event stream route, the event stream's own schema)."""
+FastAPI generated it (the result dataclasses' descriptions, units and examples from their
+fields, JSON error bodies on the event stream route, the event stream's own schema)."""
 
 from __future__ import annotations
 
 from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
-from .field_docs import apply_field_docs
 from .jobs import KindRegistry
 from .schemas import MAX_CASES
+from .schemas.results import publish_results
 
 __all__ = ["TITLE", "TAGS", "description", "install_openapi"]
 
@@ -115,7 +115,7 @@ def install_openapi(app: FastAPI, kinds: KindRegistry) -> None:
                 tags=app.openapi_tags,
                 separate_input_output_schemas=False,
             )
-            apply_field_docs(schema, [k.result_schema for k in kinds])
+            publish_results(schema, [k.result_schema for k in kinds])
             _json_errors(schema)
             _event_stream(schema)
             app.openapi_schema = schema

@@ -56,11 +56,13 @@ def test_nominal_per_mu_design_shows_shimmy_over_the_same_box(robust):
 
 
 def test_the_robust_block_matches_the_schema_the_api_publishes(robust):
-    """Recommendation.robust is plain JSON in the numerics; the OpenAPI document types it as
-    app.service.kinds.robust_out.RobustResult: a real result must validate, strictly."""
-    from app.service.kinds.robust_out import RobustResult
+    """The OpenAPI document types Recommendation.robust as optimizer.robust_result.RobustResult:
+    the JSON of a real result must validate against it, strictly."""
+    from pydantic import TypeAdapter
 
-    RobustResult.model_validate(robust["robust"], strict=True)
+    from optimizer.robust_result import RobustResult
+
+    TypeAdapter(RobustResult).validate_json(json.dumps(robust["robust"]), strict=True)
     counts = robust["evaluation_counts"]
     assert counts["distance_evaluations"] >= 1 and counts["nlp_solves"] >= 1
     assert robust["hopf_margin"]["definition"] and robust["hopf_margin"]["nominal"] is not None

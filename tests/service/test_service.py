@@ -15,10 +15,11 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from app.service import Settings, create_app
 from app.service.executors import LocalProcessExecutor, ThreadExecutor
-from app.service.field_docs import FIELD_DOCS, field_docs
 from app.service.jobs import REGISTRY, JobKind, KindRegistry
+from app.service.kinds import load as load_kinds
 from app.service.kinds import recommendation as rec_kind
 from app.service.kinds import sweep as sweep_kind
+from app.service.schemas.results import result_dataclasses
 from dynamics import get_model, list_models
 from dynamics.sweep import MAX_CASES, SweepReport, run_sweep
 from tests.support.jobs import (
@@ -490,12 +491,16 @@ def test_openapi_operations_are_named_tagged_and_documented(tmp_path):
             assert ps.get("description"), f"{name}.{prop} has no description"
 
 
-def test_result_field_docs_match_the_dataclasses():
-    for cls, docs in FIELD_DOCS.items():
-        names = {f.name for f in dataclasses.fields(cls)}
-        assert set(docs) == names, cls
-        assert all("Example" in d for d in field_docs(cls).values()), cls
-    assert SweepReport in FIELD_DOCS
+def test_every_result_field_describes_itself_once():
+    """Each field of each result dataclass carries its description; its unit and example are
+    data (x-unit, examples), never repeated in the prose."""
+    classes = result_dataclasses(k.result_schema for k in load_kinds())
+    assert SweepReport in classes and len(classes) > 30
+    for cls in classes:
+        for f in dataclasses.fields(cls):
+            text = f.metadata.get("description", "")
+            assert text, f"{cls.__name__}.{f.name} has no description"
+            assert "Unit:" not in text and "Example:" not in text, f"{cls.__name__}.{f.name}"
 
 
 def test_405_names_every_method_of_the_path(tmp_path):

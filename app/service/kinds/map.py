@@ -16,6 +16,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, Field, TypeAdapter, create_model, field_validator
 
 from app.ranges import parse_range
+from dynamics.described import described
 from dynamics.sweep import MAX_CASES, SPEED_MAX_KMH
 
 from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
@@ -43,8 +44,10 @@ MAX_AXIS_POINTS = 200
 class MapAxisOut:
     """An axis of the map: name (parameter edge name, 'mu' or 'speed_kmh') and its values."""
 
-    name: str
-    values: list[float]
+    name: str = described(
+        "Axis name: parameter edge name, 'mu' or 'speed_kmh'.", example="caster_deg"
+    )
+    values: list[float] = described("Grid values in the axis' edge unit.", example=[0.5, 1.0, 1.5])
 
 
 @dataclass
@@ -52,28 +55,54 @@ class MapSummary:
     """Summary of a map: largest amplitude per axle (deg) and the fraction of grid points with
     coexisting attractors; case counts; wall time (s)."""
 
-    model: str
-    x: MapAxisOut
-    y: MapAxisOut
-    axles: list[str]
-    speeds_kmh: list[float]
-    excitations_deg: list[float]
-    max_amplitude_deg: dict[str, float]
-    coexistence_fraction: dict[str, float]
-    failed_cases: int
-    unconverged_cases: int
-    cases: int
-    wall_seconds: float
+    model: str = described("Model mapped.", example="dual_axle_9dof")
+    x: MapAxisOut = described(
+        "x axis with its values.", example={"name": "caster_deg", "values": [0.5, 1.0]}
+    )
+    y: MapAxisOut = described(
+        "y axis with its values.", example={"name": "mu", "values": [0.4, 0.8]}
+    )
+    axles: list[str] = described(
+        "Axles of the arrays' first dimension.", example=["axle1", "axle2"]
+    )
+    speeds_kmh: list[float] = described(
+        "Fixed speed(s) of every point (empty when an axis is the speed).",
+        unit="km/h",
+        example=[65.0],
+    )
+    excitations_deg: list[float] = described(
+        "Initial excitations of every point.", unit="deg", example=[2.0, 10.0]
+    )
+    max_amplitude_deg: dict[str, float] = described(
+        "Axle -> largest amplitude over the map.", unit="deg", example={"axle2": 8.7}
+    )
+    coexistence_fraction: dict[str, float] = described(
+        "Axle -> fraction of grid points with coexisting attractors (0-1).", example={"axle2": 0.05}
+    )
+    failed_cases: int = described("Cases that failed numerically (count).", example=0)
+    unconverged_cases: int = described(
+        "Cases not converged within the time cap (count).", example=1
+    )
+    cases: int = described("Cases simulated (count).", example=80)
+    wall_seconds: float = described("Wall-clock time.", unit="s", example=2.8)
 
 
 @dataclass
 class RunnerInfo:
     """Where the map's chunks ran: a Dask cluster, or in the job's worker process."""
 
-    name: str
-    address: str | None
-    workers: int | None
-    fallback: str | None
+    name: str = described(
+        "'dask' (the cluster at DASK_SCHEDULER_ADDRESS) or 'inline' (the job's worker process).",
+        example="dask",
+    )
+    address: str | None = described("Scheduler address, when Dask.", example="tcp://10.0.0.5:8786")
+    workers: int | None = described(
+        "Worker threads of the cluster when the map started (count).", example=64
+    )
+    fallback: str | None = described(
+        "Why the configured cluster was not used (unreachable, no workers, other code), or null.",
+        example="scheduler tcp://10.0.0.5:8786: Timed out",
+    )
 
 
 @dataclass
@@ -82,9 +111,17 @@ class MapResult:
     coexistence; shape (axles, len(y), len(x))) as a base64 compressed .npz archive, and where
     the chunks ran."""
 
-    summary: MapSummary
-    npz_base64: str
-    runner: RunnerInfo | None = None
+    summary: MapSummary = described("Small summary of the map.")
+    npz_base64: str = described(
+        "Compressed .npz archive (max_amplitude_deg, amplitude_difference_deg, coexistence; "
+        "shape (axles, len(y), len(x)); x, y), base64.",
+        example="UEsDBBQAAAAIA...",
+    )
+    runner: RunnerInfo | None = described(
+        "Where the chunks ran (Dask cluster or the job's worker process) and, when a configured "
+        "cluster was not used, why.",
+        default=None,
+    )
 
 
 class _AxisBase(BaseModel):
@@ -245,68 +282,3 @@ KIND = register_kind(
         check=check,
     )
 )
-
-
-def _document() -> None:
-    from ..field_docs import document
-
-    document(
-        MapAxisOut,
-        {
-            "name": "Axis name: parameter edge name, 'mu' or 'speed_kmh'. Example: 'caster_deg'.",
-            "values": "Grid values in the axis' edge unit. Example: [0.5, 1.0, 1.5].",
-        },
-    )
-    document(
-        MapSummary,
-        {
-            "model": "Model mapped. Example: 'dual_axle_9dof'.",
-            "x": "x axis with its values. Example: {'name': 'caster_deg', 'values': [0.5, 1.0]}.",
-            "y": "y axis with its values. Example: {'name': 'mu', 'values': [0.4, 0.8]}.",
-            "axles": "Axles of the arrays' first dimension. Example: ['axle1', 'axle2'].",
-            "speeds_kmh": (
-                "km/h",
-                "Fixed speed(s) of every point (empty when an axis is the speed). "
-                "Unit: {unit}. Example: [65.0].",
-            ),
-            "excitations_deg": (
-                "deg",
-                "Initial excitations of every point. Unit: {unit}. Example: [2.0, 10.0].",
-            ),
-            "max_amplitude_deg": (
-                "deg",
-                "Axle -> largest amplitude over the map. Unit: {unit}. Example: {'axle2': 8.7}.",
-            ),
-            "coexistence_fraction": "Axle -> fraction of grid points with coexisting attractors "
-            "(0-1). Example: {'axle2': 0.05}.",
-            "failed_cases": "Cases that failed numerically (count). Example: 0.",
-            "unconverged_cases": "Cases not converged within the time cap (count). Example: 1.",
-            "cases": "Cases simulated (count). Example: 80.",
-            "wall_seconds": ("s", "Wall-clock time. Unit: {unit}. Example: 2.8."),
-        },
-    )
-    document(
-        MapResult,
-        {
-            "summary": "Small summary of the map. Example: {'cases': 80, ...}.",
-            "npz_base64": "Compressed .npz archive (max_amplitude_deg, amplitude_difference_deg, "
-            "coexistence; shape (axles, len(y), len(x)); x, y), base64. "
-            "Example: 'UEsDBBQAAAAIA...'.",
-            "runner": "Where the chunks ran (Dask cluster or the job's worker process) and, when "
-            "a configured cluster was not used, why. Example: {'name': 'dask', ...}.",
-        },
-    )
-    document(
-        RunnerInfo,
-        {
-            "name": "'dask' (the cluster at DASK_SCHEDULER_ADDRESS) or 'inline' (the job's worker "
-            "process). Example: 'dask'.",
-            "address": "Scheduler address, when Dask. Example: 'tcp://10.0.0.5:8786'.",
-            "workers": "Worker threads of the cluster when the map started (count). Example: 64.",
-            "fallback": "Why the configured cluster was not used (unreachable, no workers, other "
-            "code), or null. Example: 'scheduler tcp://10.0.0.5:8786: Timed out'.",
-        },
-    )
-
-
-_document()

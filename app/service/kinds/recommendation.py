@@ -35,7 +35,6 @@ from ..schemas import (
     resolve,
     unit_extra,
 )
-from . import recommendation_docs  # noqa: F401  (registers the result's field docs)
 from .calibrated import calibration_fields, from_calibration
 from .robust_fields import is_robust, robust_box, robust_fields
 
