@@ -26,10 +26,11 @@ import uuid
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
-from typing import Protocol
+from typing import Literal, Protocol
 
 import numpy as np
 
+from .described import described
 from .errors import Cancelled, ClusterError, ShimmyError, VersionMismatchError
 from .identity import identity, identity_mismatch
 
@@ -45,6 +46,7 @@ __all__ = [
     "cluster_status",
     "get_runner",
     "describe",
+    "RunnerInfo",
     "run_chunk",
     "make_chunks",
     "merge",
@@ -393,16 +395,41 @@ def cluster_status(address: str, timeout: float = 5.0) -> ClusterStatus:
         client.close()
 
 
-def describe(runner: ChunkRunner) -> dict:
-    """Where a runner computes, for results and logs: {name, address, workers, fallback}; fallback
-    is the reason a configured cluster was not used (:func:`get_runner` with fallback), or None."""
+@dataclass
+class RunnerInfo:
+    """Where a computation's chunks or starts ran: a Dask cluster, local processes, or one after
+    another in the calling (job's worker) process."""
+
+    name: Literal["dask", "process-pool", "inline"] = described(
+        "'dask' (one task per chunk or start on the cluster at DASK_SCHEDULER_ADDRESS), "
+        "'process-pool' (local processes) or 'inline' (one after another in the job's worker "
+        "process).",
+        example="dask",
+    )
+    address: str | None = described(
+        "The Dask scheduler's address; null when not Dask.", example="tcp://10.0.0.5:8786"
+    )
+    workers: int | None = described(
+        "Workers of the cluster when the computation started (count); null when not Dask.",
+        example=64,
+    )
+    fallback: str | None = described(
+        "Why the configured cluster (DASK_SCHEDULER_ADDRESS) was not used (unreachable, no "
+        "workers, other code); null: it was, or none is configured.",
+        example="scheduler tcp://10.0.0.5:8786: Timed out",
+    )
+
+
+def describe(runner: ChunkRunner) -> RunnerInfo:
+    """Where a runner computes, for results and logs; fallback is the reason a configured cluster
+    was not used (:func:`get_runner` with fallback), or None."""
     status = getattr(runner, "fallback", None)
-    return {
-        "name": {DaskRunner: "dask", ProcessPoolRunner: "process-pool"}.get(type(runner), "inline"),
-        "address": getattr(runner, "address", None),
-        "workers": int(getattr(runner, "workers", 0) or 0) or None,
-        "fallback": status.message if status is not None else None,
-    }
+    return RunnerInfo(
+        name={DaskRunner: "dask", ProcessPoolRunner: "process-pool"}.get(type(runner), "inline"),
+        address=getattr(runner, "address", None),
+        workers=int(getattr(runner, "workers", 0) or 0) or None,
+        fallback=status.message if status is not None else None,
+    )
 
 
 def get_runner(

@@ -19,6 +19,7 @@ from dynamics.units import KMH
 
 from .orbit_rows import ORBIT_QUANTITIES
 from .residuals import Evaluation, Problem
+from .result import ModelCurve
 
 __all__ = ["model_curves"]
 
@@ -29,7 +30,7 @@ def _grid(speeds: list[float], n: int) -> np.ndarray:
     return np.linspace(max(0.5, lo - pad), hi + pad, n)
 
 
-def model_curves(problem: Problem, theta: np.ndarray, ev: Evaluation) -> list[dict[str, Any]]:
+def model_curves(problem: Problem, theta: np.ndarray, ev: Evaluation) -> list[ModelCurve]:
     """Curves (list of plain dicts, module docstring) at θ; ``ev`` is the evaluation at θ."""
     model, s = problem.model, problem.settings
     ctx = problem.context(theta)
@@ -59,15 +60,15 @@ def model_curves(problem: Problem, theta: np.ndarray, ev: Evaluation) -> list[di
             j = model.wheels.index(w)
             amp = np.where(ss.failed, np.nan, np.degrees(ss.amplitude[:, j]))
             out.append(
-                {
-                    "kind": "amplitude_deg",
-                    "condition": label,
-                    "excitation_deg": g["exc"],
-                    "wheel": w,
-                    "speeds_kmh": v,
-                    "values": amp,
-                    "unit": "deg",
-                }
+                ModelCurve(
+                    kind="amplitude_deg",
+                    condition=label,
+                    excitation_deg=g["exc"],
+                    wheel=w,
+                    speeds_kmh=v,
+                    values=amp,
+                    unit="deg",
+                )
             )
         if g["T"]:
             per = []
@@ -82,15 +83,15 @@ def model_curves(problem: Problem, theta: np.ndarray, ev: Evaluation) -> list[di
                         T = orb.period_s if orb.converged and orb.stable else math.nan
                 per.append(T)
             out.append(
-                {
-                    "kind": "period_s",
-                    "condition": label,
-                    "excitation_deg": g["exc"],
-                    "wheel": None,
-                    "speeds_kmh": v,
-                    "values": np.array(per),
-                    "unit": "s",
-                }
+                ModelCurve(
+                    kind="period_s",
+                    condition=label,
+                    excitation_deg=g["exc"],
+                    wheel=None,
+                    speeds_kmh=v,
+                    values=np.array(per),
+                    unit="s",
+                )
             )
     folds: dict[str, list[float]] = {}
     for row, val in zip(problem.data.rows, ev.values):
@@ -98,14 +99,14 @@ def model_curves(problem: Problem, theta: np.ndarray, ev: Evaluation) -> list[di
             folds.setdefault(problem.condition(row).label(model), []).append(val.model)
     for label, speeds in folds.items():
         out.append(
-            {
-                "kind": "fold_kmh",
-                "condition": label,
-                "excitation_deg": None,
-                "wheel": None,
-                "speeds_kmh": sorted(set(speeds)),
-                "values": [],
-                "unit": "km/h",
-            }
+            ModelCurve(
+                kind="fold_kmh",
+                condition=label,
+                excitation_deg=None,
+                wheel=None,
+                speeds_kmh=sorted(set(speeds)),
+                values=[],
+                unit="km/h",
+            )
         )
     return out

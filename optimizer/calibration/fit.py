@@ -26,7 +26,17 @@ from .curves import model_curves
 from .data import CalibrationData
 from .parallel import fit_multistart_on
 from .residuals import Evaluation, Problem
-from .result import CalibrationResult, ParameterFit, clean
+from .result import (
+    CalibrationResult,
+    Correlation,
+    MultistartRun,
+    MultistartSummary,
+    ParameterFit,
+    ProfileCurve,
+    ResidualRow,
+    StagedCalibrationResult,
+    clean,
+)
 from .settings import DEFAULT_SETTINGS, CalibrationSettings
 from .solver import Multistart, fit_derivative_free, fit_multistart
 from .space import FitSpace, build_fit_space
@@ -133,49 +143,47 @@ def _parameters(
     return out
 
 
-def _residual_rows(problem: Problem, ev: Evaluation) -> list[dict[str, Any]]:
-    rows = []
-    for row, val, r in zip(problem.data.rows, ev.values, ev.r):
-        d = row.to_dict()
-        d.update(
-            {
-                "model": val.model,
-                "residual": float(r),
-                "penalized": bool(val.penalized),
-                "reason": val.reason,
-                "unit": row.unit,
-            }
+def _residual_rows(problem: Problem, ev: Evaluation) -> list[ResidualRow]:
+    return [
+        ResidualRow(
+            **row.to_dict(),
+            model=val.model,
+            residual=float(r),
+            penalized=bool(val.penalized),
+            reason=val.reason,
+            unit=row.unit,
         )
-        rows.append(d)
-    return rows
+        for row, val, r in zip(problem.data.rows, ev.values, ev.r)
+    ]
 
 
-def _profile_dict(space: FitSpace, prof: Profile) -> dict[str, Any]:
+def _profile_curve(space: FitSpace, prof: Profile) -> ProfileCurve:
     spec = space.specs[prof.k]
     vals = []
     for t in prof.theta:
         th = np.array(space.theta_start)
         th[prof.k] = t
         vals.append(float(spec.to_edge(space.from_theta(th)[prof.k])))
-    return {"values": vals, "delta_chi2": prof.delta_chi2, "flat_side": prof.flat_side}
+    return ProfileCurve(values=vals, delta_chi2=prof.delta_chi2, flat_side=prof.flat_side)
 
 
-def _multistart_dict(space: FitSpace, ms: Multistart) -> dict[str, Any]:
-    return {
-        "starts": len(ms.runs),
-        "converged": ms.converged,
-        "best_share": ms.best_share,
-        "runs": [
-            {
-                "start": space.edge(space.from_theta(r.start)),
-                "value": space.edge(space.from_theta(r.theta)),
-                "chi2": r.chi2,
-                "status": r.status,
-                "evaluations": r.nfev,
-            }
+def _multistart(space: FitSpace, ms: Multistart, ran_on: ChunkRunner) -> MultistartSummary:
+    return MultistartSummary(
+        starts=len(ms.runs),
+        converged=ms.converged,
+        best_share=ms.best_share,
+        runs=[
+            MultistartRun(
+                start=space.edge(space.from_theta(r.start)),
+                value=space.edge(space.from_theta(r.theta)),
+                chi2=r.chi2,
+                status=r.status,
+                evaluations=r.nfev,
+            )
             for r in ms.runs
         ],
-    }
+        runner=describe(ran_on),
+    )
 
 
 def _stages(
@@ -306,32 +314,33 @@ def calibrate(
             + ("at the polished point, not its optimum; " if moved else "")
             + "the protocol rows are piecewise constant: see stages.polish.path for the full χ²"
         )
-    stages = _stages(problem, staged, theta, settings) if staged is not None else {}
-    start_values = stages.pop("start", None)
-    for d, v in zip(residual_rows, start_values or []):
-        d["model_start"], d["reason_start"] = v.model, v.reason
-    bar.set(1.0)
-    return CalibrationResult(
+    result = dict(
         parameters=params,
-        correlation={"names": list(space.edge_names), "matrix": clean(w.corr)},
+        correlation=Correlation(names=list(space.edge_names), matrix=clean(w.corr)),
         residuals=residual_rows,
         chi2=ev.chi2,
         dof=dof,
         p_value=p_value,
-        multistart=_multistart_dict(space, ms) | {"runner": describe(ran_on)},
+        multistart=_multistart(space, ms, ran_on),
         status=status,
         message="; ".join(msgs),
         wall_seconds=time.perf_counter() - t0,
         chi2_per_dof=s2,
-        profiles={space.edge_names[p.k]: _profile_dict(space, p) for p in (profiles or [])},
+        profiles={space.edge_names[p.k]: _profile_curve(space, p) for p in (profiles or [])},
         curves=crv,
         model=model.name,
         mu=[ps.values[n] for n in model.adhesion_params],
         parameters_used=ps.copy(**space.values(theta)).edge_dict(),
         evaluations=problem.n_evaluations + (staged.stage.n_evaluations if staged else 0),
         source=data.source,
-        stages=stages,
     )
+    if staged is None:
+        bar.set(1.0)
+        return CalibrationResult(**result)
+    stages = _stages(problem, staged, theta, settings)
+    start = [(v.model, v.reason) for v in stages.pop("start") or []]
+    bar.set(1.0)
+    return StagedCalibrationResult(**result, stages=stages, start_values=start)
 
 
 def uncertainty_box(

@@ -142,8 +142,8 @@ def test_request_schema_is_generated_from_the_param_specs(tmp_path):
             assert math.isclose(prop["minimum"], s.to_edge(s.lo), abs_tol=1e-12)
             assert math.isclose(prop["maximum"], s.to_edge(s.hi), abs_tol=1e-12)
             unit = s.edge_unit or s.unit
-            assert ("Unit: " + ("dimensionless" if unit == "-" else unit)) in prop["description"]
-            assert "Example:" in prop["description"]
+            assert prop.get("x-unit") == (None if unit == "-" else unit)
+            assert prop["examples"] == [prop["default"]] and prop["description"]
 
 
 # ----------------------------------------------------------------------------- validation

@@ -37,8 +37,8 @@ def calibration_fields() -> dict[str, Any]:
                 description=(
                     "A finished calibration job of this model: its fitted values become the "
                     "nominal parameters and its 95 % intervals the uncertainty "
-                    "(calibration_intervals), which the robust design's box takes (with "
-                    "mu_range or uncertain, or without mu_cases). Example: null."
+                    "(calibration_intervals), which the robust design's box takes (with mu_range "
+                    "or uncertain, or without mu_cases)."
                 ),
                 examples=[None],
             ),
@@ -49,7 +49,7 @@ def calibration_fields() -> dict[str, Any]:
                 default=None,
                 description=(
                     "95 % intervals [lo, hi] of calibrated parameters (edge names and units), "
-                    "filled from calibration_job_id at submission. Example: {'M': [57.6, 61.0]}."
+                    "filled from calibration_job_id at submission."
                 ),
                 examples=[None],
             ),

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import base64
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Annotated, Any
 
 from pydantic import BaseModel, Field, TypeAdapter, create_model, field_validator
 
 from app.ranges import parse_range
 from dynamics.described import described
+from dynamics.runners import RunnerInfo
 from dynamics.sweep import MAX_CASES, SPEED_MAX_KMH
 
 from ..jobs import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
@@ -88,24 +89,6 @@ class MapSummary:
 
 
 @dataclass
-class RunnerInfo:
-    """Where the map's chunks ran: a Dask cluster, or in the job's worker process."""
-
-    name: str = described(
-        "'dask' (the cluster at DASK_SCHEDULER_ADDRESS) or 'inline' (the job's worker process).",
-        example="dask",
-    )
-    address: str | None = described("Scheduler address, when Dask.", example="tcp://10.0.0.5:8786")
-    workers: int | None = described(
-        "Worker threads of the cluster when the map started (count).", example=64
-    )
-    fallback: str | None = described(
-        "Why the configured cluster was not used (unreachable, no workers, other code), or null.",
-        example="scheduler tcp://10.0.0.5:8786: Timed out",
-    )
-
-
-@dataclass
 class MapResult:
     """Map job result: the summary and the arrays (max_amplitude_deg, amplitude_difference_deg,
     coexistence; shape (axles, len(y), len(x))) as a base64 compressed .npz archive, and where
@@ -128,15 +111,9 @@ class _AxisBase(BaseModel):
     """One map axis: an inclusive grid lo, lo+step, ..., <= hi in the name's edge unit."""
 
     model_config = STRICT
-    lo: float = Field(
-        allow_inf_nan=False, description="First value, edge unit. Example: 0.5.", examples=[0.5]
-    )
-    hi: float = Field(
-        allow_inf_nan=False, description="Last value (inclusive). Example: 4.", examples=[4.0]
-    )
-    step: float = Field(
-        gt=0, allow_inf_nan=False, description="Grid step. Example: 0.5.", examples=[0.5]
-    )
+    lo: float = Field(allow_inf_nan=False, description="First value, edge unit.", examples=[0.5])
+    hi: float = Field(allow_inf_nan=False, description="Last value (inclusive).", examples=[4.0])
+    step: float = Field(gt=0, allow_inf_nan=False, description="Grid step.", examples=[0.5])
 
     def values(self) -> list[float]:
         return parse_range(f"{self.lo}:{self.hi}:{self.step}", self.name)  # type: ignore[attr-defined]
@@ -151,8 +128,8 @@ def _axis_model(model) -> type[BaseModel]:
         name_choice(names),
         Field(
             description=(  # type: ignore[valid-type]
-                "Parameter edge name (unit as in GET /v1/models), 'mu' (all wheels) or 'speed_kmh' "
-                "(km/h). Example: caster_deg."
+                "Parameter edge name (unit as in GET /v1/models), 'mu' (all wheels) or "
+                "'speed_kmh' (km/h)."
             ),
             examples=["caster_deg"],
         ),
@@ -163,8 +140,8 @@ def _axis_model(model) -> type[BaseModel]:
 def _fields(model) -> dict[str, Any]:
     axis = _axis_model(model)
     return {
-        "x": (axis, Field(description="x axis of the map. Example: caster_deg 0.5:4:0.5.")),
-        "y": (axis, Field(description="y axis of the map. Example: mu 0.4:0.8:0.1.")),
+        "x": (axis, Field(description="x axis of the map.", examples=["caster_deg 0.5:4:0.5"])),
+        "y": (axis, Field(description="y axis of the map.", examples=["mu 0.4:0.8:0.1"])),
         "speeds_kmh": (
             Annotated[
                 list[Annotated[float, Field(ge=0, le=SPEED_MAX_KMH, allow_inf_nan=False)]],
@@ -172,10 +149,7 @@ def _fields(model) -> dict[str, Any]:
             ],
             Field(
                 default=[],
-                description=(
-                    "Speed(s) of every grid point when no axis is the speed. Unit: km/h. "
-                    "Example: [65]."
-                ),
+                description=("Speed(s) of every grid point when no axis is the speed."),
                 examples=[[65.0]],
                 json_schema_extra=unit_extra(KMH_UNIT),
             ),
@@ -254,7 +228,7 @@ def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) ->
     return {
         "summary": rep.summary(),
         "npz_base64": base64.b64encode(rep.to_npz()).decode(),
-        "runner": describe(runner),
+        "runner": asdict(describe(runner)),
     }
 
 

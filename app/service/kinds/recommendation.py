@@ -90,7 +90,7 @@ class OptimizerGoals(BaseModel):
         _DEFAULTS.amplitude_limit_deg,
         gt=0.0,
         le=45.0,
-        description=("Largest steady kingpin amplitude allowed. Unit: deg. Example: 1.0."),
+        description=("Largest steady kingpin amplitude allowed."),
         json_schema_extra=unit_extra(DEG_UNIT),
         examples=[1.0],
     )
@@ -99,9 +99,9 @@ class OptimizerGoals(BaseModel):
         ge=0.0,
         le=10.0,
         description=(
-            "Smallest caster angle an engineer accepts: a hard lower bound of the model's caster "
-            "parameter (caster_param in GET /v1/models); it binds nothing for a model without "
-            "one. Unit: deg. Example: 0.75."
+            "Smallest caster angle an engineer accepts: a hard lower bound of the "
+            "model's caster parameter (caster_param in GET /v1/models); it binds nothing "
+            "for a model without one."
         ),
         json_schema_extra=unit_extra(DEG_UNIT),
         examples=[0.75],
@@ -111,9 +111,9 @@ class OptimizerGoals(BaseModel):
         ge=0.0,
         le=100.0,
         description=(
-            "Required Hopf margin ε (margin = −max Re λ of the shimmy modes of straight running "
-            "with kingpin friction excluded, over the operating range extended by "
-            "margin_extend_kmh): every such mode has Re λ <= −ε. Unit: 1/s. Example: 0.05."
+            "Required Hopf margin ε (margin = −max Re λ of the shimmy modes of straight "
+            "running with kingpin friction excluded, over the operating range extended "
+            "by margin_extend_kmh): every such mode has Re λ <= −ε."
         ),
         json_schema_extra=unit_extra("1/s"),
         examples=[0.05],
@@ -122,9 +122,7 @@ class OptimizerGoals(BaseModel):
         _DEFAULTS.margin_extend_kmh,
         ge=0.0,
         le=100.0,
-        description=(
-            "Operating range extension on both sides for the margin. Unit: km/h. Example: 5."
-        ),
+        description=("Operating range extension on both sides for the margin."),
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[5.0],
     )
@@ -133,10 +131,7 @@ class OptimizerGoals(BaseModel):
         min_length=3,
         max_length=3,
         json_schema_extra={"uniqueItems": True},
-        description=(
-            "Order of the goals; goals before 'closeness' are hard where the box allows. "
-            "Example: ['shimmy', 'margin', 'closeness']."
-        ),
+        description=("Order of the goals; goals before 'closeness' are hard where the box allows."),
         examples=[["shimmy", "margin", "closeness"]],
     )
     n_samples: int = Field(
@@ -269,8 +264,7 @@ def _fields(model) -> dict[str, Any]:
                 default=None,
                 description=(
                     "Goals (amplitude limit in deg, minimum caster angle in deg, margin in 1/s, "
-                    "priorities, samples); null for the optimizer's defaults. "
-                    "Example: {'amplitude_limit_deg': 1}."
+                    "priorities, samples); null for the optimizer's defaults."
                 ),
                 examples=[{"amplitude_limit_deg": 1.0}],
             ),
@@ -283,8 +277,7 @@ def _fields(model) -> dict[str, Any]:
                 le=2**31 - 1,
                 strict=True,
                 description=(
-                    "Sampling seed (integer); the result is deterministic for a given seed. "
-                    "Example: 0."
+                    "Sampling seed (integer); the result is deterministic for a given seed."
                 ),
                 examples=[0],
             ),
@@ -399,8 +392,7 @@ def result_model(item: Any) -> Any:
             list[item],
             Field(
                 description=(
-                    "One recommendation per requested adhesion case, in the order of mu_cases. "
-                    "Example: [{status: 'ok', recommended: {caster_deg: 1.9, ...}, ...}]."
+                    "One recommendation per requested adhesion case, in the order of mu_cases."
                 )
             ),
         ),

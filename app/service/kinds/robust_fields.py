@@ -99,7 +99,7 @@ def robust_fields(model) -> dict[str, Any]:
                 description=(
                     "Robust design: uncertain parameters by edge name, each [lo, hi] in the "
                     "parameter's edge unit (see GET /v1/models); not a design variable, not "
-                    "adhesion (use mu_range). Example: {'M': [40, 65]} (N·m)."
+                    "adhesion (use mu_range)."
                 ),
                 examples=[{"M": [40.0, 65.0]}],
             ),
@@ -111,8 +111,7 @@ def robust_fields(model) -> dict[str, Any]:
                 description=(
                     "Robust design: a calibration result (shimmy calibrate --json) whose "
                     "parameters' 95 % intervals (ci95_profile, else ci95) become uncertain "
-                    "intervals; an explicit 'uncertain' interval wins. Example: {'parameters': "
-                    "{'M': {'ci95_profile': [44, 61]}}}."
+                    "intervals; an explicit 'uncertain' interval wins."
                 ),
                 examples=[None],
             ),

@@ -76,7 +76,7 @@ class ErrorResponse(BaseModel):
 
     model_config = OUT
     detail: str = Field(
-        description="What went wrong, for people. Example: 'job 3f2a... not found'.",
+        description="What went wrong, for people.",
         examples=["job 3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b not found"],
     )
 
@@ -100,8 +100,7 @@ class FieldError(BaseModel):
         examples=["parameters.caster_deg"],
     )
     msg: str = Field(
-        description="Why it was rejected, with units. Example: 'Input should be "
-        "less than or equal to 10'.",
+        description="Why it was rejected, with units.",
         examples=["Input should be a finite number"],
     )
     type: str = Field(
@@ -115,7 +114,4 @@ class ValidationErrorResponse(BaseModel):
     """HTTP 422: the request is malformed or out of range; every entry names its field."""
 
     model_config = OUT
-    detail: list[FieldError] = Field(
-        description="The problems found, one per field. Example: "
-        "[{loc: [body, mu], field: mu, msg: ..., type: ...}]."
-    )
+    detail: list[FieldError] = Field(description="The problems found, one per field.")

@@ -73,11 +73,9 @@ def parameters_model(model_name: str) -> type[BaseModel]:
         unit = edge_unit(s.edge_unit or s.unit)
         lo, hi, d = s.to_edge(s.lo), s.to_edge(s.hi), s.to_edge(s.default)
         u = f" {unit}" if unit else ""
-        unit_name = unit or "dimensionless"
         desc = (
             f"{s.description[:1].upper()}{s.description[1:]} ({s.symbol or s.name}). "
-            f"Unit: {unit_name}. Range [{_num(lo)}, {_num(hi)}]{u}; default {_num(d)}{u} "
-            f"(group: {s.group}). Example: {_num(d)}."
+            f"Range [{_num(lo)}, {_num(hi)}]{u}; default {_num(d)}{u} (group: {s.group})."
         )
         fields[s.edge_name] = (
             float,
@@ -114,27 +112,21 @@ class SpeedRange(BaseModel):
     lo: float = Field(
         ge=0.0,
         le=SPEED_MAX_KMH,
-        description=(f"First speed. Unit: km/h. Range [0, {SPEED_MAX_KMH:g}] km/h. Example: 5."),
+        description=f"First speed, in [0, {SPEED_MAX_KMH:g}] km/h.",
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[5.0],
     )
     hi: float = Field(
         ge=0.0,
         le=SPEED_MAX_KMH,
-        description=(
-            f"Last speed (inclusive, >= lo). Unit: km/h. Range [0, {SPEED_MAX_KMH:g}] km/h. "
-            "Example: 100."
-        ),
+        description=f"Last speed (inclusive, >= lo), in [0, {SPEED_MAX_KMH:g}] km/h.",
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[100.0],
     )
     step: float = Field(
         ge=MIN_STEP_KMH,
         le=SPEED_MAX_KMH,
-        description=(
-            f"Grid step. Unit: km/h. Range [{MIN_STEP_KMH:g}, {SPEED_MAX_KMH:g}] km/h. "
-            "Example: 0.5."
-        ),
+        description=f"Grid step, in [{MIN_STEP_KMH:g}, {SPEED_MAX_KMH:g}] km/h.",
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[0.5],
     )
@@ -200,10 +192,10 @@ def speeds_field(what: str = "the sweep") -> tuple[Any, Any]:
         SpeedsSpec,
         Field(
             description=(
-                f"Forward speeds of {what}. Unit: km/h, each in [0, {SPEED_MAX_KMH:g}] km/h. "
-                "Either a list, e.g. [20, 40, 60], or an inclusive grid {lo, hi, step}, e.g. "
-                f'{{"lo": 5, "hi": 100, "step": 0.5}} (191 speeds). At most {MAX_CASES} speeds, '
-                f"and at most {MAX_CASES} cases (speeds × excitations) per request."
+                f"Forward speeds of {what}, each in [0, {SPEED_MAX_KMH:g}] km/h: a list, or an "
+                "inclusive grid {lo, hi, step} (5 to 100 step 0.5: 191 speeds). At most "
+                f"{MAX_CASES} speeds, and at most {MAX_CASES} cases (speeds × excitations) per "
+                "request."
             ),
             examples=[[20.0, 40.0, 60.0], {"lo": 5.0, "hi": 100.0, "step": 0.5}],
             json_schema_extra=unit_extra(KMH_UNIT),
@@ -217,9 +209,9 @@ def excitations_field() -> tuple[Any, Any]:
         Field(
             default=[2.0, 10.0],
             description=(
-                "Initial kingpin excitations, one run per speed and excitation. Unit: deg, each in "
-                f"(0, {EXCITATION_MAX_DEG:g}] deg; at most {MAX_EXCITATIONS} values. "
-                "Example: [2, 10] (the papers' protocol)."
+                "Initial kingpin excitations, one run per speed and excitation, each in "
+                f"(0, {EXCITATION_MAX_DEG:g}] deg; at most {MAX_EXCITATIONS} values (the papers' "
+                "protocol: 2 and 10 deg)."
             ),
             examples=[[2.0, 10.0]],
             json_schema_extra=unit_extra(DEG_UNIT),
@@ -291,11 +283,10 @@ def mu_type(model: Model) -> tuple[Any, str]:
             custom_error_message=f"give one number or a list of {len(names)} numbers",
         ),
     ]
-    ex = ", ".join("0.8" for _ in names)
     desc = (
         f"Road adhesion coefficient μ (dimensionless, range [{_num(lo)}, {_num(hi)}]): one "
         f"value for all wheels, or one per adhesion parameter in the order {listing}. "
-        f"Overrides those parameters. Example: 0.8 or [{ex}]."
+        "Overrides those parameters."
     )
     return t, desc
 
@@ -309,9 +300,7 @@ def common_fields(model: Model, with_mu: bool = True) -> dict[str, Any]:
         "model": (
             Literal[model.name],  # type: ignore[valid-type]
             Field(
-                description=(
-                    f"Model name (see GET /v1/models). Example: {model.name!r}: {model.title}."
-                ),
+                description=f"Model name (see GET /v1/models): {model.title}.",
                 examples=[model.name],
             ),
         ),
@@ -321,8 +310,7 @@ def common_fields(model: Model, with_mu: bool = True) -> dict[str, Any]:
                 default=None,
                 description=(
                     "Named parameter set of the model applied before the overrides, or null for "
-                    f"the reference values. One of: {', '.join(presets) or 'none'}. "
-                    f"Example: {presets[0] if presets else None!r}."
+                    f"the reference values. One of: {', '.join(presets) or 'none'}."
                 ),
                 examples=[presets[0]] if presets else [None],
             ),
@@ -346,7 +334,7 @@ def common_fields(model: Model, with_mu: bool = True) -> dict[str, Any]:
             Field(
                 default=None,
                 description=desc + " Null: use the parameters' adhesion values.",
-                examples=[0.8],
+                examples=[0.8, [0.8] * len(model.adhesion_params)],
             ),
         )
     return fields

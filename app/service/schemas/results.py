@@ -30,10 +30,10 @@ PUBLISHED_NAMES = {
     "CalibrationResult": "CalibrationResultOut",
     "Correlation": "CorrelationOut",
     "ResidualRow": "ResidualRowOut",
-    "StartRun": "StartRunOut",
-    "Profile": "ProfileOut",
+    "MultistartRun": "StartRunOut",
+    "MultistartSummary": "MultistartOut",
+    "ProfileCurve": "ProfileOut",
     "ModelCurve": "CurveOut",
-    "Multistart": "MultistartOut",
 }
 
 
