@@ -61,15 +61,17 @@ def _json_errors(schema: dict) -> None:
                     content["application/json"] = content.pop("text/event-stream")
 
 
-#: What each line of a server-sent event carries (itemSchema of text/event-stream).
+#: What each line of a server-sent event carries (itemSchema of text/event-stream): its
+#: description and an example (None: none).
 _SSE_FIELDS = {
-    "data": "The event's data: a JobEvent as JSON (see contentSchema).",
-    "event": "Event type: 'state' (a state change) or 'progress'. Example: progress.",
+    "data": ("The event's data: a JobEvent as JSON (see contentSchema).", None),
+    "event": ("Event type: 'state' (a state change) or 'progress'.", "progress"),
     "id": (
         "Per-job sequence number of the event as a decimal string; send it back as "
-        "Last-Event-ID (or ?after=) to resume after it. Example: '7'."
+        "Last-Event-ID (or ?after=) to resume after it.",
+        "7",
     ),
-    "retry": "Reconnection delay the server asks for (ms). Example: 3000.",
+    "retry": ("Reconnection delay the server asks for (ms).", 3000),
 }
 
 
@@ -97,9 +99,11 @@ def _event_stream(schema: dict) -> None:
             }
             item = stream["itemSchema"]
             item["description"] = "One server-sent event."
-            for name, text in _SSE_FIELDS.items():
+            for name, (text, example) in _SSE_FIELDS.items():
                 if name in item.get("properties", {}):
                     item["properties"][name]["description"] = text
+                    if example is not None:
+                        item["properties"][name]["examples"] = [example]
 
 
 def install_openapi(app: FastAPI, kinds: KindRegistry) -> None:

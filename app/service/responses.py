@@ -57,8 +57,8 @@ E401: dict[str, Any] = {
     "model": ErrorResponse,
     "headers": {
         "WWW-Authenticate": {
-            "description": 'The scheme to use. Example: Bearer realm="shimmy".',
-            "schema": {"type": "string"},
+            "description": "The scheme to use.",
+            "schema": {"type": "string", "examples": ['Bearer realm="shimmy"']},
         }
     },
     "description": (
@@ -80,8 +80,8 @@ E422: dict[str, Any] = {
 }
 RETRY_AFTER = {
     "Retry-After": {
-        "description": "Seconds to wait (integer). Example: 30.",
-        "schema": {"type": "integer"},
+        "description": "Seconds to wait (integer).",
+        "schema": {"type": "integer", "examples": [30]},
     }
 }
 E503: dict[str, Any] = {

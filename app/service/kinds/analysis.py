@@ -47,8 +47,7 @@ def _fields(model) -> dict[str, Any]:
                 default=[],
                 description=(
                     "Parameters (edge names, or 'mu') whose two-parameter fold curves (speed, "
-                    f"parameter) to add, at most {MAX_FOLD_PARAMS}; each adds a continuation. "
-                    "Example: ['caster_deg']."
+                    f"parameter) to add, at most {MAX_FOLD_PARAMS}; each adds a continuation."
                 ),
                 examples=[["caster_deg"]],
             ),

@@ -44,7 +44,8 @@ class CalibrationRow(BaseModel):
 
     model_config = STRICT
     quantity: Literal[tuple(QUANTITIES)] = Field(  # type: ignore[valid-type]
-        description=f"What was measured: one of {', '.join(QUANTITIES)}. Example: 'amplitude_deg'."
+        description=f"What was measured: one of {', '.join(QUANTITIES)}.",
+        examples=["amplitude_deg"],
     )
     value: Num | None = Field(
         None,

@@ -53,8 +53,8 @@ class OperatingRange(BaseModel):
         gt=0.0,
         le=SPEED_MAX_KMH,
         description=(
-            f"Lowest operating speed. Unit: km/h, in (0, {SPEED_MAX_KMH:g}]; default "
-            f"{OPERATING_RANGE_KMH[0]:g}. Example: 5."
+            f"Lowest operating speed, in (0, {SPEED_MAX_KMH:g}] km/h; default "
+            f"{OPERATING_RANGE_KMH[0]:g} km/h."
         ),
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[5.0],
@@ -64,8 +64,8 @@ class OperatingRange(BaseModel):
         gt=0.0,
         le=SPEED_MAX_KMH,
         description=(
-            f"Highest operating speed (> lo). Unit: km/h, in (0, {SPEED_MAX_KMH:g}]; default "
-            f"{OPERATING_RANGE_KMH[1]:g}. Example: 100."
+            f"Highest operating speed (> lo), in (0, {SPEED_MAX_KMH:g}] km/h; default "
+            f"{OPERATING_RANGE_KMH[1]:g} km/h."
         ),
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[100.0],
@@ -138,7 +138,7 @@ class OptimizerGoals(BaseModel):
         _DEFAULTS.n_samples,
         ge=4,
         le=MAX_SAMPLES,
-        description=(f"Sobol designs sampled per case (count, 4 to {MAX_SAMPLES}). Example: 32."),
+        description=f"Sobol designs sampled per case (count, 4 to {MAX_SAMPLES}).",
         examples=[32],
     )
 
@@ -159,8 +159,7 @@ def _goals_model(model) -> type[BaseModel]:
                 le=10.0,
                 description=(
                     f"Smallest caster angle accepted. Model {model.name} has no caster "
-                    "parameter (caster_param null), so this binds nothing here. Unit: deg. "
-                    "Example: 0.75."
+                    "parameter (caster_param null), so this binds nothing here."
                 ),
                 json_schema_extra=unit_extra(DEG_UNIT),
                 examples=[0.75],
@@ -187,11 +186,10 @@ def _bounds_model(model) -> type[BaseModel]:
             Field(
                 default=None,
                 description=(
-                    f"Search interval [lo, hi] of {s.edge_name} ({s.description}). Unit: "
-                    f"{unit or 'dimensionless'}, within [{lo:g}, {hi:g}]{u}. Example: "
-                    f"[{s.to_edge(s.default) * 0.5:g}, {s.to_edge(s.default) * 1.5:g}]."
+                    f"Search interval [lo, hi] of {s.edge_name} ({s.description}), within "
+                    f"[{lo:g}, {hi:g}]{u}."
                 ),
-                examples=[None],
+                examples=[[s.to_edge(s.default) * 0.5, s.to_edge(s.default) * 1.5]],
                 json_schema_extra=unit_extra(unit),
             ),
         )
@@ -228,8 +226,7 @@ def _fields(model) -> dict[str, Any]:
                     "calibration), which it cannot be combined with. "
                     f"A case is one μ for every wheel, or a list of 1{per_axle} or {n} values "
                     f"in the order {', '.join(model.adhesion_params)} "
-                    f"(dimensionless, [{lo:g}, {hi:g}]). "
-                    "Example: [0.3, 0.8]."
+                    f"(dimensionless, [{lo:g}, {hi:g}])."
                 ),
                 examples=[[0.3, 0.8]],
             ),
@@ -240,7 +237,7 @@ def _fields(model) -> dict[str, Any]:
                 default=None,
                 description=(
                     "Design box by edge name, each [lo, hi] in the parameter's edge unit; "
-                    f"null for the model's default box {box}. Example: {example}."
+                    f"null for the model's default box {box}."
                 ),
                 examples=[example],
             ),
@@ -250,9 +247,9 @@ def _fields(model) -> dict[str, Any]:
             Field(
                 default_factory=OperatingRange,
                 description=(
-                    "Operating speed range. Unit: km/h; default "
+                    "Operating speed range; default "
                     f"{{'lo': {OPERATING_RANGE_KMH[0]:g}, 'hi': {OPERATING_RANGE_KMH[1]:g}}} "
-                    "(the same in the CLI and the form). Example: {'lo': 5, 'hi': 100}."
+                    "(the same in the CLI and the form)."
                 ),
                 examples=[{"lo": 5.0, "hi": 100.0}],
                 json_schema_extra=unit_extra(KMH_UNIT),

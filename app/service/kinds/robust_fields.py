@@ -86,8 +86,7 @@ def robust_fields(model) -> dict[str, Any]:
                     "Robust design: road adhesion range [lo, hi] for every wheel"
                     + (f", or one [lo, hi] per axle ({axles})" if per_axle else "")
                     + f" (dimensionless, lo < hi, in [{lo:g}, {hi:g}]). One "
-                    "design for the whole range instead of one per mu_cases entry. "
-                    "Example: [0.4, 0.8]."
+                    "design for the whole range instead of one per mu_cases entry."
                 ),
                 examples=[[0.4, 0.8]],
             ),
@@ -125,8 +124,7 @@ def robust_fields(model) -> dict[str, Any]:
                 strict=True,
                 description=(
                     f"Robust design: Sobol samples of each brute-force audit over box × speeds "
-                    f"(count, {MIN_AUDIT} to {MAX_AUDIT}); the box corners are added. "
-                    "Example: 2048."
+                    f"(count, {MIN_AUDIT} to {MAX_AUDIT}); the box corners are added."
                 ),
                 examples=[2048],
             ),

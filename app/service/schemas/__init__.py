@@ -6,9 +6,9 @@
 * :mod:`.catalogue`: the model catalogue and the work limits (``GET /v1/models``);
 * :mod:`.health`: liveness and readiness (``GET /healthz``).
 
-Result models are derived from the result dataclasses of the numerics (``SweepReport``); their
-field descriptions and units are in :mod:`app.service.field_docs`. The public names of the
-submodules are re-exported here.
+Result models are the result dataclasses of the numerics (``SweepReport``); each field carries
+its description, unit and example (:mod:`dynamics.described`), published by :mod:`.results`.
+The public names of the submodules (but :mod:`.results`) are re-exported here.
 """
 
 # Re-exports: the public names of the submodules (each module's __all__).

@@ -1,9 +1,9 @@
 """What every schema module of the HTTP edge shares: model configs, component names, units as
 schema data, and the error bodies.
 
-Units are machine-readable: a numeric field with a unit carries ``"x-unit": "km/h"`` in its
-JSON schema (:func:`unit_extra`), besides the unit in its description for people. Dimensionless
-numbers and counts carry none.
+Units and examples are data, written once: a numeric field with a unit carries ``"x-unit":
+"km/h"`` in its JSON schema (:func:`unit_extra`) and its example in ``examples``; neither is
+repeated in the description. Dimensionless numbers and counts carry no unit.
 """
 
 from __future__ import annotations
