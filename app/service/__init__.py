@@ -8,8 +8,8 @@ HTTP and pydantic live here only; :mod:`dynamics` and :mod:`optimizer` know noth
 Layout: :mod:`.app` (create_app), :mod:`.routes` (one router per resource), :mod:`.deps` (what
 the handlers share, through ``Depends``), :mod:`.handlers` (exception handlers),
 :mod:`.responses` (documented error answers, job status bodies), :mod:`.openapi` (the
-document), :mod:`.schemas` (pydantic models; :mod:`.schemas.results` publishes the result dataclasses'
-own descriptions, units and examples), :mod:`.settings`, and the job machinery (:mod:`.jobs`, :mod:`.kinds`,
+document), :mod:`.schemas` (pydantic models, and the published docs of the result
+dataclasses), :mod:`.settings`, and the job machinery (:mod:`.jobs`, :mod:`.kinds`,
 :mod:`.manager`, :mod:`.executors`, :mod:`.worker`, :mod:`.store`, :mod:`.limits`,
 :mod:`.preflight`), access and limits (:mod:`.auth`, :mod:`.users`, :mod:`.quotas`,
 :mod:`.edge`) and the schema's life (:mod:`.migrate` with ``migrations/``, :mod:`.backup`).
