@@ -13,10 +13,11 @@ import json
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .described import described
 from .errors import ParameterError
 from .metrics import COEX_ABS_DEG, COEX_REL
 from .model import Model
@@ -25,18 +26,55 @@ from .runners import ChunkRunner, InlineRunner, chunk_size, make_chunks, merge, 
 from .sweep import MAX_CASES
 from .units import KMH
 
-__all__ = ["MapAxis", "MapReport", "run_map", "plot_map"]
+__all__ = ["MapAxis", "MapSummary", "MapReport", "run_map", "plot_map"]
 
 
 @dataclass
 class MapAxis:
     """One axis of a map: ``name`` is a parameter edge name, ``mu`` or ``speed_kmh``."""
 
-    name: str
-    values: list[float]
+    name: str = described(
+        "Axis name: parameter edge name, 'mu' or 'speed_kmh'.", example="caster_deg"
+    )
+    values: list[float] = described("Grid values in the axis' edge unit.", example=[0.5, 1.0, 1.5])
 
     def __post_init__(self) -> None:
         self.values = [float(v) for v in self.values]
+
+
+@dataclass
+class MapSummary:
+    """Summary of a map: largest amplitude per axle (deg) and the fraction of grid points with
+    coexisting attractors; case counts; wall time (s)."""
+
+    model: str = described("Model mapped.", example="dual_axle_9dof")
+    x: MapAxis = described(
+        "x axis with its values.", example={"name": "caster_deg", "values": [0.5, 1.0]}
+    )
+    y: MapAxis = described("y axis with its values.", example={"name": "mu", "values": [0.4, 0.8]})
+    axles: list[str] = described(
+        "Axles of the arrays' first dimension.", example=["axle1", "axle2"]
+    )
+    speeds_kmh: list[float] = described(
+        "Fixed speed(s) of every point (empty when an axis is the speed).",
+        unit="km/h",
+        example=[65.0],
+    )
+    excitations_deg: list[float] = described(
+        "Initial excitations of every point.", unit="deg", example=[2.0, 10.0]
+    )
+    max_amplitude_deg: dict[str, float] = described(
+        "Axle -> largest amplitude over the map.", unit="deg", example={"axle2": 8.7}
+    )
+    coexistence_fraction: dict[str, float] = described(
+        "Axle -> fraction of grid points with coexisting attractors (0-1).", example={"axle2": 0.05}
+    )
+    failed_cases: int = described("Cases that failed numerically (count).", example=0)
+    unconverged_cases: int = described(
+        "Cases not converged within the time cap (count).", example=1
+    )
+    cases: int = described("Cases simulated (count).", example=80)
+    wall_seconds: float = described("Wall-clock time.", unit="s", example=2.8)
 
 
 @dataclass
@@ -59,25 +97,27 @@ class MapReport:
     wall_seconds: float
 
     def summary(self) -> dict:
-        """Small JSON-able description (no arrays)."""
-        return {
-            "model": self.model,
-            "x": {"name": self.x.name, "values": self.x.values},
-            "y": {"name": self.y.name, "values": self.y.values},
-            "axles": self.axles,
-            "speeds_kmh": self.speeds_kmh,
-            "excitations_deg": self.excitations_deg,
-            "max_amplitude_deg": {
-                a: float(self.max_amplitude_deg[i].max()) for i, a in enumerate(self.axles)
-            },
-            "coexistence_fraction": {
-                a: float(self.coexistence[i].mean()) for i, a in enumerate(self.axles)
-            },
-            "failed_cases": self.failed_cases,
-            "unconverged_cases": self.unconverged_cases,
-            "cases": self.cases,
-            "wall_seconds": self.wall_seconds,
-        }
+        """Small JSON-able description (no arrays): a :class:`MapSummary` as a dict."""
+        return asdict(
+            MapSummary(
+                model=self.model,
+                x=self.x,
+                y=self.y,
+                axles=self.axles,
+                speeds_kmh=self.speeds_kmh,
+                excitations_deg=self.excitations_deg,
+                max_amplitude_deg={
+                    a: float(self.max_amplitude_deg[i].max()) for i, a in enumerate(self.axles)
+                },
+                coexistence_fraction={
+                    a: float(self.coexistence[i].mean()) for i, a in enumerate(self.axles)
+                },
+                failed_cases=self.failed_cases,
+                unconverged_cases=self.unconverged_cases,
+                cases=self.cases,
+                wall_seconds=self.wall_seconds,
+            )
+        )
 
     def to_npz(self) -> bytes:
         """Compressed arrays plus the summary as JSON inside the archive."""

@@ -17,6 +17,7 @@ from pydantic import BaseModel, Field, TypeAdapter, create_model, field_validato
 
 from app.ranges import parse_range
 from dynamics.described import described
+from dynamics.maps import MapSummary
 from dynamics.runners import RunnerInfo
 from dynamics.sweep import MAX_CASES, SPEED_MAX_KMH
 
@@ -34,58 +35,11 @@ from ..schemas import (
     unit_extra,
 )
 
-__all__ = ["MapRequest", "MapResult", "MapSummary", "run", "cost", "KIND"]
+__all__ = ["MapRequest", "MapResult", "run", "cost", "KIND"]
 
 #: Work cap of one map request (cases = x × y × speeds × excitations).
 MAX_MAP_CASES = 5 * MAX_CASES
 MAX_AXIS_POINTS = 200
-
-
-@dataclass
-class MapAxisOut:
-    """An axis of the map: name (parameter edge name, 'mu' or 'speed_kmh') and its values."""
-
-    name: str = described(
-        "Axis name: parameter edge name, 'mu' or 'speed_kmh'.", example="caster_deg"
-    )
-    values: list[float] = described("Grid values in the axis' edge unit.", example=[0.5, 1.0, 1.5])
-
-
-@dataclass
-class MapSummary:
-    """Summary of a map: largest amplitude per axle (deg) and the fraction of grid points with
-    coexisting attractors; case counts; wall time (s)."""
-
-    model: str = described("Model mapped.", example="dual_axle_9dof")
-    x: MapAxisOut = described(
-        "x axis with its values.", example={"name": "caster_deg", "values": [0.5, 1.0]}
-    )
-    y: MapAxisOut = described(
-        "y axis with its values.", example={"name": "mu", "values": [0.4, 0.8]}
-    )
-    axles: list[str] = described(
-        "Axles of the arrays' first dimension.", example=["axle1", "axle2"]
-    )
-    speeds_kmh: list[float] = described(
-        "Fixed speed(s) of every point (empty when an axis is the speed).",
-        unit="km/h",
-        example=[65.0],
-    )
-    excitations_deg: list[float] = described(
-        "Initial excitations of every point.", unit="deg", example=[2.0, 10.0]
-    )
-    max_amplitude_deg: dict[str, float] = described(
-        "Axle -> largest amplitude over the map.", unit="deg", example={"axle2": 8.7}
-    )
-    coexistence_fraction: dict[str, float] = described(
-        "Axle -> fraction of grid points with coexisting attractors (0-1).", example={"axle2": 0.05}
-    )
-    failed_cases: int = described("Cases that failed numerically (count).", example=0)
-    unconverged_cases: int = described(
-        "Cases not converged within the time cap (count).", example=1
-    )
-    cases: int = described("Cases simulated (count).", example=80)
-    wall_seconds: float = described("Wall-clock time.", unit="s", example=2.8)
 
 
 @dataclass

@@ -34,6 +34,7 @@ PUBLISHED_NAMES = {
     "MultistartSummary": "MultistartOut",
     "ProfileCurve": "ProfileOut",
     "ModelCurve": "CurveOut",
+    "MapAxis": "MapAxisOut",
 }
 
 
