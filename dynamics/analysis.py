@@ -59,8 +59,8 @@ class HopfPointReport:
         "'stability_lost' or 'stability_regained' as speed increases.", example="stability_lost"
     )
     first_lyapunov: float | None = described(
-        "First Lyapunov coefficient l1 (over the SI state; < 0 supercritical); null if not "
-        "computed.",
+        "First Lyapunov coefficient l1, over the SI state vector (< 0: supercritical); null if "
+        "not computed.",
         unit="1/rad²",
         example=-0.0087,
     )

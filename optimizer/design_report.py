@@ -72,8 +72,8 @@ class HopfInfo(JsonResult):
         "'supercritical', 'subcritical', 'degenerate' or null.", example="supercritical"
     )
     first_lyapunov: float | None = described(
-        "First Lyapunov coefficient l1 (over the SI state; < 0 supercritical); null if not "
-        "computed.",
+        "First Lyapunov coefficient l1, over the SI state vector (< 0: supercritical); null if "
+        "not computed.",
         unit="1/rad²",
         example=-0.0326,
     )

@@ -4,8 +4,8 @@ Wraps ``optimizer.recommend(model, ps, mu_cases, bounds=None, speeds_kmh=(lo, hi
 progress=None, seed=0) -> list[Recommendation]``. The result is ``{"recommendations":
 [Recommendation.to_dict(), ...]}``. With a robust box (``mu_range``, ``uncertain``,
 ``calibration``, or a ``calibration_job_id`` without ``mu_cases``: :mod:`.robust_fields`) it
-wraps ``optimizer.robust_recommend.recommend_robust`` instead: one recommendation, today's keys
-plus ``robust``.
+wraps ``optimizer.robust_recommend.recommend_robust`` instead: one recommendation, the keys of
+a per-μ one plus ``robust``.
 """
 
 from __future__ import annotations
