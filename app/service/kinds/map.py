@@ -10,12 +10,15 @@ from __future__ import annotations
 
 import base64
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Annotated, Any
 
 from pydantic import BaseModel, Field, TypeAdapter, create_model, field_validator
 
 from app.ranges import parse_range
+from dynamics.described import described
+from dynamics.maps import MapSummary
+from dynamics.runners import RunnerInfo
 from dynamics.sweep import MAX_CASES, SPEED_MAX_KMH
 
 from ..kind_registry import CancelCheck, JobKind, ProgressCallback, cancellable, register_kind
@@ -32,48 +35,11 @@ from ..schemas import (
     unit_extra,
 )
 
-__all__ = ["MapRequest", "MapResult", "MapSummary", "run", "cost", "KIND"]
+__all__ = ["MapRequest", "MapResult", "run", "cost", "KIND"]
 
 #: Work cap of one map request (cases = x × y × speeds × excitations).
 MAX_MAP_CASES = 5 * MAX_CASES
 MAX_AXIS_POINTS = 200
-
-
-@dataclass
-class MapAxisOut:
-    """An axis of the map: name (parameter edge name, 'mu' or 'speed_kmh') and its values."""
-
-    name: str
-    values: list[float]
-
-
-@dataclass
-class MapSummary:
-    """Summary of a map: largest amplitude per axle (deg) and the fraction of grid points with
-    coexisting attractors; case counts; wall time (s)."""
-
-    model: str
-    x: MapAxisOut
-    y: MapAxisOut
-    axles: list[str]
-    speeds_kmh: list[float]
-    excitations_deg: list[float]
-    max_amplitude_deg: dict[str, float]
-    coexistence_fraction: dict[str, float]
-    failed_cases: int
-    unconverged_cases: int
-    cases: int
-    wall_seconds: float
-
-
-@dataclass
-class RunnerInfo:
-    """Where the map's chunks ran: a Dask cluster, or in the job's worker process."""
-
-    name: str
-    address: str | None
-    workers: int | None
-    fallback: str | None
 
 
 @dataclass
@@ -82,24 +48,26 @@ class MapResult:
     coexistence; shape (axles, len(y), len(x))) as a base64 compressed .npz archive, and where
     the chunks ran."""
 
-    summary: MapSummary
-    npz_base64: str
-    runner: RunnerInfo | None = None
+    summary: MapSummary = described("Small summary of the map.")
+    npz_base64: str = described(
+        "Compressed .npz archive (max_amplitude_deg, amplitude_difference_deg, coexistence; "
+        "shape (axles, len(y), len(x)); x, y), base64.",
+        example="UEsDBBQAAAAIA...",
+    )
+    runner: RunnerInfo | None = described(
+        "Where the chunks ran (Dask cluster or the job's worker process) and, when a configured "
+        "cluster was not used, why.",
+        default=None,
+    )
 
 
 class _AxisBase(BaseModel):
     """One map axis: an inclusive grid lo, lo+step, ..., <= hi in the name's edge unit."""
 
     model_config = STRICT
-    lo: float = Field(
-        allow_inf_nan=False, description="First value, edge unit. Example: 0.5.", examples=[0.5]
-    )
-    hi: float = Field(
-        allow_inf_nan=False, description="Last value (inclusive). Example: 4.", examples=[4.0]
-    )
-    step: float = Field(
-        gt=0, allow_inf_nan=False, description="Grid step. Example: 0.5.", examples=[0.5]
-    )
+    lo: float = Field(allow_inf_nan=False, description="First value, edge unit.", examples=[0.5])
+    hi: float = Field(allow_inf_nan=False, description="Last value (inclusive).", examples=[4.0])
+    step: float = Field(gt=0, allow_inf_nan=False, description="Grid step.", examples=[0.5])
 
     def values(self) -> list[float]:
         return parse_range(f"{self.lo}:{self.hi}:{self.step}", self.name)  # type: ignore[attr-defined]
@@ -114,8 +82,8 @@ def _axis_model(model) -> type[BaseModel]:
         name_choice(names),
         Field(
             description=(  # type: ignore[valid-type]
-                "Parameter edge name (unit as in GET /v1/models), 'mu' (all wheels) or 'speed_kmh' "
-                "(km/h). Example: caster_deg."
+                "Parameter edge name (unit as in GET /v1/models), 'mu' (all wheels) or "
+                "'speed_kmh' (km/h)."
             ),
             examples=["caster_deg"],
         ),
@@ -126,8 +94,8 @@ def _axis_model(model) -> type[BaseModel]:
 def _fields(model) -> dict[str, Any]:
     axis = _axis_model(model)
     return {
-        "x": (axis, Field(description="x axis of the map. Example: caster_deg 0.5:4:0.5.")),
-        "y": (axis, Field(description="y axis of the map. Example: mu 0.4:0.8:0.1.")),
+        "x": (axis, Field(description="x axis of the map.", examples=["caster_deg 0.5:4:0.5"])),
+        "y": (axis, Field(description="y axis of the map.", examples=["mu 0.4:0.8:0.1"])),
         "speeds_kmh": (
             Annotated[
                 list[Annotated[float, Field(ge=0, le=SPEED_MAX_KMH, allow_inf_nan=False)]],
@@ -135,10 +103,7 @@ def _fields(model) -> dict[str, Any]:
             ],
             Field(
                 default=[],
-                description=(
-                    "Speed(s) of every grid point when no axis is the speed. Unit: km/h. "
-                    "Example: [65]."
-                ),
+                description=("Speed(s) of every grid point when no axis is the speed."),
                 examples=[[65.0]],
                 json_schema_extra=unit_extra(KMH_UNIT),
             ),
@@ -217,7 +182,7 @@ def run(request: dict, progress: ProgressCallback, cancel_check: CancelCheck) ->
     return {
         "summary": rep.summary(),
         "npz_base64": base64.b64encode(rep.to_npz()).decode(),
-        "runner": describe(runner),
+        "runner": asdict(describe(runner)),
     }
 
 
@@ -245,68 +210,3 @@ KIND = register_kind(
         check=check,
     )
 )
-
-
-def _document() -> None:
-    from ..field_docs import document
-
-    document(
-        MapAxisOut,
-        {
-            "name": "Axis name: parameter edge name, 'mu' or 'speed_kmh'. Example: 'caster_deg'.",
-            "values": "Grid values in the axis' edge unit. Example: [0.5, 1.0, 1.5].",
-        },
-    )
-    document(
-        MapSummary,
-        {
-            "model": "Model mapped. Example: 'dual_axle_9dof'.",
-            "x": "x axis with its values. Example: {'name': 'caster_deg', 'values': [0.5, 1.0]}.",
-            "y": "y axis with its values. Example: {'name': 'mu', 'values': [0.4, 0.8]}.",
-            "axles": "Axles of the arrays' first dimension. Example: ['axle1', 'axle2'].",
-            "speeds_kmh": (
-                "km/h",
-                "Fixed speed(s) of every point (empty when an axis is the speed). "
-                "Unit: {unit}. Example: [65.0].",
-            ),
-            "excitations_deg": (
-                "deg",
-                "Initial excitations of every point. Unit: {unit}. Example: [2.0, 10.0].",
-            ),
-            "max_amplitude_deg": (
-                "deg",
-                "Axle -> largest amplitude over the map. Unit: {unit}. Example: {'axle2': 8.7}.",
-            ),
-            "coexistence_fraction": "Axle -> fraction of grid points with coexisting attractors "
-            "(0-1). Example: {'axle2': 0.05}.",
-            "failed_cases": "Cases that failed numerically (count). Example: 0.",
-            "unconverged_cases": "Cases not converged within the time cap (count). Example: 1.",
-            "cases": "Cases simulated (count). Example: 80.",
-            "wall_seconds": ("s", "Wall-clock time. Unit: {unit}. Example: 2.8."),
-        },
-    )
-    document(
-        MapResult,
-        {
-            "summary": "Small summary of the map. Example: {'cases': 80, ...}.",
-            "npz_base64": "Compressed .npz archive (max_amplitude_deg, amplitude_difference_deg, "
-            "coexistence; shape (axles, len(y), len(x)); x, y), base64. "
-            "Example: 'UEsDBBQAAAAIA...'.",
-            "runner": "Where the chunks ran (Dask cluster or the job's worker process) and, when "
-            "a configured cluster was not used, why. Example: {'name': 'dask', ...}.",
-        },
-    )
-    document(
-        RunnerInfo,
-        {
-            "name": "'dask' (the cluster at DASK_SCHEDULER_ADDRESS) or 'inline' (the job's worker "
-            "process). Example: 'dask'.",
-            "address": "Scheduler address, when Dask. Example: 'tcp://10.0.0.5:8786'.",
-            "workers": "Worker threads of the cluster when the map started (count). Example: 64.",
-            "fallback": "Why the configured cluster was not used (unreachable, no workers, other "
-            "code), or null. Example: 'scheduler tcp://10.0.0.5:8786: Timed out'.",
-        },
-    )
-
-
-_document()

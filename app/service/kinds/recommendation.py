@@ -4,8 +4,8 @@ Wraps ``optimizer.recommend(model, ps, mu_cases, bounds=None, speeds_kmh=(lo, hi
 progress=None, seed=0) -> list[Recommendation]``. The result is ``{"recommendations":
 [Recommendation.to_dict(), ...]}``. With a robust box (``mu_range``, ``uncertain``,
 ``calibration``, or a ``calibration_job_id`` without ``mu_cases``: :mod:`.robust_fields`) it
-wraps ``optimizer.robust_recommend.recommend_robust`` instead: one recommendation, today's keys
-plus ``robust``.
+wraps ``optimizer.robust_recommend.recommend_robust`` instead: one recommendation, the keys of
+a per-μ one plus ``robust``.
 """
 
 from __future__ import annotations
@@ -35,7 +35,6 @@ from ..schemas import (
     resolve,
     unit_extra,
 )
-from . import recommendation_docs  # noqa: F401  (registers the result's field docs)
 from .calibrated import calibration_fields, from_calibration
 from .robust_fields import is_robust, robust_box, robust_fields
 
@@ -54,8 +53,8 @@ class OperatingRange(BaseModel):
         gt=0.0,
         le=SPEED_MAX_KMH,
         description=(
-            f"Lowest operating speed. Unit: km/h, in (0, {SPEED_MAX_KMH:g}]; default "
-            f"{OPERATING_RANGE_KMH[0]:g}. Example: 5."
+            f"Lowest operating speed, in (0, {SPEED_MAX_KMH:g}] km/h; default "
+            f"{OPERATING_RANGE_KMH[0]:g} km/h."
         ),
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[5.0],
@@ -65,8 +64,8 @@ class OperatingRange(BaseModel):
         gt=0.0,
         le=SPEED_MAX_KMH,
         description=(
-            f"Highest operating speed (> lo). Unit: km/h, in (0, {SPEED_MAX_KMH:g}]; default "
-            f"{OPERATING_RANGE_KMH[1]:g}. Example: 100."
+            f"Highest operating speed (> lo), in (0, {SPEED_MAX_KMH:g}] km/h; default "
+            f"{OPERATING_RANGE_KMH[1]:g} km/h."
         ),
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[100.0],
@@ -91,7 +90,7 @@ class OptimizerGoals(BaseModel):
         _DEFAULTS.amplitude_limit_deg,
         gt=0.0,
         le=45.0,
-        description=("Largest steady kingpin amplitude allowed. Unit: deg. Example: 1.0."),
+        description=("Largest steady kingpin amplitude allowed."),
         json_schema_extra=unit_extra(DEG_UNIT),
         examples=[1.0],
     )
@@ -100,9 +99,9 @@ class OptimizerGoals(BaseModel):
         ge=0.0,
         le=10.0,
         description=(
-            "Smallest caster angle an engineer accepts: a hard lower bound of the model's caster "
-            "parameter (caster_param in GET /v1/models); it binds nothing for a model without "
-            "one. Unit: deg. Example: 0.75."
+            "Smallest caster angle an engineer accepts: a hard lower bound of the "
+            "model's caster parameter (caster_param in GET /v1/models); it binds nothing "
+            "for a model without one."
         ),
         json_schema_extra=unit_extra(DEG_UNIT),
         examples=[0.75],
@@ -112,9 +111,9 @@ class OptimizerGoals(BaseModel):
         ge=0.0,
         le=100.0,
         description=(
-            "Required Hopf margin ε (margin = −max Re λ of the shimmy modes of straight running "
-            "with kingpin friction excluded, over the operating range extended by "
-            "margin_extend_kmh): every such mode has Re λ <= −ε. Unit: 1/s. Example: 0.05."
+            "Required Hopf margin ε (margin = −max Re λ of the shimmy modes of straight "
+            "running with kingpin friction excluded, over the operating range extended "
+            "by margin_extend_kmh): every such mode has Re λ <= −ε."
         ),
         json_schema_extra=unit_extra("1/s"),
         examples=[0.05],
@@ -123,9 +122,7 @@ class OptimizerGoals(BaseModel):
         _DEFAULTS.margin_extend_kmh,
         ge=0.0,
         le=100.0,
-        description=(
-            "Operating range extension on both sides for the margin. Unit: km/h. Example: 5."
-        ),
+        description=("Operating range extension on both sides for the margin."),
         json_schema_extra=unit_extra(KMH_UNIT),
         examples=[5.0],
     )
@@ -134,17 +131,14 @@ class OptimizerGoals(BaseModel):
         min_length=3,
         max_length=3,
         json_schema_extra={"uniqueItems": True},
-        description=(
-            "Order of the goals; goals before 'closeness' are hard where the box allows. "
-            "Example: ['shimmy', 'margin', 'closeness']."
-        ),
+        description=("Order of the goals; goals before 'closeness' are hard where the box allows."),
         examples=[["shimmy", "margin", "closeness"]],
     )
     n_samples: int = Field(
         _DEFAULTS.n_samples,
         ge=4,
         le=MAX_SAMPLES,
-        description=(f"Sobol designs sampled per case (count, 4 to {MAX_SAMPLES}). Example: 32."),
+        description=f"Sobol designs sampled per case (count, 4 to {MAX_SAMPLES}).",
         examples=[32],
     )
 
@@ -165,8 +159,7 @@ def _goals_model(model) -> type[BaseModel]:
                 le=10.0,
                 description=(
                     f"Smallest caster angle accepted. Model {model.name} has no caster "
-                    "parameter (caster_param null), so this binds nothing here. Unit: deg. "
-                    "Example: 0.75."
+                    "parameter (caster_param null), so this binds nothing here."
                 ),
                 json_schema_extra=unit_extra(DEG_UNIT),
                 examples=[0.75],
@@ -193,11 +186,10 @@ def _bounds_model(model) -> type[BaseModel]:
             Field(
                 default=None,
                 description=(
-                    f"Search interval [lo, hi] of {s.edge_name} ({s.description}). Unit: "
-                    f"{unit or 'dimensionless'}, within [{lo:g}, {hi:g}]{u}. Example: "
-                    f"[{s.to_edge(s.default) * 0.5:g}, {s.to_edge(s.default) * 1.5:g}]."
+                    f"Search interval [lo, hi] of {s.edge_name} ({s.description}), within "
+                    f"[{lo:g}, {hi:g}]{u}."
                 ),
-                examples=[None],
+                examples=[[s.to_edge(s.default) * 0.5, s.to_edge(s.default) * 1.5]],
                 json_schema_extra=unit_extra(unit),
             ),
         )
@@ -234,8 +226,7 @@ def _fields(model) -> dict[str, Any]:
                     "calibration), which it cannot be combined with. "
                     f"A case is one μ for every wheel, or a list of 1{per_axle} or {n} values "
                     f"in the order {', '.join(model.adhesion_params)} "
-                    f"(dimensionless, [{lo:g}, {hi:g}]). "
-                    "Example: [0.3, 0.8]."
+                    f"(dimensionless, [{lo:g}, {hi:g}])."
                 ),
                 examples=[[0.3, 0.8]],
             ),
@@ -246,7 +237,7 @@ def _fields(model) -> dict[str, Any]:
                 default=None,
                 description=(
                     "Design box by edge name, each [lo, hi] in the parameter's edge unit; "
-                    f"null for the model's default box {box}. Example: {example}."
+                    f"null for the model's default box {box}."
                 ),
                 examples=[example],
             ),
@@ -256,9 +247,9 @@ def _fields(model) -> dict[str, Any]:
             Field(
                 default_factory=OperatingRange,
                 description=(
-                    "Operating speed range. Unit: km/h; default "
+                    "Operating speed range; default "
                     f"{{'lo': {OPERATING_RANGE_KMH[0]:g}, 'hi': {OPERATING_RANGE_KMH[1]:g}}} "
-                    "(the same in the CLI and the form). Example: {'lo': 5, 'hi': 100}."
+                    "(the same in the CLI and the form)."
                 ),
                 examples=[{"lo": 5.0, "hi": 100.0}],
                 json_schema_extra=unit_extra(KMH_UNIT),
@@ -270,8 +261,7 @@ def _fields(model) -> dict[str, Any]:
                 default=None,
                 description=(
                     "Goals (amplitude limit in deg, minimum caster angle in deg, margin in 1/s, "
-                    "priorities, samples); null for the optimizer's defaults. "
-                    "Example: {'amplitude_limit_deg': 1}."
+                    "priorities, samples); null for the optimizer's defaults."
                 ),
                 examples=[{"amplitude_limit_deg": 1.0}],
             ),
@@ -284,8 +274,7 @@ def _fields(model) -> dict[str, Any]:
                 le=2**31 - 1,
                 strict=True,
                 description=(
-                    "Sampling seed (integer); the result is deterministic for a given seed. "
-                    "Example: 0."
+                    "Sampling seed (integer); the result is deterministic for a given seed."
                 ),
                 examples=[0],
             ),
@@ -400,8 +389,7 @@ def result_model(item: Any) -> Any:
             list[item],
             Field(
                 description=(
-                    "One recommendation per requested adhesion case, in the order of mu_cases. "
-                    "Example: [{status: 'ok', recommended: {caster_deg: 1.9, ...}, ...}]."
+                    "One recommendation per requested adhesion case, in the order of mu_cases."
                 )
             ),
         ),

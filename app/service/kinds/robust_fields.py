@@ -86,8 +86,7 @@ def robust_fields(model) -> dict[str, Any]:
                     "Robust design: road adhesion range [lo, hi] for every wheel"
                     + (f", or one [lo, hi] per axle ({axles})" if per_axle else "")
                     + f" (dimensionless, lo < hi, in [{lo:g}, {hi:g}]). One "
-                    "design for the whole range instead of one per mu_cases entry. "
-                    "Example: [0.4, 0.8]."
+                    "design for the whole range instead of one per mu_cases entry."
                 ),
                 examples=[[0.4, 0.8]],
             ),
@@ -99,7 +98,7 @@ def robust_fields(model) -> dict[str, Any]:
                 description=(
                     "Robust design: uncertain parameters by edge name, each [lo, hi] in the "
                     "parameter's edge unit (see GET /v1/models); not a design variable, not "
-                    "adhesion (use mu_range). Example: {'M': [40, 65]} (N·m)."
+                    "adhesion (use mu_range)."
                 ),
                 examples=[{"M": [40.0, 65.0]}],
             ),
@@ -111,8 +110,7 @@ def robust_fields(model) -> dict[str, Any]:
                 description=(
                     "Robust design: a calibration result (shimmy calibrate --json) whose "
                     "parameters' 95 % intervals (ci95_profile, else ci95) become uncertain "
-                    "intervals; an explicit 'uncertain' interval wins. Example: {'parameters': "
-                    "{'M': {'ci95_profile': [44, 61]}}}."
+                    "intervals; an explicit 'uncertain' interval wins."
                 ),
                 examples=[None],
             ),
@@ -126,8 +124,7 @@ def robust_fields(model) -> dict[str, Any]:
                 strict=True,
                 description=(
                     f"Robust design: Sobol samples of each brute-force audit over box × speeds "
-                    f"(count, {MIN_AUDIT} to {MAX_AUDIT}); the box corners are added. "
-                    "Example: 2048."
+                    f"(count, {MIN_AUDIT} to {MAX_AUDIT}); the box corners are added."
                 ),
                 examples=[2048],
             ),
