@@ -26,8 +26,8 @@ from dynamics.units import DEG
 
 from ..deps import SubmitterDep
 from ..handlers import FieldProblem, param_problem
-from ..responses import E401, E422, V1
-from ..schemas.common import OUT, STRICT
+from ..responses import E400, E401, E413, E422, E429, V1
+from ..schemas.common import OUT, STRICT, unit_extra
 from ..schemas.tyre import TyreFile
 
 __all__ = ["router"]
@@ -55,9 +55,16 @@ class TyreCurve(BaseModel):
     """Lateral force against slip at the reduction's load, in the models' sign convention."""
 
     model_config = OUT
-    slip_deg: list[float] = Field(description="Slip angles (deg).")
-    file_n: list[float] = Field(description="The file's full MF force (N): shifts and PEY3.")
-    reduced_n: list[float] = Field(description="The reduced law the model uses, μ = 1 (N).")
+    slip_deg: list[float] = Field(
+        description="Slip angles (deg).", json_schema_extra=unit_extra("deg")
+    )
+    file_n: list[float] = Field(
+        description="The file's full MF force (N): shifts and PEY3.",
+        json_schema_extra=unit_extra("N"),
+    )
+    reduced_n: list[float] = Field(
+        description="The reduced law the model uses, μ = 1 (N).", json_schema_extra=unit_extra("N")
+    )
 
 
 class TyreReduction(BaseModel):
@@ -68,29 +75,42 @@ class TyreReduction(BaseModel):
     source: str = Field(description="The file's name.")
     sha256: str = Field(description="SHA-256 (hex) of the file's text as UTF-8.")
     formulation: str = Field(description="MF 6.1, MF 6.2, MF 5.2, MF-Tyre 5.x or PAC2002.")
-    fnomin_n: float = Field(description="The file's nominal load FNOMIN (N).")
-    fz_n: float = Field(description="The model's vertical load the file is reduced at (N).")
+    fnomin_n: float = Field(
+        description="The file's nominal load FNOMIN (N).", json_schema_extra=unit_extra("N")
+    )
+    fz_n: float = Field(
+        description="The model's vertical load the file is reduced at (N).",
+        json_schema_extra=unit_extra("N"),
+    )
     C: float = Field(description="Shape factor C (dimensionless).")
-    D_n: float = Field(description="Peak factor D = μy·Fz (N).")
+    D_n: float = Field(description="Peak factor D = μy·Fz (N).", json_schema_extra=unit_extra("N"))
     E: float = Field(description="Curvature factor E (dimensionless).")
     B_per_rad: float = Field(description="Stiffness factor B (1/rad).")
-    K_alpha_n_per_rad: float = Field(description="Cornering stiffness Kyα (N/rad).")
-    sigma_m: float | None = Field(description="Relaxation length σ (m); null: not in the file.")
-    trail_m: float | None = Field(description="Pneumatic trail Dt0 (m); null: not in the file.")
+    K_alpha_n_per_rad: float = Field(
+        description="Cornering stiffness Kyα (N/rad).", json_schema_extra=unit_extra("N/rad")
+    )
+    sigma_m: float | None = Field(
+        description="Relaxation length σ (m); null: not in the file.",
+        json_schema_extra=unit_extra("m"),
+    )
+    trail_m: float | None = Field(
+        description="Pneumatic trail Dt0 (m); null: not in the file.",
+        json_schema_extra=unit_extra("m"),
+    )
     parameters: dict[str, float] = Field(
         description="The model parameters the file sets, by edge name in edge units."
     )
     unrepresented: list[str] = Field(description="What the model cannot take, with its value.")
     warnings: list[str] = Field(description="Load outside FZMIN..FZMAX.")
     notes: list[str] = Field(description="What the reader skipped and the defaults it used.")
-    curve: TyreCurve
+    curve: TyreCurve = Field(description="The file's force and the reduced law against slip.")
 
 
 @router.post(
     "/tyres/reduction",
     name="reduce_tyre",
     response_model=TyreReduction,
-    responses={401: E401, 422: E422},
+    responses={400: E400, 401: E401, 413: E413, 422: E422, 429: E429},
     summary="Reduce a tyre property file (.tir) at a model's vertical load",
 )
 def reduce_tyre_route(body: TyreReductionRequest, user: SubmitterDep) -> TyreReduction:
