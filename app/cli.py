@@ -224,6 +224,7 @@ PLUGINS = (
     "app.commands.users",
     "app.commands.db",
     "app.commands.calibrate",
+    "app.commands.measure",
 )
 
 

@@ -15,6 +15,9 @@ Quantities (:data:`QUANTITIES`):
 * ``fold_kmh``: a speed where shimmy appears or disappears (a fold of cycles); ``value`` is it;
   with ``edge`` lo / hi it is the lowest / highest fold of its condition (the outer edges of
   the speed range with shimmy), else the model fold nearest to ``value``;
+* ``decay_kmh``: a censored observation: the excitation ``excitation_deg`` ended on straight
+  running at the speed ``value`` (the settled swing was below the noise floor); ``sigma`` is
+  the speed scale (km/h) of its one-sided term (:mod:`.decay_rows`);
 * ``max_swing_deg``: the largest settled swing of ``axle`` over [speed_lo_kmh, speed_hi_kmh]
   under the 2° and 10° excitations;
 * ``protocol_edge_kmh``: an edge (``edge`` lo or hi) of a speed interval where the 2° and 10°
@@ -100,6 +103,9 @@ QUANTITIES: dict[str, QuantitySpec] = {
         "Hz", ("speed_kmh",), ("excitation_deg",), value_min_inclusive=False, label="frequency"
     ),
     "fold_kmh": QuantitySpec("km/h", (), ("edge",), value_is_speed=True, label="fold speed"),
+    "decay_kmh": QuantitySpec(
+        "km/h", ("excitation_deg",), value_is_speed=True, label="decay (censored)"
+    ),
     "max_swing_deg": QuantitySpec(
         "deg", ("axle",), ("speed_lo_kmh", "speed_hi_kmh"), label="max swing"
     ),

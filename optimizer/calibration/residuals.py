@@ -4,10 +4,11 @@ r_i = (model_i − value_i) / σ_i (standardised); a row the candidate parameter
 gets the finite penalty ``settings.penalty`` and a reason, never NaN and never an exception.
 The rows are grouped by quantity family into evaluators (:mod:`.orbit_rows` for amplitude,
 period and frequency rows, :mod:`.fold_rows` for fold speeds, :mod:`.protocol_rows` for the
-protocol-level quantities; with ``smooth_swing`` the max-swing rows go to :mod:`.swing_rows`,
-the peak of the stable branch); each computes its model values at θ and, on request, their
-exact derivatives dmodel/dθ (edge units per unit θ). Evaluations are cached by θ, and so is the
-branch search of a condition at θ (shared by the fold and swing rows).
+protocol-level quantities, :mod:`.decay_rows` for the censored decays; with ``smooth_swing``
+the max-swing rows go to :mod:`.swing_rows`, the peak of the stable branch); each computes its
+model values at θ and, on request, their exact derivatives dmodel/dθ (edge units per unit θ).
+Evaluations are cached by θ, and so is the branch search of a condition at θ (shared by the
+fold and swing rows).
 """
 
 from __future__ import annotations
@@ -196,14 +197,18 @@ class Problem:
         self.n_evaluations = 0
 
     def _evaluators(self) -> list[Evaluator]:
+        from .decay_rows import DECAY_QUANTITIES, DecayRows
         from .fold_rows import FoldRows
         from .orbit_rows import ORBIT_QUANTITIES, OrbitRows
         from .protocol_rows import PROTOCOL_QUANTITIES, ProtocolRows
         from .swing_rows import SwingRows
 
-        groups: dict[str, list[int]] = {"orbit": [], "fold": [], "swing": [], "protocol": []}
+        kinds_ = ("orbit", "fold", "swing", "protocol", "decay")
+        groups: dict[str, list[int]] = {k: [] for k in kinds_}
         for i, r in enumerate(self.data.rows):
-            if r.quantity in ORBIT_QUANTITIES:
+            if r.quantity in DECAY_QUANTITIES:
+                groups["decay"].append(i)
+            elif r.quantity in ORBIT_QUANTITIES:
                 groups["orbit"].append(i)
             elif r.quantity == "max_swing_deg" and self.smooth_swing:
                 groups["swing"].append(i)
@@ -217,6 +222,7 @@ class Problem:
             ("fold", FoldRows),
             ("swing", SwingRows),
             ("protocol", ProtocolRows),
+            ("decay", DecayRows),
         )
         for kind, cls in kinds:
             if groups[kind]:

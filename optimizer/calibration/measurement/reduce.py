@@ -16,7 +16,8 @@ Steps (edge units: km/h, deg, s):
 5. **Settled amplitude** per wheel and window: max|θ| of a harmonic fit of the cycle
    (:func:`.cycle.fit_cycle`; no noise bias), σ from the cycle-to-cycle scatter and the fit.
 6. **Decay**: every wheel's last-window amplitude below the noise floor
-   (``floor_sigmas`` × the sensor noise): a censored ``decayed_deg`` row.
+   (``floor_sigmas`` × the sensor noise): a censored ``decay_kmh`` row (value the hold's
+   speed, σ the speed tolerance; :mod:`optimizer.calibration.decay_rows`).
 7. **Settled**: the two windows agree within the protocol's rule, |A_k − A_{k−1}| ≤
    atol + rtol·A_k, widened by 3 σ of the difference (noise can't be told from drift below
    that); otherwise the hold is "not settled" and gives no rows, with the reason.
@@ -427,11 +428,13 @@ def _rows(holds: list[HoldResult], floor: float, s: ReductionSettings) -> list[d
         elif h.status == "decayed":
             out.append(
                 {
-                    "quantity": "decayed_deg",
-                    **base,
+                    "quantity": "decay_kmh",
+                    "speed_kmh": None,
+                    "mu": s.mu,
+                    "excitation_deg": base["excitation_deg"],
                     "wheel": None,
-                    "value": float(f"{floor:.3g}"),
-                    "sigma": float(f"{max(0.05, 0.05 * h.excitation_deg):.3g}"),
+                    "value": base["speed_kmh"],
+                    "sigma": s.speed_tol_kmh,
                     "hold": h.index,
                 }
             )
