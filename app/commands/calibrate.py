@@ -134,12 +134,21 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     model = get_model(args.model)
     ps = model.param_set(_overrides(args.set), preset=args.preset)
-    path = Path(args.data)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError("data", f"cannot read {path}: {exc.strerror}") from None
-    data = parse_csv(text, model, source=str(path))
+    red = None
+    if args.log:
+        from app.commands.measure import measurement_data, print_holds
+
+        data, red = measurement_data(args, model)
+        if not args.json:
+            print(f"{red.file['name']}: {len(red.holds)} holds, {len(data)} rows")
+            print_holds(red)
+    else:
+        path = Path(args.data)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ParameterError("data", f"cannot read {path}: {exc.strerror}") from None
+        data = parse_csv(text, model, source=str(path))
     fit = [f.strip() for f in args.fit.split(",") if f.strip()]
     bounds = parse_bounds_text(args.bounds)
     mu = _mu(args.mu)
@@ -174,6 +183,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if runner is not None:
             runner.close()
     d = res.to_dict()
+    if red is not None:
+        d["measurement"] = red.to_dict()
     if args.plot:
         plot_calibration(d, args.plot)
     if args.json:
@@ -187,7 +198,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 def register(subparsers, add_common) -> None:
     p = subparsers.add_parser("calibrate", help="fit model parameters to measured shimmy")
     add_common(p)
-    p.add_argument("--data", required=True, help="CSV of measurements (see the README)")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--data", help="CSV of measurements (see the README)")
+    src.add_argument("--log", help="a measured log (MF4, TDMS, CSV), reduced as by shimmy measure")
+    from app.commands.measure import add_log_options
+
+    add_log_options(p)
     p.add_argument("--fit", required=True, help="parameters to fit, e.g. M or M,c_l1 (edge names)")
     p.add_argument(
         "--bounds",

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from dynamics import get_model
 
-__all__ = ["add_log_options", "cmd_measure", "reduce_from_args", "register"]
+__all__ = ["add_log_options", "cmd_measure", "measurement_data", "reduce_from_args", "register"]
 
 
 def add_log_options(p: argparse.ArgumentParser) -> None:
@@ -60,6 +60,21 @@ def reduce_from_args(args: argparse.Namespace, model, log_path: str):
     file = {"name": log.name, "format": log.format, "size": log.size, "sha256": log.sha256}
     file["channels"] = log.listing()
     return log, sig, cmap, reduce_signals(sig, cmap, file, settings)
+
+
+def measurement_data(args: argparse.Namespace, model):
+    """(calibration data, measurement section) of ``--log``: the reduced rows, checked like a
+    CSV's, and the reduction's dict (file name, format, size, SHA-256, channels, hold table)."""
+    from optimizer.calibration import parse_rows
+
+    log, _, _, red = reduce_from_args(args, model, args.log)
+    rows = [{k: v for k, v in r.items() if k != "hold" and v is not None} for r in red.rows]
+    if not rows:
+        from optimizer.calibration.measurement import NoHoldError
+
+        raise NoHoldError("holds", f"{log.name}: no settled hold gave a calibration row")
+    data = parse_rows(rows, model, source=log.name)
+    return data, red
 
 
 def _f(x, fmt: str = ".3f") -> str:

@@ -10,6 +10,9 @@ speed). So the residual (model − v)/σ is one-sided and grows continuously wit
 parameters would have to move a fold or a threshold edge past the hold's speed: no jump of
 A/σ where an amplitude-0 row would put one. No decaying speed in the scan gives the penalty.
 
+Degrees of freedom: a decay row that is met contributes exactly 0 to χ² (not a χ²₁ term), so
+it is not counted in the goodness of fit's dof (:func:`censored_met`); a violated one is.
+
 Derivatives: the model value is piecewise constant in θ on the refined grid; its derivative is
 taken as 0 (the row is flat where it is met, and the solver's other rows carry the gradient).
 """
@@ -26,7 +29,7 @@ from dynamics.units import AMPLITUDE_RESOLUTION_DEG, KMH
 from .data import Row
 from .residuals import Condition, Context, RowValue
 
-__all__ = ["DECAY_QUANTITIES", "DecayRows"]
+__all__ = ["DECAY_QUANTITIES", "DecayRows", "censored_met"]
 
 DECAY_QUANTITIES = ("decay_kmh",)
 #: Half width (km/h) of the speed scan, its coarse and its fine step.
@@ -119,3 +122,12 @@ class DecayRows:
 
     def jacobian(self, ctx: Context) -> np.ndarray:
         return np.zeros((len(self.positions), ctx.space.k))
+
+
+def censored_met(problem, ev) -> int:
+    """How many decay rows of the problem are met at the evaluation ``ev`` (residual 0)."""
+    return sum(
+        1
+        for r, v in zip(problem.data.rows, ev.values)
+        if r.quantity in DECAY_QUANTITIES and not v.penalized and v.model == r.value
+    )

@@ -24,6 +24,7 @@ from dynamics.runners import ChunkRunner, InlineRunner, describe
 from ..space import mu_case
 from .curves import model_curves
 from .data import CalibrationData
+from .decay_rows import censored_met
 from .parallel import fit_multistart_on
 from .residuals import Evaluation, Problem
 from .result import CalibrationResult, ParameterFit, clean
@@ -286,7 +287,7 @@ def calibrate(
         ev = problem.evaluate(theta)
     bar.phase(0.9, 1.0)
     crv = model_curves(problem, theta, ev) if curves else []
-    dof, p_value, s2 = goodness_of_fit(ev.chi2, problem.n, space.k)
+    dof, p_value, s2 = goodness_of_fit(ev.chi2, problem.n - censored_met(problem, ev), space.k)
     params = _parameters(space, theta, w.se, profiles)
     residual_rows = _residual_rows(problem, ev)
     pen = [v for v in ev.values if v.penalized]

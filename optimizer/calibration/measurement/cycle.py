@@ -3,10 +3,14 @@ Welch frequency.
 
 A raw max over noisy samples overstates the amplitude by about 2–3 σ of the noise; the fit
 θ(t) ≈ c0 + Σ_k (a_k cos 2πkft + b_k sin 2πkft), k = 1..K, averages the noise over the window,
-and its max over one period is the amplitude. f is refined by least squares (common to the
-wheels), K chosen by BIC (at most up to 0.4 of the sample rate). σ of the amplitude: the
-cycle-to-cycle scatter of the per-cycle maxima (same f and K) over √(cycles), combined with the
-fit's noise at the peak (residual rms · √((2K+1)/N)).
+and its max |θ| over one period, debiased for the choice between the two peaks
+(:func:`_curve_max`), is the amplitude. f is refined by least squares (common to the
+wheels), K chosen by BIC but at least :data:`K_MIN` (a truncated series overshoots a flat-topped
+peak: +0.003° at K = 3, +0.001° at 5, ≤ 0.0002° from 11 on, measured on noise-free model
+cycles), at most up to 0.4 of the sample rate. σ of the amplitude: the larger of two
+estimates of the same noise, the cycle-to-cycle scatter of the per-cycle maxima (same f and K)
+over √(cycles) and the fit's noise at the peak (residual rms · √((2K+1)/N)); the scatter also
+carries real cycle-to-cycle variation.
 """
 
 from __future__ import annotations
@@ -24,8 +28,9 @@ __all__ = [
     "welch_peak",
 ]
 
-#: Largest harmonic order of the fit.
+#: Largest and smallest harmonic order of the fit (module docstring).
 K_MAX = 15
+K_MIN = 11
 #: Points per period where the fitted curve's max is taken.
 _GRID = 2048
 
@@ -86,16 +91,23 @@ def refine_frequency(t: np.ndarray, X: np.ndarray, f0: float, k: int = 3) -> flo
     return float(res.x)
 
 
-def _curve_max(coef: np.ndarray, k: int) -> float:
+def _curve_max(coef: np.ndarray, k: int, sigma_peak: float = 0.0) -> float:
+    """max |y| of the fitted curve over one period, debiased: max(P, N) of the two peak
+    magnitudes is (P + N)/2 + |P − N|/2, and |P − N| of a symmetric cycle is noise alone (the
+    max of two noisy peaks overstates the amplitude by about 0.56 σ of a peak); so |P − N| is
+    replaced by √(max(0, (P − N)² − 2σ²)), σ = ``sigma_peak`` the noise of one peak."""
     ph = np.linspace(0.0, 2 * math.pi, _GRID, endpoint=False)
     y = np.full_like(ph, coef[0])
     for j in range(1, k + 1):
         y += coef[2 * j - 1] * np.cos(j * ph) + coef[2 * j] * np.sin(j * ph)
-    return float(np.max(np.abs(y)))
+    pos, neg = float(np.max(y)), float(-np.min(y))
+    d2 = (pos - neg) ** 2 - 2.0 * sigma_peak**2
+    return 0.5 * (pos + neg) + 0.5 * math.sqrt(max(0.0, d2))
 
 
 def choose_harmonics(t: np.ndarray, X: np.ndarray, f: float, rate_hz: float) -> int:
-    """K of the fit by BIC over the columns of X (the same K for every wheel)."""
+    """K of the fit by BIC over the columns of X (the same K for every wheel), at least
+    :data:`K_MIN` where the sample rate allows."""
     kmax = max(1, min(K_MAX, int(0.4 * rate_hz / f)))
     n = X.shape[0] * X.shape[1]
     A = _design(t, f, kmax)
@@ -109,7 +121,7 @@ def choose_harmonics(t: np.ndarray, X: np.ndarray, f: float, rate_hz: float) -> 
         bic = n * math.log(rss / n) + X.shape[1] * p * math.log(n)
         if bic < best:
             best, best_k = bic, k
-    return best_k
+    return max(best_k, min(K_MIN, kmax))
 
 
 def fit_cycle(t: np.ndarray, x: np.ndarray, f: float, k: int) -> CycleFit:
@@ -118,32 +130,32 @@ def fit_cycle(t: np.ndarray, x: np.ndarray, f: float, k: int) -> CycleFit:
     rss, coef = _rss(tc, x, f, k)
     n = t.size
     rms = math.sqrt(rss / max(1, n - (2 * k + 1)))
-    amp = _curve_max(coef, k)
     sig_fit = rms * math.sqrt((2 * k + 1) / n)
+    amp = _curve_max(coef, k, sig_fit)
     per = 1.0 / f
     ncyc = int(math.floor((tc[-1] + (t[1] - t[0])) / per + 1e-9))
     maxima = []
     for c in range(ncyc):
         m = (tc >= c * per) & (tc < (c + 1) * per)
-        if np.count_nonzero(m) > 2 * k + 3:
+        nm = int(np.count_nonzero(m))
+        if nm > 2 * k + 3:
             _, cc = _rss(tc[m], x[m], f, k)
-            maxima.append(_curve_max(cc, k))
+            maxima.append(_curve_max(cc, k, rms * math.sqrt((2 * k + 1) / nm)))
     sig_scatter = float(np.std(maxima, ddof=1) / math.sqrt(len(maxima))) if len(maxima) > 1 else 0
-    sigma = math.hypot(sig_scatter, sig_fit)
+    sigma = max(sig_scatter, sig_fit)
     return CycleFit(amp, sigma, k, rms, ncyc, float(coef[0]))
 
 
-def welch_peak(x: np.ndarray, rate_hz: float, seg_s: float = 2.0) -> tuple[float, float, float]:
-    """(f, σ_f, peak share) of the Welch spectrum of the columns of x (n, m), summed over the
-    columns: the peak refined by a parabola in log power on a 32× zero-padded grid; σ_f the
-    scatter of the per-segment peaks over √(segments), at least the grid step / √12; peak share
-    the fraction of the power within ±10 % of f (near 1: a clean cycle, small: noise)."""
+def welch_peak(x: np.ndarray, rate_hz: float, seg_s: float = 2.0) -> tuple[float, float]:
+    """(f, σ_f) of the Welch spectrum of the columns of x (n, m), summed over the
+    columns: the peak refined by a parabola in log power on a 128× zero-padded grid; σ_f the
+    scatter of the per-segment peaks over √(segments), at least the grid step / √12."""
     from scipy.signal import welch
 
     x = np.atleast_2d(x.T).T
     n = x.shape[0]
     nper = int(min(n, max(16, round(seg_s * rate_hz))))
-    nfft = 32 * nper
+    nfft = 128 * nper
     f, p = welch(x, fs=rate_hz, nperseg=nper, noverlap=nper // 2, nfft=nfft, axis=0)
     ptot = p.sum(axis=1)
 
@@ -165,6 +177,4 @@ def welch_peak(x: np.ndarray, rate_hz: float, seg_s: float = 2.0) -> tuple[float
         segs.append(peak(ps_.sum(axis=1)))
     grid = (f[1] - f[0]) / math.sqrt(12.0)
     scatter = float(np.std(segs, ddof=1) / math.sqrt(len(segs))) if len(segs) > 1 else 0.0
-    band = (f > 0.9 * fp) & (f < 1.1 * fp)
-    share = float(ptot[band].sum() / ptot[1:].sum()) if ptot[1:].sum() > 0 else 0.0
-    return fp, math.hypot(scatter, grid), share
+    return fp, math.hypot(scatter, grid)

@@ -11,9 +11,11 @@ delimiter is ``,``, ``;`` or a tab.
 from __future__ import annotations
 
 import csv
+import gc
 import hashlib
 import io
 import re
+import sys
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -163,12 +165,30 @@ def _corrupt(name: str, fmt: str, exc: BaseException) -> LogCorruptError:
     return LogCorruptError("log", f"{name}: truncated or corrupt {fmt} file ({what})")
 
 
+def _quiet_del(unraisable) -> None:
+    """sys.unraisablehook while reading MF4: asammdf's ``MDF4.__del__`` raises AttributeError
+    on an object whose constructor failed (a corrupt file); that is dropped, the rest passed on."""
+    obj = getattr(unraisable, "object", None)
+    if isinstance(unraisable.exc_value, AttributeError) and "asammdf" in repr(obj):
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def _read_mf4(data: bytes, name: str) -> dict[str, Channel]:
     import logging
 
     from asammdf import MDF
 
     logging.getLogger("asammdf").setLevel(logging.CRITICAL)
+    hook, sys.unraisablehook = sys.unraisablehook, _quiet_del
+    try:
+        return _read_mf4_blocks(MDF, data, name)
+    finally:
+        gc.collect()
+        sys.unraisablehook = hook
+
+
+def _read_mf4_blocks(MDF, data: bytes, name: str) -> dict[str, Channel]:  # noqa: N803
     out: dict[str, Channel] = {}
     try:
         with warnings.catch_warnings():
@@ -225,17 +245,37 @@ def _read_tdms(data: bytes, name: str) -> dict[str, Channel]:
                         if str(tcol.properties.get("unit_string", "s")).strip() == "ms":
                             t = t / 1000.0
                     else:
-                        t = np.asarray(c.time_track(), dtype=float)
+                        t = _tdms_time(c, vals.size, name)
                     unit = c.properties.get("unit_string")
                     out[c.name] = Channel(
                         c.name, str(unit).strip() or None if unit else None, t, vals.astype(float)
                     )
+    except LogCorruptError:
+        raise
     except Exception as exc:  # npTDMS raises many types on bad bytes
         raise _corrupt(name, "TDMS", exc) from None
     for ch in out.values():
         if ch.t.size != ch.values.size:
             raise LogCorruptError("log", f"{name}: channel {ch.name!r} has a broken time base")
     return out
+
+
+def _tdms_time(c, n: int, name: str) -> np.ndarray:
+    """A waveform channel's time (s): wf_start_offset + k · wf_increment."""
+    props = c.properties
+    inc = props.get("wf_increment")
+    try:
+        inc = float(inc)
+        off = float(props.get("wf_start_offset", 0.0) or 0.0)
+    except (TypeError, ValueError):
+        inc = 0.0
+    if not inc > 0:
+        raise LogCorruptError(
+            "log",
+            f"{name}: TDMS channel {c.name!r} has no time base: neither a wf_increment "
+            "property nor a time channel in its group",
+        )
+    return off + inc * np.arange(n)
 
 
 def parse_header(cell: str) -> tuple[str, str | None]:

@@ -352,7 +352,7 @@ def _reduce_hold(k, t, v, sig: Signals, i0, i1, offsets, floor, rate, s, sig_n):
     ]
     both = slice(prev.start, last.stop)
     X2 = np.column_stack([x[w][both] for w in wheels])
-    f0, f_sig, _ = welch_peak(X2, rate)
+    f0, f_sig = welch_peak(X2, rate)
     rms_last = {w: float(np.std(x[w][last])) for w in wheels}
     if all(rms_last[w] * math.sqrt(2.0) < floor for w in wheels):
         return _decayed(hold, wheels, floor), {w: float(np.mean(x[w][last])) for w in wheels}
