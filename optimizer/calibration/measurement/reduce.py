@@ -6,9 +6,9 @@ Steps (edge units: km/h, deg, s):
 1. **Holds**: stretches where the speed (0.1 s block means) stays within ±``speed_tol_kmh``
    of the stretch's median for at least ``hold_min_s`` (:func:`find_holds`); the last
    ``edge_s`` is dropped (the speed leaving the band).
-2. **Offset** of each angle channel: the median over the log's quiet seconds (1 s blocks whose
-   scatter is within 1.5 × the sensor noise); without quiet seconds, the mean DC term of the
-   holds' window fits. Sensor noise σ: MAD of third differences (:func:`.cycle.noise_sigma`).
+2. **Offset** of each angle channel: the median of the means of the quiet seconds of the log
+   (1 s blocks whose scatter is within 1.5 × the sensor noise); without them, the mean DC term
+   of the holds' window fits. Sensor noise σ: MAD of third differences (:func:`.cycle.noise_sigma`).
 3. **Kick**: ``excitation_deg`` is the smallest over the wheels of the peak |θ| in the hold's
    first ``kick_s`` (every wheel starts at the kick; some overshoot it).
 4. **Windows**: the sweep protocol's (:func:`dynamics.simulate.steady_state`): the last
@@ -21,8 +21,12 @@ Steps (edge units: km/h, deg, s):
 7. **Settled**: the two windows agree within the protocol's rule, |A_k − A_{k−1}| ≤
    atol + rtol·A_k, widened by 3 σ of the difference (noise can't be told from drift below
    that); otherwise the hold is "not settled" and gives no rows, with the reason.
-8. **Frequency**: Welch peak over the last two windows, ± σ (:func:`.cycle.welch_peak`); the
-   sample rate must be at least 10 × it.
+8. **Frequency**: the Welch peak over the last two windows (:func:`.cycle.welch_peak`), refined
+   by least squares of a 3-harmonic fit over them (the Welch peak of 2 s segments is off by up
+   to 1e-3 Hz on the model's cycles, the refined one by 1e-4), ± the Welch σ; the sample rate
+   must be at least 10 × it.
+9. Windows at more than 200 Hz are fitted on block means of ≤ 200 Hz (the box's gain per
+   harmonic is part of the fit's design, :func:`.cycle.fit_cycle`).
 """
 
 from __future__ import annotations
@@ -211,7 +215,7 @@ def _quiet_offset(x: np.ndarray, rate: float, sigma: float) -> tuple[float | Non
     quiet = blocks.std(axis=1) < 1.5 * sigma
     if np.count_nonzero(quiet) < 2:
         return None, 0
-    return float(np.median(blocks[quiet])), int(np.count_nonzero(quiet))
+    return float(np.median(blocks[quiet].mean(axis=1))), int(np.count_nonzero(quiet))
 
 
 def reduce_log(
@@ -350,22 +354,33 @@ def _reduce_hold(k, t, v, sig: Signals, i0, i1, offsets, floor, rate, s, sig_n):
         [float(tt[prev.start]), float(tt[prev.stop - 1])],
         [float(tt[last.start]), float(tt[last.stop - 1])],
     ]
-    both = slice(prev.start, last.stop)
-    X2 = np.column_stack([x[w][both] for w in wheels])
-    f0, f_sig = welch_peak(X2, rate)
     rms_last = {w: float(np.std(x[w][last])) for w in wheels}
     if all(rms_last[w] * math.sqrt(2.0) < floor for w in wheels):
         return _decayed(hold, wheels, floor), {w: float(np.mean(x[w][last])) for w in wheels}
-    f = refine_frequency(tt[both], X2, f0)
-    X_last = np.column_stack([x[w][last] for w in wheels])
-    K = choose_harmonics(tt[last] - tt[last.start], X_last, f, rate)
+    # the fits on block means of at most ~200 Hz (a shimmy cycle needs no more; the box's gain
+    # per harmonic is in the fit's design)
+    q = max(1, int(rate // 200.0))
+    box = q / rate if q > 1 else 0.0
+
+    def dec(a: np.ndarray) -> np.ndarray:
+        m = a.size // q
+        return a[: m * q].reshape(m, q).mean(axis=1) if q > 1 else a
+
+    t_last, t_prev = dec(tt[last]), dec(tt[prev])
+    x_last = {w: dec(x[w][last]) for w in wheels}
+    x_prev = {w: dec(x[w][prev]) for w in wheels}
+    X2d = np.column_stack([np.concatenate([x_prev[w], x_last[w]]) for w in wheels])
+    f0, f_sig = welch_peak(X2d, rate / q)
+    f = refine_frequency(np.concatenate([t_prev, t_last]), X2d, f0, box=box)
+    X_last = np.column_stack([x_last[w] for w in wheels])
+    K = choose_harmonics(t_last - t_last[0], X_last, f, rate / q, box)
     hold.harmonics = K
-    hold.frequency_hz, hold.frequency_sigma_hz = f0, f_sig
+    hold.frequency_hz, hold.frequency_sigma_hz = f, f_sig
     dcs = {}
     disagree = []
     for w in wheels:
-        a = fit_cycle(tt[last], x[w][last], f, K)
-        b = fit_cycle(tt[prev], x[w][prev], f, K)
+        a = fit_cycle(t_last, x_last[w], f, K, box)
+        b = fit_cycle(t_prev, x_prev[w], f, K, box)
         hold.amplitude_deg[w], hold.sigma_deg[w], hold.previous_deg[w] = (
             a.amplitude,
             a.sigma,
