@@ -6,7 +6,8 @@ The log (closed form, not the model, so the benchmark measures the reduction alo
 harmonic), half decayed; a speed channel, four kingpin angles and one unused channel; 0.02° and
 0.1 km/h noise, offsets. It is written as MF4 to a temporary file; figures: the read (MF4 via
 asammdf), the reduction (holds, offsets, fits, rows), peak RSS of the process (MB) and the load
-average. Last line: JSON. Run: ``python bench/measure.py``.
+average (wall times on a shared machine are upper figures; the CPU times of the process beside
+them). Last line: JSON. Run: ``python bench/measure.py``.
 """
 
 from __future__ import annotations
@@ -77,11 +78,11 @@ def main() -> None:
         write_mf4(t, cols, path)
         size = path.stat().st_size
         del cols
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         log = read_log(path)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         red = reduce_log(log, WHEELS, AXLES)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
     shimmy = sum(h.status == "shimmy" for h in red.holds)
     decayed = sum(h.status == "decayed" for h in red.holds)
     out = {
@@ -97,6 +98,8 @@ def main() -> None:
         "read_s": round(t1 - t0, 2),
         "reduce_s": round(t2 - t1, 2),
         "read_and_reduce_s": round(t2 - t0, 2),
+        "read_cpu_s": round(c1 - c0, 2),
+        "reduce_cpu_s": round(c2 - c1, 2),
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
         "loadavg": [round(x, 2) for x in os.getloadavg()],
         "goal": "reduce <= 5 s, RSS <= 1024 MB",

@@ -58,39 +58,33 @@ def _norm(unit: str | None) -> str:
     return (unit or "").strip().lower().replace("[", "").replace("]", "")
 
 
-def angle_factor(unit: str | None, channel: str) -> float:
-    """Factor of an angle channel's unit to degrees; UnitError for none or another unit."""
+def _factor(kind: str, table: dict[str, float], unit: str | None, channel: str, names: str):
+    """table[unit] of a channel's unit; UnitError naming the channel and the accepted names."""
     u = _norm(unit)
+    first = names.split(",")[0]
     if not u:
         raise UnitError(
             f"unit.{channel}",
-            f"angle channel {channel!r} has no unit in the file: give it with "
-            f"--unit {channel}=deg (or rad)",
+            f"{kind} channel {channel!r} has no unit in the file: give it with "
+            f"--unit {channel}={first} (or{names[len(first) + 1 :]})",
         )
-    if u not in ANGLE_UNITS:
+    if u not in table:
         raise UnitError(
             f"unit.{channel}",
-            f"angle channel {channel!r} is in {unit!r}, not an angle unit: use deg or rad "
-            f"(--unit {channel}=deg)",
+            f"{kind} channel {channel!r} is in {unit!r}, not {'an' if kind == 'angle' else 'a'} "
+            f"{kind} unit: use {names} (--unit {channel}={first})",
         )
-    return ANGLE_UNITS[u]
+    return table[u]
+
+
+def angle_factor(unit: str | None, channel: str) -> float:
+    """Factor of an angle channel's unit to degrees; UnitError for none or another unit."""
+    return _factor("angle", ANGLE_UNITS, unit, channel, "deg, rad")
 
 
 def speed_factor(unit: str | None, channel: str) -> float:
     """Factor of a speed channel's unit to km/h; UnitError for none or another unit."""
-    u = _norm(unit)
-    if not u:
-        raise UnitError(
-            f"unit.{channel}",
-            f"speed channel {channel!r} has no unit in the file: give it with "
-            f"--unit {channel}=km/h (or m/s, mph)",
-        )
-    if u not in SPEED_UNITS:
-        raise UnitError(
-            f"unit.{channel}",
-            f"speed channel {channel!r} is in {unit!r}, not a speed unit: use km/h, m/s or mph",
-        )
-    return SPEED_UNITS[u]
+    return _factor("speed", SPEED_UNITS, unit, channel, "km/h, m/s, mph")
 
 
 def parse_pairs(items: Sequence[str] | None, what: str) -> dict[str, str]:

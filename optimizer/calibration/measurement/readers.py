@@ -165,6 +165,13 @@ def _corrupt(name: str, fmt: str, exc: BaseException) -> LogCorruptError:
     return LogCorruptError("log", f"{name}: truncated or corrupt {fmt} file ({what})")
 
 
+def _same_lengths(out: dict[str, Channel], name: str) -> dict[str, Channel]:
+    for ch in out.values():
+        if ch.t.size != ch.values.size:
+            raise LogCorruptError("log", f"{name}: channel {ch.name!r} has a broken time base")
+    return out
+
+
 def _quiet_del(unraisable) -> None:
     """sys.unraisablehook while reading MF4: asammdf's ``MDF4.__del__`` raises AttributeError
     on an object whose constructor failed (a corrupt file); that is dropped, the rest passed on."""
@@ -216,10 +223,7 @@ def _read_mf4_blocks(MDF, data: bytes, name: str) -> dict[str, Channel]:  # noqa
         raise
     except Exception as exc:  # asammdf raises many types on bad bytes
         raise _corrupt(name, "MF4", exc) from None
-    for ch in out.values():
-        if ch.t.size != ch.values.size:
-            raise LogCorruptError("log", f"{name}: channel {ch.name!r} has a broken time base")
-    return out
+    return _same_lengths(out, name)
 
 
 def _read_tdms(data: bytes, name: str) -> dict[str, Channel]:
@@ -254,10 +258,7 @@ def _read_tdms(data: bytes, name: str) -> dict[str, Channel]:
         raise
     except Exception as exc:  # npTDMS raises many types on bad bytes
         raise _corrupt(name, "TDMS", exc) from None
-    for ch in out.values():
-        if ch.t.size != ch.values.size:
-            raise LogCorruptError("log", f"{name}: channel {ch.name!r} has a broken time base")
-    return out
+    return _same_lengths(out, name)
 
 
 def _tdms_time(c, n: int, name: str) -> np.ndarray:
