@@ -389,3 +389,16 @@ def test_mf4_corpus_truncated_and_bit_flipped():
             assert str(exc)
             outcomes["error"] += 1
     assert outcomes["error"] >= 29
+
+
+def test_the_three_forms_give_the_same_rows(reductions):
+    """MF4 (float32), CSV (4 decimals) and TDMS carry the same log: their rows agree to a tenth
+    of each row's σ, so the fit on one (test_measurement_fit) stands for the others."""
+    ref = reductions["mf4"].rows
+    for fmt in ("csv", "tdms"):
+        rows = reductions[fmt].rows
+        assert [(r["quantity"], r["wheel"]) for r in rows] == [
+            (r["quantity"], r["wheel"]) for r in ref
+        ]
+        for a, b in zip(rows, ref):
+            assert abs(a["value"] - b["value"]) <= 0.1 * b["sigma"], (fmt, a, b)
