@@ -230,7 +230,7 @@ def _check_nan(ch: Channel, log: Log) -> None:
     t0, t1 = ch.t[starts[0]], ch.t[ends[0]]
     raise NaNRunError(
         f"channel.{ch.name}",
-        f"{log.name}, channel {ch.name!r}: {int(bad.sum())} missing (NaN) samples in "
+        f"{log.name}, channel {ch.name!r}: {int(bad.sum())} missing (NaN) or infinite samples in "
         f"{starts.size} run(s), the first from t = {t0:.3f} s to {t1:.3f} s "
         f"({ends[0] - starts[0] + 1} samples); cut the log or fill the gap",
     )

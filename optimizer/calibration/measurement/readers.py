@@ -328,34 +328,31 @@ def _read_csv(data: bytes, name: str) -> dict[str, Channel]:
     body = "\n".join(lines[k0 + 1 :])
     if not body.strip():
         raise LogCorruptError("log", f"{name}: no data rows after the header (line {k0 + 1})")
-    try:
-        df = pd.read_csv(
-            io.StringIO(body),
-            sep=delim,
-            header=None,
-            names=list(range(len(names))),
-            comment="#",
-            skip_blank_lines=True,
-            dtype=str,
-            engine="c",
-            na_filter=False,
-        )
-    except Exception as exc:  # pandas.errors.ParserError and friends
-        raise _corrupt(name, "CSV", exc) from None
+    opts = dict(sep=delim, header=None, names=list(range(len(names))), comment="#")
+    try:  # the fast path: every cell a number (or empty / nan)
+        df = pd.read_csv(io.StringIO(body), dtype=float, engine="c", **opts)
+        cols = {i: df[i].to_numpy(float) for i in range(len(names))}
+    except Exception:  # a bad cell or a ragged row: read as text to name it
+        df, cols = None, None
+    if cols is None:
+        try:
+            df = pd.read_csv(io.StringIO(body), dtype=str, engine="c", na_filter=False, **opts)
+        except Exception as exc:  # pandas.errors.ParserError and friends
+            raise _corrupt(name, "CSV", exc) from None
+        cols = {}
+        for i, n in enumerate(names):
+            raw = df[i].fillna("").astype(str).str.strip()
+            num = pd.to_numeric(raw.where(raw != "", "nan"), errors="coerce").to_numpy(float)
+            nan_words = raw.str.lower().isin(("", "nan", "na", "-nan"))
+            bad = np.flatnonzero(np.isnan(num) & ~nan_words.to_numpy())
+            if bad.size:
+                r = int(bad[0])
+                raise LogCorruptError(
+                    "log",
+                    f"{name}: data row {r + 1}, column {n!r}: not a number: {raw.iloc[r][:40]!r}",
+                )
+            cols[i] = num
     out: dict[str, Channel] = {}
-    cols = {}
-    for i, n in enumerate(names):
-        raw = df[i].fillna("").astype(str).str.strip()
-        num = pd.to_numeric(raw.where(raw != "", "nan"), errors="coerce").to_numpy(float)
-        nan_words = raw.str.lower().isin(("", "nan", "na", "-nan"))
-        bad = np.flatnonzero(np.isnan(num) & ~nan_words.to_numpy())
-        if bad.size:
-            r = int(bad[0])
-            raise LogCorruptError(
-                "log",
-                f"{name}: data row {r + 1}, column {n!r}: not a number: {raw.iloc[r][:40]!r}",
-            )
-        cols[i] = num
     if df.shape[0] == 0:
         raise LogCorruptError("log", f"{name}: no data rows after the header (line {k0 + 1})")
     t = cols[tcol]
