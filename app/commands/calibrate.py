@@ -5,10 +5,12 @@ Example::
     shimmy calibrate --data examples/calibration/synthetic_M.csv --fit M --json
     shimmy calibrate --data DATA.csv --fit M,c_l1 --bounds M=30:90 --mu 0.8 --plot fit.png
     shimmy calibrate --data examples/calibration/paper_tables.csv --fit M --method two-stage
+    shimmy calibrate --log examples/measurements/synthetic_M60.mf4 --fit M --mu 0.8 --json
 
 Columns of the CSV: see :mod:`optimizer.calibration.data`. ``--bounds NAME=LO:HI`` in the
 parameter's edge unit (repeatable). ``--json`` prints one object (the result's ``to_dict()``);
-the progress bar goes to stderr.
+the progress bar goes to stderr. ``--log`` reduces a measured log first (``shimmy measure``,
+:mod:`app.commands.measure`); its JSON then has a ``measurement`` section (file, hold table).
 """
 
 from __future__ import annotations
