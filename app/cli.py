@@ -61,6 +61,7 @@ PLUGINS = (
     "app.commands.calibrate",
     "app.commands.tyre",
     "app.commands.export",
+    "app.commands.measure",
 )
 
 

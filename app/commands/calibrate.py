@@ -5,10 +5,12 @@ Example::
     shimmy calibrate --data examples/calibration/synthetic_M.csv --fit M --json
     shimmy calibrate --data DATA.csv --fit M,c_l1 --bounds M=30:90 --mu 0.8 --plot fit.png
     shimmy calibrate --data examples/calibration/paper_tables.csv --fit M --method two-stage
+    shimmy calibrate --log examples/measurements/synthetic_M60.mf4 --fit M --mu 0.8 --json
 
 Columns of the CSV: see :mod:`optimizer.calibration.data`. ``--bounds NAME=LO:HI`` in the
 parameter's edge unit (repeatable). ``--json`` prints one object (the result's ``to_dict()``);
-the progress bar goes to stderr.
+the progress bar goes to stderr. ``--log`` reduces a measured log first (``shimmy measure``,
+:mod:`app.commands.measure`); its JSON then has a ``measurement`` section (file, hold table).
 """
 
 from __future__ import annotations
@@ -136,12 +138,21 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     model = get_model(args.model)
     ps = tyre_param_set(model, args, parse_overrides(args.set))
-    path = Path(args.data)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError("data", f"cannot read {path}: {exc.strerror}") from None
-    data = parse_csv(text, model, source=str(path))
+    red = None
+    if args.log:
+        from app.commands.measure import measurement_data, print_holds
+
+        data, red = measurement_data(args, model)
+        if not args.json:
+            print(f"{red.file['name']}: {len(red.holds)} holds, {len(data)} rows")
+            print_holds(red)
+    else:
+        path = Path(args.data)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ParameterError("data", f"cannot read {path}: {exc.strerror}") from None
+        data = parse_csv(text, model, source=str(path))
     fit = [f.strip() for f in args.fit.split(",") if f.strip()]
     bounds = parse_bounds_text(args.bounds)
     mu = parse_mu(args.mu)
@@ -176,6 +187,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if runner is not None:
             runner.close()
     d = res.to_dict()
+    if red is not None:
+        d["measurement"] = red.to_dict()
     if args.plot:
         plot_calibration(d, args.plot)
     if args.json:
@@ -189,7 +202,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 def register(subparsers, add_common) -> None:
     p = subparsers.add_parser("calibrate", help="fit model parameters to measured shimmy")
     add_common(p)
-    p.add_argument("--data", required=True, help="CSV of measurements (see the README)")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--data", help="CSV of measurements (see the README)")
+    src.add_argument("--log", help="a measured log (MF4, TDMS, CSV), reduced as by shimmy measure")
+    from app.commands.measure import add_log_options
+
+    add_log_options(p)
     p.add_argument("--fit", required=True, help="parameters to fit, e.g. M or M,c_l1 (edge names)")
     p.add_argument(
         "--bounds",

@@ -38,6 +38,7 @@ from .result import (
     StagedCalibrationResult,
     clean,
 )
+from .rows.decay import censored_met
 from .settings import DEFAULT_SETTINGS, CalibrationSettings
 from .solver import Multistart, fit_derivative_free, fit_multistart
 from .space import FitSpace, build_fit_space
@@ -293,7 +294,7 @@ def calibrate(
         ev = problem.evaluate(theta)
     bar.phase(0.9, 1.0)
     crv = model_curves(problem, theta, ev) if curves else []
-    dof, p_value, s2 = goodness_of_fit(ev.chi2, problem.n, space.dim)
+    dof, p_value, s2 = goodness_of_fit(ev.chi2, problem.n - censored_met(problem, ev), space.dim)
     params = _parameters(space, theta, w.se, profiles)
     residual_rows = _residual_rows(problem, ev)
     pen = [v for v in ev.values if v.penalized]

@@ -3,7 +3,8 @@
 r_i = (model_i − value_i) / σ_i (standardised); a row the candidate parameters cannot produce
 gets the finite penalty ``settings.penalty`` and a reason, never NaN and never an exception.
 Each row goes to the row family that takes its quantity (:func:`.rows.family_table`; with
-``smooth_swing`` the max-swing rows are the peak of the stable branch), which computes its model
+``smooth_swing`` the max-swing rows are the peak of the stable branch; decay rows are
+censored, one-sided terms), which computes its model
 values at θ and, on request, their exact derivatives. Evaluations are cached by θ, and so is
 the branch search of a condition at θ (shared by the fold and swing rows).
 """
