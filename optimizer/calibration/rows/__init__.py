@@ -17,7 +17,15 @@ from .orbit import OrbitRows
 from .protocol import ProtocolRows
 from .swing import SwingRows
 
-__all__ = ["FAMILIES", "DecayRows", "FoldRows", "OrbitRows", "ProtocolRows", "SwingRows", "family_table"]
+__all__ = [
+    "FAMILIES",
+    "DecayRows",
+    "FoldRows",
+    "OrbitRows",
+    "ProtocolRows",
+    "SwingRows",
+    "family_table",
+]
 
 #: Every family, in the order a problem evaluates them: the fold rows' branch search at θ comes
 #: before the swing rows, which reuse it.
@@ -27,7 +35,9 @@ FAMILIES: tuple[type[RowFamily], ...] = (OrbitRows, FoldRows, SwingRows, Protoco
 def family_table(smooth_swing: bool = False) -> dict[str, type[RowFamily]]:
     """{quantity: the family that takes its rows}. ``max_swing_deg`` goes to
     :class:`SwingRows` with ``smooth_swing``, else to :class:`ProtocolRows`."""
-    table = {q: fam for fam in (OrbitRows, FoldRows, ProtocolRows, DecayRows) for q in fam.QUANTITIES}
+    table = {
+        q: fam for fam in (OrbitRows, FoldRows, ProtocolRows, DecayRows) for q in fam.QUANTITIES
+    }
     if smooth_swing:
         table.update(dict.fromkeys(SwingRows.QUANTITIES, SwingRows))
     return table
