@@ -1,20 +1,9 @@
-"""Tyre property files (TNO / Pacejka ``.tir``): the reader, the reduction to the models'
-magic-formula tyre and its application to a parameter set (:mod:`.tir`, :mod:`.reduction`)."""
+"""Tyre property files (TNO / Pacejka ``.tir``): the reader (:mod:`.tir`), the reduction to the
+models' magic-formula tyre (:mod:`.reduction`) and its application to a parameter set
+(:mod:`.models`)."""
 
-from .reduction import (
-    FAMILIES,
-    MODEL_TYRES,
-    PARAMETER_OF,
-    QUANTITIES,
-    ReducedTyre,
-    TyreSlots,
-    apply_tyre,
-    formulas,
-    mf_lateral_force,
-    model_load,
-    reduce_tyre,
-    tyre_parameters,
-)
+from .models import MODEL_TYRES, PARAMETER_OF, TyreSlots, apply_tyre, model_load, tyre_parameters
+from .reduction import FAMILIES, QUANTITIES, ReducedTyre, formulas, mf_lateral_force, reduce_tyre
 from .tir import KEY_DIMENSIONS, TirError, TirFile, parse_tir, read_tir
 
 __all__ = [

@@ -45,28 +45,20 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from ..errors import ParameterError
-from ..params import ParamSet
 from .tir import TirError, TirFile
 
 __all__ = [
     "FAMILIES",
-    "MODEL_TYRES",
     "ReducedTyre",
-    "TyreSlots",
-    "PARAMETER_OF",
     "QUANTITIES",
-    "apply_tyre",
     "formulas",
     "mf_lateral_force",
-    "model_load",
     "reduce_tyre",
-    "tyre_parameters",
 ]
 
 
@@ -96,17 +88,6 @@ QUANTITIES: tuple[tuple[str, str, str], ...] = (
     ("Dt0", "trail", "m"),
 )
 
-#: The model parameters each reduced value becomes ({slot}: that model's slot name).
-PARAMETER_OF: dict[str, str] = {
-    "C": "mf_C",
-    "D": "mf_a1, mf_a2",
-    "E": "mf_a6, mf_a7, mf_a8",
-    "Kyα": "mf_a3, mf_a4, mf_a5",
-    "B": "(from mf_a1..mf_a5, mf_C)",
-    "σ": "{sigma}",
-    "Dt0": "{trail}",
-}
-
 #: Supported FITTYP values -> formulation family ("6" = MF 6.x, "5.2" = MF 5.2 / PAC2002).
 FAMILIES: dict[int, tuple[str, str]] = {
     61: ("6", "MF 6.1"),
@@ -122,33 +103,6 @@ _SUPPORTED = (
     + ", or PROPERTY_FILE_FORMAT = 'PAC2002'"
 )
 _DEG = math.pi / 180.0
-
-
-@dataclass(frozen=True)
-class TyreSlots:
-    """Where a reduced tyre goes in one model. load: the model's vertical load per front tyre
-    (N) from its SI parameter values; load_text says how it is computed; sigma / trail: the
-    parameters that take σ and Dt0; follow: (parameter, leader) pairs kept in their ratio to
-    the leader (the 7-DOF rear cornering stiffness)."""
-
-    load: Callable[[Mapping[str, float]], float]
-    load_text: str
-    sigma: str
-    trail: str
-    follow: tuple[tuple[str, str], ...] = ()
-
-
-#: The tyre parameters of each model that has a magic-formula tyre.
-MODEL_TYRES: dict[str, TyreSlots] = {
-    "dual_axle_9dof": TyreSlots(lambda p: p["Fz"], "Fz", "sigma", "e"),
-    "whole_vehicle_7dof": TyreSlots(
-        lambda p: p["m"] * p["g"] * p["b"] / (2.0 * (p["a"] + p["b"])),
-        "F_z0 = m·g·b/(2(a+b))",
-        "sigma",
-        "t_p",
-        (("mf_a3_rear", "mf_a3"),),
-    ),
-}
 
 
 @dataclass
@@ -450,52 +404,3 @@ def mf_lateral_force(tir: TirFile, alpha_rad, fz: float) -> np.ndarray:
     x = t.k / (t.c * d) * ay
     fy = d * np.sin(t.c * np.arctan(x - e * (x - np.arctan(x)))) + t.svy  # (4.E19)
     return fy if t.k > 0 else -fy
-
-
-def model_load(model_name: str, values: Mapping[str, float]) -> float:
-    """The vertical load per front tyre (N) at which a model's tyre is reduced."""
-    return float(_slots(model_name).load(values))
-
-
-def _slots(model_name: str) -> TyreSlots:
-    if model_name not in MODEL_TYRES:
-        raise ParameterError(
-            "tyre", f"model {model_name!r} takes no tyre file (models: {', '.join(MODEL_TYRES)})"
-        )
-    return MODEL_TYRES[model_name]
-
-
-def apply_tyre(
-    model_name: str, ps: ParamSet, tir: TirFile, keep: Iterable[str] = ()
-) -> tuple[ParamSet, ReducedTyre]:
-    """A copy of ``ps`` with the tyre of ``tir`` reduced at the model's load: its force law
-    (mf_a1..mf_a8, mf_C), relaxation length and pneumatic trail (:data:`MODEL_TYRES`); every
-    other parameter, and those named in ``keep`` (edge or SI names, e.g. given with ``--set``),
-    keep their values. Raises TirError when a reduced value lies outside the model's range."""
-    red = reduce_tyre(tir, model_load(model_name, ps.values))
-    new = ps.copy()
-    kept = {new.resolve(k)[0].name for k in keep}
-    for name, value in tyre_parameters(model_name, ps, red).items():
-        if name in kept:
-            continue
-        try:
-            new.update({name: value})
-        except ParameterError as exc:
-            raise TirError(
-                tir.source, None, name, f"reduced value outside the model's range: {exc.reason}"
-            ) from None
-    return new, red
-
-
-def tyre_parameters(model_name: str, ps: ParamSet, red: ReducedTyre) -> dict[str, float]:
-    """The SI values a reduced tyre gives a model's parameters (:data:`MODEL_TYRES`): the
-    force law, σ and Dt0 when the file gives them, the followers in their ratio in ``ps``."""
-    slots = _slots(model_name)
-    values = dict(red.coefficients)
-    if red.sigma is not None:
-        values[slots.sigma] = red.sigma
-    if red.trail is not None:
-        values[slots.trail] = red.trail
-    for follower, leader in slots.follow:
-        values[follower] = ps.values[follower] / ps.values[leader] * values[leader]
-    return values

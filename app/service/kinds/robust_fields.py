@@ -1,4 +1,4 @@
-"""Request fields of a robust recommendation on ``POST /v1/recommendations`` (issue 14).
+"""Request fields of a robust recommendation on ``POST /v1/recommendations``.
 
 ``mu_range`` (adhesion range for every wheel, or one per axle), ``uncertain`` ({edge name:
 [lo, hi]} in edge units), ``calibration`` (a calibration result: its ``parameters.NAME``
