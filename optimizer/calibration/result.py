@@ -32,7 +32,7 @@ __all__ = [
     "clean",
 ]
 
-#: How the covariance is scaled (module docstring of :mod:`.uncertainty`).
+#: How the covariance is scaled (module docstring of :mod:`.confidence`).
 COVARIANCE_SCALING = (
     "unscaled (J^T J)^-1 of the standardised residuals (each row has its sigma); "
     "chi2_per_dof is reported beside it and not folded into the intervals"

@@ -83,7 +83,7 @@ def test_decay_row_is_one_sided_and_continuous(dual):
         {"quantity": "decay_kmh", "value": 55.0, "excitation_deg": 10.0, "sigma": 1.0},
     ]
     pr, space = _problem(dual, rows)
-    th = space.to_theta(np.array([60.0]))
+    th = space.to_scaled(np.array([60.0]))
     ev = pr.evaluate(th)
     assert ev.r[0] == 0.0 and ev.values[0].model == 80.0
     u = ev.values[1].model
@@ -95,7 +95,7 @@ def test_decay_row_is_one_sided_and_continuous(dual):
     ss = steady_state(dual, np.array([x0, x0]), P)
     amp = np.degrees(ss.amplitude[:, : len(dual.wheels)]).max(axis=1)
     assert amp[0] > 0.5 and amp[1] < 1e-3  # shimmy just below u, decay at u
-    r = [pr.evaluate(space.to_theta(np.array([m]))).r[1] for m in (59.0, 59.5, 60.0)]
+    r = [pr.evaluate(space.to_scaled(np.array([m]))).r[1] for m in (59.0, 59.5, 60.0)]
     assert np.all(np.abs(np.diff(r)) < 1.0) and r[0] > r[2]  # the fold moves down with M
 
 
