@@ -115,10 +115,7 @@ JobIdPath = Annotated[
     str,
     Path(
         pattern=JOB_ID_PATTERN,
-        description=(
-            "Job id as returned on submission (32 hex digits). "
-            "Example: 3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b."
-        ),
+        description="Job id as returned on submission (32 hex digits).",
         examples=["3f2a9c0e1b2d4c5f8a6b7c8d9e0f1a2b"],
     ),
 ]

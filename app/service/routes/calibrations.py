@@ -76,19 +76,21 @@ def csv_router(kinds: KindRegistry) -> APIRouter:
         request: Request,
         manager: ManagerDep,
         user: SubmitterDep,
-        fit: Annotated[str, Query(description="Parameters to fit, comma list. Example: M.")],
-        model: Annotated[str, Query(description="Model name. Example: dual_axle_9dof.")] = (
+        fit: Annotated[str, Query(description="Parameters to fit, comma list.", examples=["M"])],
+        model: Annotated[str, Query(description="Model name.", examples=["dual_axle_9dof"])] = (
             DEFAULT_MODEL
         ),
         mu: Annotated[
-            str | None, Query(description="Adhesion, one or per wheel. Example: 0.8.")
+            str | None, Query(description="Adhesion, one or per wheel.", examples=[0.8])
         ] = None,
         bounds: Annotated[
-            list[str] | None, Query(description="NAME=LO:HI in edge units. Example: M=30:90.")
+            list[str] | None, Query(description="NAME=LO:HI in edge units.", examples=["M=30:90"])
         ] = None,
-        preset: Annotated[str | None, Query(description="Model preset. Example: null.")] = None,
-        starts: Annotated[int, Query(ge=1, le=64, description="Starts. Example: 20.")] = 20,
-        seed: Annotated[int, Query(ge=0, le=2**31 - 1, description="Sobol seed. Example: 0.")] = 0,
+        preset: Annotated[str | None, Query(description="Model preset.", examples=[None])] = None,
+        starts: Annotated[int, Query(ge=1, le=64, description="Starts.", examples=[20])] = 20,
+        seed: Annotated[
+            int, Query(ge=0, le=2**31 - 1, description="Sobol seed.", examples=[0])
+        ] = 0,
     ) -> JSONResponse:
         ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
         if ctype != "text/csv":

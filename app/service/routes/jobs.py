@@ -55,15 +55,15 @@ router = APIRouter(prefix=V1, tags=["jobs"], **PROTECTED)
 
 Limit = Annotated[
     int,
-    Query(ge=1, le=200, description="Page size (count), 1 to 200. Example: 20.", examples=[20]),
+    Query(ge=1, le=200, description="Page size (count), 1 to 200.", examples=[20]),
 ]
 Offset = Annotated[
     int,
-    Query(ge=0, le=10**9, description="Index of the first job (count). Example: 0.", examples=[0]),
+    Query(ge=0, le=10**9, description="Index of the first job (count).", examples=[0]),
 ]
 StateFilter = Annotated[
     Literal[JOB_STATES] | None,  # type: ignore[valid-type]
-    Query(description="Only jobs in this state. Example: running.", examples=["running"]),
+    Query(description="Only jobs in this state.", examples=["running"]),
 ]
 LastEventId = Annotated[
     str | None,
@@ -72,7 +72,7 @@ LastEventId = Annotated[
         pattern=r"^\s*[0-9]{1,12}\s*$",
         description=(
             "Resume after this event id: the id of the last event received, a decimal string "
-            "(sent automatically by EventSource on reconnect). Example: '7'."
+            "(sent automatically by EventSource on reconnect)."
         ),
         examples=["7"],
     ),
@@ -81,7 +81,7 @@ After = Annotated[
     int | None,
     Query(
         ge=0,
-        description="Same as Last-Event-ID, for clients that cannot set headers. Example: 7.",
+        description="Same as Last-Event-ID, for clients that cannot set headers.",
         examples=[7],
     ),
 ]
@@ -231,7 +231,7 @@ def _utcnow() -> datetime:
 ReportFormat = Annotated[
     Literal["html", "pdf"],
     Query(
-        description="Report format: html (one self-contained page) or pdf. Example: pdf.",
+        description="Report format: html (one self-contained page) or pdf.",
         examples=["pdf"],
     ),
 ]
@@ -316,7 +316,7 @@ async def get_job_report_file(
     store: StoreDep,
     fmt: Annotated[
         Literal["html", "pdf"],
-        Path(description="File type: html or pdf. Example: pdf.", examples=["pdf"]),
+        Path(description="File type: html or pdf.", examples=["pdf"]),
     ],
 ) -> Response:
     return await _report(job, store, fmt)
@@ -366,7 +366,7 @@ def registry_router(kinds: KindRegistry) -> APIRouter:
     r = APIRouter(prefix=V1, tags=["jobs"], **PROTECTED)
     KindFilter = Annotated[
         Literal[tuple(kinds.names())] | None,  # type: ignore[valid-type]
-        Query(description="Only jobs of this kind. Example: sweep.", examples=["sweep"]),
+        Query(description="Only jobs of this kind.", examples=["sweep"]),
     ]
 
     def list_jobs(

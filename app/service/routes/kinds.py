@@ -49,10 +49,8 @@ __all__ = ["kind_router", "sync_or_job", "submit_job"]
 Prefer = Annotated[
     str | None,
     Header(
-        description=(
-            "RFC 7240 preferences; `respond-async` queues a job whatever the size. "
-            "Example: respond-async."
-        )
+        description="RFC 7240 preferences; `respond-async` queues a job whatever the size.",
+        examples=["respond-async"],
     ),
 ]
 

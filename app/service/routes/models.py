@@ -58,7 +58,7 @@ def list_models_route(service: ServiceDep) -> ModelList:
 def get_model_route(
     model_name: Annotated[
         str,
-        Path(description="Model name. Example: dual_axle_9dof.", examples=["dual_axle_9dof"]),
+        Path(description="Model name.", examples=["dual_axle_9dof"]),
     ],
 ) -> ModelInfo:
     names = sorted(list_models())

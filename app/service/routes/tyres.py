@@ -42,7 +42,7 @@ class TyreReductionRequest(BaseModel):
     """A tyre file and the vehicle whose load it is reduced at."""
 
     model_config = STRICT
-    model: str = Field(description="Model name (see GET /v1/models). Example: 'dual_axle_9dof'.")
+    model: str = Field(description="Model name (see GET /v1/models).", examples=["dual_axle_9dof"])
     preset: str | None = Field(default=None, description="Preset applied first, or null.")
     parameters: dict[str, float] = Field(
         default_factory=dict,

@@ -27,7 +27,8 @@ class TyreFile(BaseModel):
         default="tyre.tir",
         min_length=1,
         max_length=200,
-        description="File name, for messages and the report. Example: 'pac2002_185_80R14.tir'.",
+        description="File name, for messages and the report.",
+        examples=["pac2002_185_80R14.tir"],
     )
     text: str = Field(
         min_length=1,
