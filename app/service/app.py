@@ -20,6 +20,9 @@ DELETE    /v1/jobs/{job_id}                 cancel_job            jobs
 POST      /v1/jobs/{job_id}/resubmit        resubmit_job          jobs
 GET       /healthz                          get_health            health
 GET       /v1/jobs/{job_id}/report          get_job_report        jobs
+POST      /v1/exports/fmu                   create_fmu_export     exports
+GET       /v1/jobs/{job_id}/fmu             get_job_fmu           exports
+GET       /v1/jobs/{job_id}/export.zip      get_job_export_zip    exports
 ========  ================================  ====================  ===========
 
 ``/docs`` (Swagger UI) and ``/redoc`` are served from vendored assets (no CDN).
@@ -65,7 +68,7 @@ from .manager import JobManager
 from .openapi import TAGS, TITLE, description, install_openapi
 from .preflight import check_store
 from .quotas import SubmissionRate
-from .routes import calibrations, docs, health, jobs, models, tyres
+from .routes import calibrations, docs, exports, health, jobs, models, tyres
 from .routes import kinds as kind_routes
 from .settings import Settings
 from .store import JobStore
@@ -170,6 +173,7 @@ def create_app(
     app.include_router(kind_routes.kind_router(registry, sync_limits))
     app.include_router(calibrations.csv_router(registry))
     app.include_router(tyres.router)
+    app.include_router(exports.router)
     app.include_router(health.router)
     app.include_router(docs.router)
     _include_web(app)

@@ -58,6 +58,8 @@ class JobKind:
     arguments; the service binds exactly these. prepare(request_dict, store): completes a
     checked request from stored jobs before it is queued (a recommendation naming a finished
     calibration job takes its fitted values); raise :class:`dynamics.ParameterError` (422).
+    responses: further documented answers of the POST route (status -> OpenAPI response), for
+    the errors ``prepare`` raises besides 422 (404 for a job the caller cannot see, 409).
     """
 
     name: str
@@ -75,6 +77,7 @@ class JobKind:
     check: Callable[[Any], None] | None = None
     run_options: tuple[str, ...] = ()
     prepare: Callable[[dict, Any], dict] | None = None
+    responses: dict[int, Any] | None = None
 
     @property
     def always_job(self) -> bool:

@@ -21,6 +21,7 @@ TAGS = [
     {"name": "analyses", "description": "Stability reports (bifurcation analysis)."},
     {"name": "recommendations", "description": "Design recommendations (optimizer)."},
     {"name": "calibrations", "description": "Parameter matching: calibration to measurements."},
+    {"name": "exports", "description": "The model as an FMI 2.0 FMU for other tools."},
     {"name": "jobs", "description": "Long computations: status, progress, results."},
     {"name": "health", "description": "Liveness and readiness."},
 ]

@@ -5,7 +5,8 @@ when imported:
 * :mod:`.analysis` — ``dynamics.analysis.run_analysis``,
 * :mod:`.recommendation` — ``optimizer.recommend``,
 * :mod:`.map` — ``dynamics.maps.run_map`` (design-space maps, always a job),
-* :mod:`.calibration` — ``optimizer.calibration.calibrate`` (parameter matching, always a job).
+* :mod:`.calibration` — ``optimizer.calibration.calibrate`` (parameter matching, always a job),
+* :mod:`.fmu_export` — ``dynamics.fmu.export_fmu`` (FMI 2.0 FMU, always a job).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ BUILTIN = (
     "app.service.kinds.recommendation",
     "app.service.kinds.map",
     "app.service.kinds.calibration",
+    "app.service.kinds.fmu_export",
 )
 
 

@@ -161,7 +161,7 @@ def _always_job_route(router: APIRouter, kind: JobKind) -> None:
         "Always a job: 202 Accepted, `Location: /v1/jobs/{id}`, body: the job status.",
         status_code=202,
         response_model=JobStatus,
-        responses=JOB_ACCEPTED,
+        responses={**JOB_ACCEPTED, **(kind.responses or {})},
     )
 
 

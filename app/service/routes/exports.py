@@ -1,0 +1,81 @@
+"""A finished job as files: ``GET /v1/jobs/{id}/fmu`` (the FMU of an fmu_export job) and
+``GET /v1/jobs/{id}/export.zip`` (the result tables of an analysis, sweep, map or
+recommendation as CSV with the units in the column names, plus the JSON).
+
+Every route takes its job from ``JobDep`` (401 without a valid key where one is needed, 404 for
+another user's job) and answers 409 until the job is done or for a kind without that file.
+"""
+
+import base64
+from typing import Any
+
+from fastapi import APIRouter, Depends, Response
+from fastapi.concurrency import run_in_threadpool
+
+from ..deps import JobDep, StoreDep, current_user
+from ..manager import Conflict
+from ..responses import E401, E404, E409, E422, JOB, V1
+from ..store import JobRecord, JobStore
+
+__all__ = ["router", "JOB_FMU", "JOB_EXPORT_ZIP"]
+
+JOB_FMU = JOB + "/fmu"
+JOB_EXPORT_ZIP = JOB + "/export.zip"
+
+router = APIRouter(
+    prefix=V1, tags=["exports"], dependencies=[Depends(current_user)], responses={401: E401}
+)
+
+
+async def _done_result(job: JobRecord, store: JobStore, kinds: tuple[str, ...], what: str) -> dict:
+    """The stored result of a finished job of one of ``kinds`` (409 otherwise)."""
+    if job.kind not in kinds:
+        raise Conflict(f"{job.kind} jobs have no {what} ({', '.join(kinds)} jobs have)")
+    if job.state != "done":
+        why = f": {job.error_reason}" if job.error_reason else ""
+        raise Conflict(f"job {job.id} is {job.state}{why}; the {what} exists once it is done")
+    result = await run_in_threadpool(store.get_result, job.id)
+    if result is None:
+        raise Conflict(f"job {job.id} has no stored result")
+    return result
+
+
+def _attachment(body: bytes, media_type: str, name: str) -> Response:
+    return Response(
+        body,
+        media_type=media_type,
+        headers={"Content-Disposition": f'attachment; filename="{name}"'},
+    )
+
+
+def _binary(media_type: str, what: str) -> dict[str, Any]:
+    return {
+        "content": {
+            media_type: {"schema": {"type": "string", "format": "binary", "description": what}}
+        },
+        "description": what,
+    }
+
+
+@router.get(
+    JOB_FMU,
+    name="get_job_fmu",
+    response_class=Response,
+    responses={
+        200: _binary("application/octet-stream", "The FMU file (FMI 2.0, a zip archive)."),
+        404: E404,
+        409: E409,
+        422: E422,
+    },
+    summary="The FMU of a finished fmu_export job",
+    description=(
+        "The FMI 2.0 FMU an fmu_export job (`POST /v1/exports/fmu`) built, as a file "
+        "(`Content-Disposition: attachment`, name <model>-<cs|me>.fmu). 409 until the job is "
+        "done and for other kinds; a failed job's reason (e.g. no C compiler on the server) is "
+        "in its status."
+    ),
+)
+async def get_job_fmu(job: JobDep, store: StoreDep) -> Response:
+    result = await _done_result(job, store, ("fmu_export",), "FMU")
+    data = base64.b64decode(result["fmu_base64"])
+    return _attachment(data, "application/octet-stream", result["file_name"])
