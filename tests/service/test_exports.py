@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import csv
 import hashlib
 import io
 import json
@@ -14,13 +15,15 @@ import zipfile
 import pytest
 
 from app.service.executors import Executor, JobSink, Task
-from app.service.kinds import fmu_export
+from app.service.export_files import _with_unit
+from app.service.kinds import analysis, fmu_export
+from app.service.kinds import map as map_kind
 from app.service.users import Users
 from dynamics import get_model
 from dynamics.fmu import find_compiler
 from dynamics.fmu.errors import CompilerNotFoundError
 from tests.support.polling import wait_state
-from tests.support.service import client, registry
+from tests.support.service import client, fake_recommendation, registry
 
 DUAL = "dual_axle_9dof"
 FMU = "/v1/exports/fmu"
@@ -260,3 +263,144 @@ def test_without_a_compiler_the_job_fails_with_that_reason(tmp_path, tmpdir_of_j
         r = c.get(f"/v1/jobs/{st['id']}/fmu")
         assert r.status_code == 409 and "not an executable C compiler" in r.json()["detail"]
     assert list(tmpdir_of_jobs.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- export.zip
+def files_kinds():
+    return registry(analysis.KIND, map_kind.KIND, fake_recommendation(), fmu_export.KIND)
+
+
+def export_zip(c, job_id: str, headers=None) -> dict[str, str]:
+    r = c.get(f"/v1/jobs/{job_id}/export.zip", headers=headers)
+    assert r.status_code == 200, r.text
+    assert r.headers["content-type"] == "application/zip"
+    zf = zipfile.ZipFile(io.BytesIO(r.content))
+    return {n: zf.read(n).decode() for n in zf.namelist()}
+
+
+def table(text: str) -> list[dict[str, str]]:
+    return list(csv.DictReader(io.StringIO(text)))
+
+
+def job_of(c, path: str, body: dict) -> tuple[str, dict]:
+    r = c.post(path, json=body, headers={"Prefer": "respond-async"})
+    assert r.status_code == 202, r.text
+    st = wait_state(c, r.json()["id"], timeout=600)
+    assert st["state"] == "done", st
+    return st["id"], c.get(f"/v1/jobs/{st['id']}/result").json()["result"]
+
+
+def test_a_sweeps_files_are_its_amplitude_table_with_units(tmp_path):
+    speeds, excitations = [40.0, 65.0], [2.0, 10.0]
+    with client(tmp_path, kinds=files_kinds()) as c:
+        body = {"model": DUAL, "speeds_kmh": speeds, "excitations_deg": excitations}
+        job, result = job_of(c, "/v1/sweeps", body)
+        files = export_zip(c, job)
+    assert set(files) == {"amplitudes.csv", "coexistence.csv", "result.json"}
+    rows = table(files["amplitudes.csv"])
+    wheels = [f"{w}_deg" for w in get_model(DUAL).wheels]
+    assert list(rows[0])[:2] == ["speed_kmh", "excitation_deg"]
+    assert set(wheels) <= set(rows[0])
+    assert [(float(r["speed_kmh"]), float(r["excitation_deg"])) for r in rows] == [
+        (v, e) for v in speeds for e in excitations
+    ]
+    for r in rows:  # every amplitude is a finite angle, as stored
+        i, j = speeds.index(float(r["speed_kmh"])), excitations.index(float(r["excitation_deg"]))
+        for w in get_model(DUAL).wheels:
+            assert float(r[f"{w}_deg"]) == result["amplitude_deg"][w][i][j]
+    co = table(files["coexistence.csv"])
+    assert all(float(x["lo_kmh"]) <= float(x["hi_kmh"]) for x in co)
+    stored = json.loads(files["result.json"])
+    assert stored["request"]["speeds_kmh"] == speeds and stored["result"] == result
+
+
+def test_an_analysis_gives_branches_and_labelled_special_points(tmp_path):
+    with client(tmp_path, kinds=files_kinds()) as c:
+        body = {"model": DUAL, "speeds_kmh": {"lo": 5.0, "hi": 100.0, "step": 5.0}}
+        job, result = job_of(c, "/v1/analyses", body)
+        files = export_zip(c, job)
+    assert {"branches.csv", "special_points.csv", "branches.json", "special_points.json"} <= set(
+        files
+    )
+    branches = table(files["branches.csv"])
+    points = sum(len(b["points"]) for b in result["cycle_branches"])
+    assert len(branches) == points > 0
+    lo, hi = result["speed_range_kmh"]
+    for r in branches:
+        assert lo - 1e-9 <= float(r["speed_kmh"]) <= hi + 1e-9
+        assert float(r["period_s"]) > 0 and float(r["floquet_1_abs"]) >= 0
+        # stable runs have every non-trivial multiplier inside the unit circle
+        if r["stable"] == "True":
+            assert float(r["floquet_1_abs"]) < 1 + 1e-6
+    special = table(files["special_points.csv"])
+    labels = [r["label"] for r in special]
+    assert set(labels) <= {"HB", "LPC", "PD", "NS", "TIP"}
+    assert labels.count("HB") == len(result["hopf_points"]) > 0
+    assert labels.count("LPC") == sum(s["kind"] == "LPC" for s in result["special_points"])
+    for label in set(labels):  # numbered per label in file order: HB1, HB2, ...
+        ids = [r["id"] for r in special if r["label"] == label]
+        assert ids == [f"{label}{k}" for k in range(1, len(ids) + 1)]
+    for r in special:
+        if r["label"] == "HB":  # a Hopf point's period is the inverse of its frequency
+            assert float(r["period_s"]) * float(r["frequency_hz"]) == pytest.approx(1.0)
+    rows = json.loads(files["special_points.json"])["rows"]
+    assert [r["id"] for r in rows] == [r["id"] for r in special]
+
+
+def test_a_maps_files_are_one_row_per_axle_and_grid_point(tmp_path):
+    body = {
+        "model": DUAL,
+        "x": {"name": "caster_deg", "lo": 1.5, "hi": 3.5, "step": 1.0},
+        "y": {"name": "mu", "lo": 0.6, "hi": 0.8, "step": 0.2},
+        "speeds_kmh": [65.0],
+        "excitations_deg": [2.0, 10.0],
+    }
+    with client(tmp_path, kinds=files_kinds()) as c:
+        job, result = job_of(c, "/v1/maps", body)
+        files = export_zip(c, job)
+    rows = table(files["map.csv"])
+    summary = result["summary"]
+    assert list(rows[0])[:3] == ["axle", "caster_deg", "mu"]
+    assert len(rows) == len(summary["axles"]) * 3 * 2
+    assert {(float(r["caster_deg"]), float(r["mu"])) for r in rows} == {
+        (x, y) for x in (1.5, 2.5, 3.5) for y in (0.6, 0.8)
+    }
+    for axle in summary["axles"]:  # the summary's maximum is the table's
+        got = max(float(r["max_amplitude_deg"]) for r in rows if r["axle"] == axle)
+        assert got == pytest.approx(summary["max_amplitude_deg"][axle], rel=1e-6)
+    assert "npz_base64" not in json.loads(files["result.json"])["result"]
+
+
+def test_a_recommendations_files_and_the_routes_answers(tmp_path):
+    with client(tmp_path, kinds=files_kinds()) as c:
+        job, result = job_of(c, "/v1/recommendations", {"model": DUAL, "mu_cases": [0.6, 0.8]})
+        files = export_zip(c, job)
+        fmu_job = done_job(c, "fmu_export", {"model": DUAL}, {"model": DUAL})
+        r = c.get(f"/v1/jobs/{fmu_job}/export.zip")
+        assert r.status_code == 409 and "no result files" in r.json()["detail"]
+    rows = table(files["recommendations.csv"])
+    assert [r["mu"] for r in rows] == ["0.6", "0.8"]  # one row per case, its adhesion
+    assert [float(r["recommended_caster_deg"]) for r in rows] == [
+        x["recommended"]["caster_deg"] for x in result["recommendations"]
+    ]
+    with client(tmp_path / "users", kinds=files_kinds(), executor=HoldExecutor()) as c:
+        users = Users(c.app.state.service.store.engine)
+        alice, bob = users.add("alice"), users.add("bob")
+        r = c.post(
+            "/v1/sweeps",
+            json={"model": DUAL, "speeds_kmh": [40.0]},
+            headers={**bearer(alice), "Prefer": "respond-async"},
+        )
+        assert r.status_code == 202, r.text
+        queued = r.json()["id"]
+        r = c.get(f"/v1/jobs/{queued}/export.zip", headers=bearer(alice))
+        assert r.status_code == 409 and "queued" in r.json()["detail"]
+        r = c.get(f"/v1/jobs/{queued}/export.zip", headers=bearer(bob))
+        assert r.status_code == 404
+
+
+def test_units_go_into_column_names_that_lack_them():
+    assert _with_unit("caster_deg", "deg") == "caster_deg"
+    assert _with_unit("nominal_k_t1", "N/m") == "nominal_k_t1 [N/m]"
+    assert _with_unit("mu", "") == "mu"
+    assert _with_unit("r_amplitude", "deg/s") == "r_amplitude [deg/s]"

@@ -79,3 +79,36 @@ async def get_job_fmu(job: JobDep, store: StoreDep) -> Response:
     result = await _done_result(job, store, ("fmu_export",), "FMU")
     data = base64.b64decode(result["fmu_base64"])
     return _attachment(data, "application/octet-stream", result["file_name"])
+
+
+@router.get(
+    JOB_EXPORT_ZIP,
+    name="get_job_export_zip",
+    response_class=Response,
+    responses={
+        200: _binary("application/zip", "A zip of CSV and JSON files of the job's result."),
+        404: E404,
+        409: E409,
+        422: E422,
+    },
+    summary="The result of a finished analysis, sweep, map or recommendation as files",
+    description=(
+        "A zip of the job's result tables as CSV, the unit in every column name that has one "
+        "(speed_kmh, theta1_deg, `k_t1 [N/m]`), and result.json (the request and the stored "
+        "result). analysis: branches.csv (one row per cycle of each branch: branch, run, "
+        "point, stable, speed_kmh, period_s, amplitude per wheel in deg, floquet_1_abs) and "
+        "special_points.csv (HB, LPC, PD, NS, TIP with MatCont's labels, numbered HB1, LPC1, "
+        "...), with the same rows as JSON. These are written from the stored report, which "
+        "keeps the largest Floquet multiplier modulus only and no cycle states: one multiplier "
+        "column, and no restart from them (`shimmy analyze --export` writes the full files). "
+        "sweep: amplitudes.csv (per speed and excitation) and coexistence.csv; map: map.csv "
+        "(per axle and grid point); recommendation: recommendations.csv (per adhesion case). "
+        "409 until the job is done and for other kinds."
+    ),
+)
+async def get_job_export_zip(job: JobDep, store: StoreDep) -> Response:
+    from ..export_files import EXPORT_KINDS, export_zip
+
+    result = await _done_result(job, store, EXPORT_KINDS, "result files")
+    body = await run_in_threadpool(export_zip, job.kind, job.id, job.request, result)
+    return _attachment(body, "application/zip", f"shimmy-{job.kind}-{job.id}.zip")
