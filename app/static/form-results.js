@@ -4,6 +4,7 @@ import { $, $$, API, LABEL, MODELS, TERMINAL, jobPath, state } from "./form-stat
 import { showErrors } from "./form-messages.js";
 import { apiFetch, askForKey } from "./form-auth.js";
 import { model } from "./form-model.js";
+import { fmuButtons } from "./form-fmu.js";
 
 // ------------------------------------------------------------------ results
 export function show(kind, res) {
@@ -59,6 +60,7 @@ export function show(kind, res) {
   $$(".plot", art).forEach((div) => { if (div.data) div.dataset.traces = String(div.data.length); });
   art.dataset.jobId = res.job_id || "";
   reportLinks(kind, res.job_id);
+  fmuButtons(kind, res, saveBlob);
   art.dataset.rendered = String(Date.now());
   if (art.scrollIntoView) art.scrollIntoView({ block: "nearest" });
 }

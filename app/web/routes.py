@@ -75,6 +75,7 @@ def script_api(app: FastAPI, kinds: KindRegistry) -> dict[str, Any]:
             "events": job("stream_job_events"),
             "cancel": job("cancel_job"),
             "report": job("get_job_report"),
+            "fmu": job("get_job_fmu"),
         },
         "form": app.url_path_for("web_form"),
         "tyre": app.url_path_for("reduce_tyre"),
