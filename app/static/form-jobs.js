@@ -195,6 +195,7 @@ export async function loadJob(id) {
   if (!r.ok) { await showHttpError(r, "sweep"); say("No job loaded."); return; }
   const s = await r.json();
   if (s.kind === "calibration") { openCalibrationJob(id, s.state); say("Calibration job loaded."); return; }
+  if (s.kind === "fmu_export") { say("FMU export job " + s.state + (s.state === "done" ? ": the file is " + jobPath("fmu", id) : "") + "."); return; }
   if (s.state === "done") { setBusy(true); await loadResult(id, true); return; }
   if (!TERMINAL.includes(s.state)) { setProgress(s.progress); follow(id, s.kind, true); return; }
   say("Job " + s.state + ".");
