@@ -1,7 +1,7 @@
-/* "Download FMU" beside a result's report links: queues an FMI 2.0 export job
- * (POST /v1/exports/fmu) of the result's parameter set (a stability report: its model, preset,
- * parameters and tyre; a recommendation: the finished job, the recommended design of the
- * selected adhesion case applied), follows it until done and saves the FMU. */
+/* "Download FMU" beside a result's report links: queues an FMI 2.0 export job (the
+ * fmu_export kind of API.kinds) of the result's parameter set (a stability report: its model,
+ * preset, parameters and tyre; a recommendation: the finished job, the recommended design of
+ * the selected adhesion case applied), follows it until done and saves the FMU. */
 import { $, $$, API, TERMINAL, jobPath } from "./form-state.js";
 import { apiFetch, askForKey } from "./form-auth.js";
 import { showErrors } from "./form-messages.js";
