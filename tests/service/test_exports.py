@@ -13,6 +13,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 
 import pytest
+from fmpy.validation import validate_fmu
 
 from app.service.executors import Executor, JobSink, Task
 from app.service.export_files import _with_unit
@@ -135,6 +136,9 @@ def test_the_fmu_of_a_parameter_set_is_the_jobs_download(tmp_path, tmpdir_of_job
     assert prov["overrides"] == {"caster_deg": 2.0} and prov["calibration"] is None
     assert result["source"] == "request"
     assert list(tmpdir_of_jobs.iterdir()) == []  # nothing of the build left behind
+    path = tmp_path / result["file_name"]
+    path.write_bytes(r.content)
+    assert validate_fmu(str(path)) == []  # FMPy finds nothing wrong with the served file
 
 
 @needs_cc
