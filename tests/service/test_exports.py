@@ -277,7 +277,7 @@ def files_kinds():
 def export_zip(c, job_id: str, headers=None) -> dict[str, str]:
     r = c.get(f"/v1/jobs/{job_id}/export.zip", headers=headers)
     assert r.status_code == 200, r.text
-    assert r.headers["content-type"] == "application/zip"
+    assert r.headers["content-type"] == "application/octet-stream"
     zf = zipfile.ZipFile(io.BytesIO(r.content))
     return {n: zf.read(n).decode() for n in zf.namelist()}
 

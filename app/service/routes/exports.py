@@ -86,7 +86,9 @@ async def get_job_fmu(job: JobDep, store: StoreDep) -> Response:
     name="get_job_export_zip",
     response_class=Response,
     responses={
-        200: _binary("application/zip", "A zip of CSV and JSON files of the job's result."),
+        200: _binary(
+            "application/octet-stream", "A zip archive of CSV and JSON files of the job's result."
+        ),
         404: E404,
         409: E409,
         422: E422,
@@ -111,4 +113,6 @@ async def get_job_export_zip(job: JobDep, store: StoreDep) -> Response:
 
     result = await _done_result(job, store, EXPORT_KINDS, "result files")
     body = await run_in_threadpool(export_zip, job.kind, job.id, job.request, result)
-    return _attachment(body, "application/zip", f"shimmy-{job.kind}-{job.id}.zip")
+    # served as octet-stream like the FMU: generated clients (openapi-python-client) have no
+    # application/zip response type and would leave the route out
+    return _attachment(body, "application/octet-stream", f"shimmy-{job.kind}-{job.id}.zip")
