@@ -17,7 +17,7 @@ from pydantic import Field
 from dynamics.errors import ParameterError
 from optimizer.calibration import uncertainty_box
 
-__all__ = ["calibration_fields", "from_calibration"]
+__all__ = ["calibration_fields", "fitted_values", "from_calibration"]
 
 _ID = r"^[0-9a-f]{32}$"
 
@@ -57,6 +57,11 @@ def calibration_fields() -> dict[str, Any]:
     }
 
 
+def fitted_values(result: dict) -> dict[str, float]:
+    """{edge name: fitted value (edge unit)} of a finished calibration's result."""
+    return {k: p["value"] for k, p in result["parameters"].items()}
+
+
 def from_calibration(request: dict, store: Any) -> dict:
     """The request with the named calibration's fitted values and intervals (module
     docstring); raises ParameterError("calibration_job_id") when it cannot be used."""
@@ -78,7 +83,7 @@ def from_calibration(request: dict, store: Any) -> dict:
     result = store.get_result(job_id)
     if not result or result.get("status") != "ok":
         raise ParameterError(field, f"calibration job {job_id} has no usable fit")
-    fitted = {k: p["value"] for k, p in result["parameters"].items()}
+    fitted = fitted_values(result)
     out = dict(request)
     out["parameters"] = {**fitted, **(request.get("parameters") or {})}
     out["calibration_intervals"] = {k: list(v) for k, v in uncertainty_box(result).items()}

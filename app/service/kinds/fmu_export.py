@@ -34,6 +34,7 @@ from ..manager import Conflict, NotFound
 from ..responses import E404, E409
 from ..schemas import request_union
 from ..schemas.tyre import apply_request_tyre
+from .calibrated import fitted_values
 
 __all__ = ["FmuExportRequest", "FmuExportResult", "run", "check", "prepare", "KIND"]
 
@@ -210,7 +211,7 @@ def _from_calibration(req: dict, store: Any) -> tuple[Any, dict]:
     rec, result = _source_job(store, req["calibration_job_id"], "calibration", req["model"])
     if result.get("status") != "ok":
         raise ParameterError("calibration_job_id", f"calibration job {rec.id} has no usable fit")
-    return rec, {k: p["value"] for k, p in result["parameters"].items()}
+    return rec, fitted_values(result)
 
 
 def prepare(request: dict, store: Any) -> dict:
